@@ -1,0 +1,102 @@
+//! The bench: everything the control loop touches in the outside world, behind
+//! one trait. [`sim::SimBench`] is the simulated twin (modal plant plus the
+//! signal chain of [`chain`]); the Raspberry Pi backend (rppal: MCP3008 over
+//! SPI, hardware PWM into the DRV2700s) implements the same trait in a later
+//! issue. The control core never knows which one it drives.
+//!
+//! Timing contract: the loop calls [`Bench::read`] once per control period at
+//! the sample instant `t_k`, then [`Bench::write`] with the command computed
+//! from that sample. The command takes effect at `t_{k+1}` and holds until
+//! `t_{k+2}` (one-sample delay, model notes §3). A simulated bench advances its
+//! plant by exactly one period inside each `read`.
+
+pub mod chain;
+pub mod sim;
+
+use serde::Serialize;
+
+/// Sensor voltages as the controller sees them, per channel: channel 0 is the
+/// sensor on face A (it reads `+v`), channel 1 the sensor on face B (`−v`).
+/// For the Pi chain these are the software's reconstruction from the ADC codes
+/// (divider undone, diode drop added back when the code is non-zero).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct SensorReading {
+    pub volts: [f64; 2],
+}
+
+/// Actuator voltages requested, per channel. Channel `i` drives the actuator
+/// on the face opposite sensor `i`. Each value is already clamped to
+/// `0..=limit` by the controller; a bench clamps again at its own hardware
+/// limit before anything reaches a driver.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct ActuatorCommand {
+    pub volts: [f64; 2],
+}
+
+impl ActuatorCommand {
+    /// Both actuators at 0 V.
+    pub const SAFE: Self = Self { volts: [0.0, 0.0] };
+}
+
+/// What only a simulated bench knows: the plant's true state at the last sample.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct PlantTruth {
+    /// Simulated time of the sample, s.
+    pub time_s: f64,
+    /// Base displacement, m.
+    pub base_m: f64,
+    /// Absolute tip displacement, m (base + w_rel(L)).
+    pub tip_m: f64,
+    /// Base acceleration, m/s².
+    pub base_accel_m_s2: f64,
+    /// True sensor voltage of channel 0 at the patch terminals, V (before the chain).
+    pub sensor_v: f64,
+    /// Actuator voltages actually applied over the last period, V.
+    pub applied_v: [f64; 2],
+}
+
+/// A base motion the bench can apply (the shaker, or the robot's end effector).
+/// Given as a function of time so that the same source drives the simulated
+/// shaker and, later, a real one.
+pub trait BaseMotion: Send {
+    /// Base displacement (m), velocity (m/s) and acceleration (m/s²) at `t` seconds
+    /// after the motion started.
+    fn state(&self, t: f64) -> BaseState;
+    /// When the motion ends by itself, if it does, s after its start.
+    fn duration_s(&self) -> Option<f64> {
+        None
+    }
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct BaseState {
+    pub displacement_m: f64,
+    pub velocity_m_s: f64,
+    pub acceleration_m_s2: f64,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    #[error("{device}: {message}")]
+    Device { device: String, message: String },
+    #[error("this bench cannot {0}")]
+    Unsupported(&'static str),
+}
+
+/// One trait in front of all bench I/O.
+pub trait Bench: Send {
+    /// Read both sensor channels at the next sample instant.
+    fn read(&mut self) -> Result<SensorReading, BenchError>;
+    /// Request actuator voltages (applied from the next sample instant on).
+    fn write(&mut self, command: ActuatorCommand) -> Result<(), BenchError>;
+    /// Drive both actuators to 0 V now. Must be safe to call at any time, repeatedly.
+    fn make_safe(&mut self) -> Result<(), BenchError>;
+    /// Start (or replace) the base motion; `None` stops it where it is.
+    fn set_base_motion(&mut self, motion: Option<Box<dyn BaseMotion>>) -> Result<(), BenchError>;
+    /// The plant's true state, where the bench knows it (simulation only).
+    fn truth(&self) -> Option<PlantTruth> {
+        None
+    }
+    /// A name for logs and the UI.
+    fn describe(&self) -> String;
+}

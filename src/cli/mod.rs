@@ -1,0 +1,67 @@
+//! Command line (clap derive). `--help` is the reference; the README has examples.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+
+mod headless_cmd;
+mod kinematics_cmd;
+mod model_cmd;
+
+/// A bad combination of arguments that clap cannot catch (exit status 2).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct UsageError(pub String);
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "avc-tui",
+    version,
+    about = "Active vibration control bench: model, simulated bench, headless experiments"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+    /// Run the profile's experiment plan without a terminal UI.
+    #[arg(long)]
+    pub headless: bool,
+    #[command(flatten)]
+    pub run: RunArgs,
+}
+
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Profile name (looked up in profiles/) or path to a .toml file.
+    #[arg(long, short)]
+    pub profile: Option<String>,
+    /// Output directory for results (default: out/<profile>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print the summary as JSON on stdout instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Worker threads for independent cases (default: available cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Print the modal summary and a short FRF table of a profile's link.
+    Model(model_cmd::ModelArgs),
+    /// Robot kinematics (KUKA iiwa 7 R800).
+    Kinematics(kinematics_cmd::KinematicsArgs),
+}
+
+pub fn run() -> anyhow::Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        Some(Command::Model(args)) => model_cmd::run(&args),
+        Some(Command::Kinematics(args)) => kinematics_cmd::run(&args),
+        None if cli.headless => headless_cmd::run(&cli.run),
+        None => Err(UsageError(
+            "the terminal UI is not built yet; run `avc-tui --headless --profile NAME` or `avc-tui model --profile NAME`".into(),
+        )
+        .into()),
+    }
+}

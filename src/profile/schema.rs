@@ -1,0 +1,332 @@
+//! The profile format. One TOML file per bench set-up; see `profiles/` for
+//! commented examples and the README for a walk-through. All values are SI
+//! (metres, kilograms, pascals, volts, farads, ohms, hertz, seconds) and each
+//! key carries its unit in its name.
+
+use serde::{Deserialize, Serialize};
+
+/// A whole profile.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Profile {
+    /// Short name, normally the file stem.
+    pub name: String,
+    /// One line for people.
+    #[serde(default)]
+    pub description: String,
+    pub link: Link,
+    /// The PZT patches (`[[patch]]` tables): one sensor and one actuator, each a
+    /// pair bonded on both faces over the same span.
+    #[serde(rename = "patch")]
+    pub patches: Vec<Patch>,
+    #[serde(default)]
+    pub model: ModelOptions,
+    pub sensor_circuit: SensorCircuit,
+    #[serde(default)]
+    pub calibration: Option<Calibration>,
+    pub controller: Controller,
+    pub chain: Chain,
+    /// Optional: the robot carrying the link (robot profiles only).
+    #[serde(default)]
+    pub robot: Option<Robot>,
+    /// The experiment plan (`[[experiment]]` tables), run by `--headless`.
+    #[serde(default, rename = "experiment")]
+    pub experiments: Vec<Experiment>,
+}
+
+/// The aluminium link, clamped at y = 0, free at y = L with the tip mass.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Link {
+    pub length_m: f64,
+    pub width_m: f64,
+    pub thickness_m: f64,
+    pub density_kg_m3: f64,
+    pub youngs_modulus_pa: f64,
+    /// The camera at the tip, kg (Eq 1: `+Mt δ(y − L)`).
+    pub tip_mass_kg: f64,
+    /// Viscous modal damping ratio per mode, lowest first. Modes beyond the
+    /// list reuse its last entry. May be replaced by `[calibration.damping]`.
+    pub damping_ratios: Vec<f64>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PatchRole {
+    Sensor,
+    Actuator,
+}
+
+/// A pair of identical PZT patches, one on each face, over `[start_m, end_m]`
+/// (y1..y2 for the sensor, y3..y4 for the actuator). The overall span stiffens
+/// and loads the section; the electroded (active) span, centred in it, couples.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Patch {
+    pub role: PatchRole,
+    pub start_m: f64,
+    pub end_m: f64,
+    pub width_m: f64,
+    pub thickness_m: f64,
+    pub active_length_m: f64,
+    pub active_width_m: f64,
+    pub density_kg_m3: f64,
+    pub youngs_modulus_pa: f64,
+    /// Effective transverse coefficient ē31, C/m² (sign as in Table 2).
+    pub e31_c_m2: f64,
+    /// Capacitance of one patch, F (Table 2).
+    pub capacitance_f: f64,
+}
+
+/// Options of the finite-element model.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelOptions {
+    /// Number of modes kept (1..=6).
+    #[serde(default = "default_modes")]
+    pub modes: usize,
+    /// Number of Hermite beam elements (the mesh also splits at every patch edge).
+    #[serde(default = "default_elements")]
+    pub elements: usize,
+    /// Eq 24 weights on RE(ω) and IMG(ω) for the sensor-voltage response.
+    #[serde(default)]
+    pub lambda_re: Option<f64>,
+    #[serde(default)]
+    pub lambda_img: Option<f64>,
+}
+
+fn default_modes() -> usize {
+    1
+}
+fn default_elements() -> usize {
+    60
+}
+
+impl Default for ModelOptions {
+    fn default() -> Self {
+        Self { modes: default_modes(), elements: default_elements(), lambda_re: None, lambda_img: None }
+    }
+}
+
+/// The sensor circuit of Eq 13, given either physically or as identified.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum SensorCircuit {
+    /// Physical load resistance and capacitance: ω_c = 1/(2RC), s = κ/C with κ
+    /// from the sensor patch geometry.
+    Physical { resistance_ohm: f64, capacitance_f: f64 },
+    /// The two identifiable numbers (model notes §2): the corner and the
+    /// sensitivity in sensor volts per metre of first-mode tip displacement
+    /// above the corner. Higher modes scale with their own κ.
+    Identified { corner_hz: f64, volts_per_tip_metre: f64 },
+}
+
+/// How the profile reconciles the model with the bench, visibly.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Calibration {
+    /// Measured first natural frequency, Hz. The model scales EI(y) uniformly
+    /// so that its first mode lands here (mode shapes are unchanged by that).
+    #[serde(default)]
+    pub first_mode_hz: Option<f64>,
+    /// Where the value came from (shown by `avc-tui model`).
+    #[serde(default)]
+    pub source: String,
+    /// Damping identified from a measured free decay (replaces `link.damping_ratios[0]`).
+    #[serde(default)]
+    pub damping: Option<DampingCalibration>,
+}
+
+/// ζ from a logged free decay: the relative tip amplitude fell from
+/// `initial_amplitude_m` to `band_m` in `settling_time_s` (logarithmic
+/// decrement: ζ ω₁ t = ln(A0/band)).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct DampingCalibration {
+    pub settling_time_s: f64,
+    pub initial_amplitude_m: f64,
+    pub band_m: f64,
+    #[serde(default)]
+    pub source: String,
+}
+
+/// The proportional controller and its loop.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Controller {
+    /// Gain from sensor volts to actuator volts (Eq 17), ≥ 0.
+    pub kp: f64,
+    /// Upper limit of each actuator, V (the drivers give 0..350 V).
+    pub actuator_limit_v: f64,
+    /// Control loop rate, Hz.
+    pub sample_rate_hz: f64,
+}
+
+/// The signal chain between the PZT patches and the controller.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Chain {
+    /// The Raspberry Pi bench (section 3.1, Fig 4): per face a half-wave
+    /// rectifier, a divider, an MCP3008 channel; PWM into a DRV2700.
+    Rpi(RpiChain),
+    /// The dSPACE MicroLabBox: bipolar ±10 V input, 0..10 V output into the drivers.
+    Dspace(DspaceChain),
+    /// Ideal linear: no diode, no quantisation; the one-sample delay stays.
+    Ideal(IdealChain),
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RpiChain {
+    /// 1N4148 forward drop, V: nothing passes below it.
+    pub diode_drop_v: f64,
+    /// Divider output/input, 0.5 for two equal resistors.
+    pub divider_ratio: f64,
+    /// MCP3008 reference, V (full scale of the 10-bit code).
+    pub adc_vref_v: f64,
+    /// SPI clock, Hz (MCP3008: ≤ 1.35 MHz at 2.7 V, ≤ 3.6 MHz at 5 V).
+    pub spi_clock_hz: f64,
+    /// PWM high level, V (Pi GPIO: 3.3 V).
+    pub pwm_full_scale_v: f64,
+    /// PWM duty resolution in steps over full scale.
+    pub pwm_steps: u32,
+    /// DRV2700 gain from its (filtered PWM) input to its output, V/V.
+    pub driver_gain_v_per_v: f64,
+    #[serde(default)]
+    pub noise: Option<Noise>,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct DspaceChain {
+    /// Bipolar input range ±V.
+    pub input_range_v: f64,
+    pub adc_bits: u32,
+    /// Analogue output full scale, V (0..this into the drivers).
+    pub output_max_v: f64,
+    pub driver_gain_v_per_v: f64,
+    #[serde(default)]
+    pub noise: Option<Noise>,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct IdealChain {
+    #[serde(default)]
+    pub noise: Option<Noise>,
+}
+
+/// Gaussian sensor noise at the sensor terminals, seeded for repeatability.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Noise {
+    pub rms_v: f64,
+    pub seed: u64,
+}
+
+/// The robot carrying the link (robot profiles).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Robot {
+    /// KUKA iiwa 7 R800 is the only model built in.
+    pub model: String,
+    /// Mounting pose, joint angles in degrees (7).
+    pub mount_joints_deg: Vec<f64>,
+    /// Unit vector of the link's bending direction in the flange frame.
+    pub bending_axis_flange: [f64; 3],
+    /// Acceleration of trapezoidal joint moves, deg/s².
+    pub joint_acceleration_deg_s2: f64,
+}
+
+/// One experiment of the plan, run once per Kp value.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Experiment {
+    pub name: String,
+    /// What is measured.
+    pub kind: ExperimentKind,
+    /// The gains to run it at.
+    pub kp: Vec<f64>,
+    /// The base motion.
+    pub excitation: Excitation,
+    /// Settling criterion (settling experiments).
+    #[serde(default)]
+    pub criterion: Option<SettlingCriterion>,
+    /// Excite this long before stopping / measuring, s.
+    #[serde(default)]
+    pub excite_s: Option<f64>,
+    /// Record this long after the stop (settling) or for the measurement window, s.
+    #[serde(default)]
+    pub record_s: Option<f64>,
+    /// Number of stop phases averaged (settling), evenly spread over one period.
+    #[serde(default)]
+    pub stop_phases: Option<usize>,
+    /// Write the time series of this experiment as CSV (decimated to this rate, Hz).
+    #[serde(default)]
+    pub csv_rate_hz: Option<f64>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ExperimentKind {
+    /// Excite, stop, arm: time to settle (Figs 5, 12).
+    Settling,
+    /// Excitation kept on: percentage decrease of the steady amplitude (Figs 7, 13).
+    Sustained,
+    /// Stepped/swept sine: the measured FRF (Figs 8, 9, 16).
+    Sweep,
+    /// Base motion from a file or a robot trajectory: the response time series.
+    Response,
+}
+
+/// The settling band.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(tag = "on", rename_all = "snake_case", deny_unknown_fields)]
+pub enum SettlingCriterion {
+    /// |tip − base| stays below `band_m` (0.35 mm on the shaker bench).
+    RelativeTip { band_m: f64 },
+    /// |sensor voltage| stays below `band_v` (the robot experiments).
+    SensorVoltage { band_v: f64 },
+}
+
+/// Base motions.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Excitation {
+    /// Base displacement `amplitude_m · sin(2π f t)`.
+    Sine { frequency_hz: f64, amplitude_m: f64 },
+    /// Stepped sine: `steps` frequencies from `start_hz` to `stop_hz`, each held
+    /// `dwell_s` (the first `settle_s` of each dwell discarded). Displacement
+    /// amplitude constant, or acceleration constant if `constant_acceleration_m_s2` is set.
+    SteppedSine {
+        start_hz: f64,
+        stop_hz: f64,
+        steps: usize,
+        dwell_s: f64,
+        settle_s: f64,
+        amplitude_m: f64,
+        #[serde(default)]
+        constant_acceleration_m_s2: Option<f64>,
+    },
+    /// Linear chirp of displacement amplitude `amplitude_m` over `duration_s`.
+    Chirp { start_hz: f64, stop_hz: f64, duration_s: f64, amplitude_m: f64 },
+    /// Base displacement from a CSV of `time_s,displacement_m` (path relative to the profile).
+    Csv { path: String },
+    /// Joint 1 of the robot turns `angle_deg` at `velocity_deg_s` (trapezoidal).
+    JointMove { joint: usize, angle_deg: f64, velocity_deg_s: f64 },
+    /// End effector on a circle in the world x–z plane at `frequency_hz`, with
+    /// the radius set so the centripetal acceleration is `radius_m_at_ref`·(2π f_ref)².
+    RobotCircle { frequency_hz: f64, radius_m_at_ref: f64, ref_frequency_hz: f64 },
+    /// The robot circle stepped over a frequency range (the FRF of Fig 16).
+    RobotCircleSweep {
+        start_hz: f64,
+        stop_hz: f64,
+        steps: usize,
+        dwell_s: f64,
+        settle_s: f64,
+        radius_m_at_ref: f64,
+        ref_frequency_hz: f64,
+    },
+    /// Recorded joint angles: CSV of `time_s` and seven joint angles in degrees.
+    JointCsv { path: String },
+}
