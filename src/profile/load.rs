@@ -28,3 +28,12 @@ pub fn load_profile(name: &str) -> Result<Profile, ProfileError> {
         .map_err(|e| ProfileError::Invalid { path: path.clone(), message: e.to_string() })?;
     toml::from_str(&text).map_err(|e| ProfileError::Invalid { path, message: e.to_string() })
 }
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn shipped_bench_shaker_parses() {
+        let p = super::load_profile("bench_shaker").expect("bench_shaker parses");
+        assert_eq!(p.patches.len(), 2);
+    }
+}
