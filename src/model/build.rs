@@ -1,1 +1,211 @@
-//! TODO(skeleton): filled in by its owner.
+//! From a profile to the [`ModalModel`]: the FE modes of the link ([`super::fe`]),
+//! the calibration, the damping and the piezo couplings of Eqs 11–13.
+//!
+//! Per mode `n` (model notes §2–3, all SI, mass-normalised modes):
+//!
+//! - **Calibration.** Table 2 alone does not give the measured first mode.
+//!   When `calibration.first_mode_hz` is set, EI(y) is scaled uniformly by
+//!   `(f_target/f_uncal)²`; the shapes do not change and every ωₙ scales by
+//!   `f_target/f_uncal`. The factor is reported, never hidden.
+//! - **Damping.** ζₙ from `link.damping_ratios` (modes beyond the list reuse its
+//!   last entry). With `calibration.damping`, ζ₁ comes from the logged free
+//!   decay: the envelope `A0·e^{−ζ₁ω₁t}` reaches the band at `t_s`, so
+//!   `ζ₁ = ln(A0/band)/(ω₁ t_s)` (logarithmic decrement), with the calibrated ω₁.
+//! - **Participation** `Γₙ = ∫ρAφₙ dy + Mt φₙ(L)` (Eq 8's forcing, with ρA kept
+//!   inside the integral).
+//! - **Actuator coupling** `χₙ = ϑ_face (φₙ'(y4) − φₙ'(y3))` over the actuator's
+//!   ACTIVE span. Eq 12 misprints `y1, y2` there. Eq 4's pair value
+//!   `ē31 W/h_p [(h_p + h/2)² − h²/4] = ē31 W (h_p + h)` is for both faces
+//!   driven together; the bench drives one face at a time, so
+//!   `ϑ_face = |ē31| W_active (h_p + h)/2`.
+//! - **Sensor coupling** `κₙ = |ē31| W_s,active (h_s + h)/2 (φₙ'(y2) − φₙ'(y1))`:
+//!   the charge on one sensor face per unit modal coordinate, by reciprocity
+//!   with the actuator's ϑ (Table 2's 0.34 is the material k31, not this κ).
+//!   With |ē31| in both, `χ₁κ₁ > 0` is the stabilising wiring; higher modes keep
+//!   their physical sign relative to mode 1.
+//! - **Sensor circuit** (Eq 13). Physical `R, C`: `ω_c = 1/(2RC)`, `sₙ = κₙ/C`.
+//!   Identified: `ω_c = 2π·corner_hz`, `s₁ = volts_per_tip_metre·φ₁(L)` and
+//!   `sₙ = s₁ κₙ/κ₁`.
+
+use crate::profile::{Calibration, Patch, PatchRole, Profile, SensorCircuit};
+
+use super::fe::{active_span, BeamLayout, FeError, FeModes};
+use super::{CalibrationReport, ModalModel, Mode};
+
+/// The most modes a model keeps (the profile's `model.modes`).
+pub const MAX_MODES: usize = 6;
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ModelError {
+    #[error("model.modes = {0}: the model keeps 1 to {MAX_MODES} modes; set [model] modes in that range")]
+    ModeCount(usize),
+    #[error("the profile has {count} {role} patch(es); it needs exactly one [[patch]] with role = \"{role}\"")]
+    PatchCount { role: &'static str, count: usize },
+    #[error(
+        "{role} patch: active length {active_m} m must be positive and no longer than its span \
+         [{start_m}, {end_m}] m (check active_length_m, start_m, end_m)"
+    )]
+    ActiveSpan { role: &'static str, active_m: f64, start_m: f64, end_m: f64 },
+    #[error("{role} patch: {field} = {value} must be positive and finite")]
+    PatchValue { role: &'static str, field: &'static str, value: f64 },
+    #[error("link.damping_ratios must list at least one ratio in [0, 1); got {0:?}")]
+    DampingRatios(Vec<f64>),
+    #[error("sensor_circuit.{field} = {value} must be positive and finite")]
+    SensorCircuit { field: &'static str, value: f64 },
+    #[error("calibration.first_mode_hz = {0} must be positive and finite")]
+    CalibrationFrequency(f64),
+    #[error(
+        "calibration.damping: need settling_time_s > 0 and initial_amplitude_m > band_m > 0 \
+         (got t = {settling_time_s} s, A0 = {initial_amplitude_m} m, band = {band_m} m)"
+    )]
+    DampingCalibration { settling_time_s: f64, initial_amplitude_m: f64, band_m: f64 },
+    #[error("the sensor patch does not feel mode 1 (κ₁ = {0}); move it off a node of the curvature")]
+    SensorBlind(f64),
+    #[error("finite-element model of the link: {0}")]
+    Fe(#[from] FeError),
+}
+
+/// The modal model of the link in `profile`, calibrated as the profile says.
+pub fn build_model(profile: &Profile) -> Result<ModalModel, ModelError> {
+    let n_modes = profile.model.modes;
+    if !(1..=MAX_MODES).contains(&n_modes) {
+        return Err(ModelError::ModeCount(n_modes));
+    }
+    let sensor = single_patch(&profile.patches, PatchRole::Sensor)?;
+    let actuator = single_patch(&profile.patches, PatchRole::Actuator)?;
+    let link = &profile.link;
+    if link.damping_ratios.is_empty() || link.damping_ratios.iter().any(|z| !(0.0..1.0).contains(z)) {
+        return Err(ModelError::DampingRatios(link.damping_ratios.clone()));
+    }
+
+    let layout = BeamLayout::from_link(link, &profile.patches);
+    let uncalibrated = FeModes::solve(&layout, profile.model.elements, n_modes)?;
+    let uncalibrated_hz = uncalibrated.frequency_hz(0)?;
+    let stiffness_scale = match profile.calibration.as_ref().and_then(|c| c.first_mode_hz) {
+        Some(f) if f.is_finite() && f > 0.0 => (f / uncalibrated_hz).powi(2),
+        Some(f) => return Err(ModelError::CalibrationFrequency(f)),
+        None => 1.0,
+    };
+    let fe = uncalibrated.with_stiffness_scale(stiffness_scale)?;
+
+    let h = link.thickness_m;
+    let (y1, y2) = active_span(sensor);
+    let (y3, y4) = active_span(actuator);
+    // One face's moment per volt (half of Eq 4's pair value) and, by
+    // reciprocity, one sensor face's charge per unit curvature jump.
+    let theta_face = actuator.e31_c_m2.abs() * actuator.active_width_m * (actuator.thickness_m + h) / 2.0;
+    let sensor_face = sensor.e31_c_m2.abs() * sensor.active_width_m * (sensor.thickness_m + h) / 2.0;
+
+    let mut modes = Vec::with_capacity(n_modes);
+    for n in 0..n_modes {
+        let actuator_coupling = theta_face * (fe.slope(n, y4)? - fe.slope(n, y3)?);
+        let sensor_coupling = sensor_face * (fe.slope(n, y2)? - fe.slope(n, y1)?);
+        let last = link.damping_ratios.len() - 1;
+        modes.push(Mode {
+            frequency_hz: fe.frequency_hz(n)?,
+            damping_ratio: link.damping_ratios[n.min(last)],
+            tip_shape: fe.tip_shape(n)?,
+            participation: fe.participation(n)?,
+            actuator_coupling,
+            sensor_coupling,
+            sensor_sensitivity: 0.0,
+        });
+    }
+    if let Some(zeta) = calibrated_damping(profile.calibration.as_ref(), modes[0].omega())? {
+        modes[0].damping_ratio = zeta;
+    }
+    let sensor_corner_rad_s = apply_sensor_circuit(&profile.sensor_circuit, &mut modes)?;
+
+    Ok(ModalModel {
+        modes,
+        sensor_corner_rad_s,
+        length_m: link.length_m,
+        calibration: CalibrationReport { uncalibrated_first_mode_hz: uncalibrated_hz, stiffness_scale },
+    })
+}
+
+fn role_name(role: PatchRole) -> &'static str {
+    match role {
+        PatchRole::Sensor => "sensor",
+        PatchRole::Actuator => "actuator",
+    }
+}
+
+/// The one patch pair of `role`, with the values the couplings use checked.
+fn single_patch(patches: &[Patch], role: PatchRole) -> Result<&Patch, ModelError> {
+    let name = role_name(role);
+    let mut found = patches.iter().filter(|p| p.role == role);
+    let (Some(patch), None) = (found.next(), found.next()) else {
+        return Err(ModelError::PatchCount { role: name, count: patches.iter().filter(|p| p.role == role).count() });
+    };
+    for (field, value) in [
+        ("thickness_m", patch.thickness_m),
+        ("width_m", patch.width_m),
+        ("active_width_m", patch.active_width_m),
+        ("density_kg_m3", patch.density_kg_m3),
+        ("youngs_modulus_pa", patch.youngs_modulus_pa),
+    ] {
+        if !(value.is_finite() && value > 0.0) {
+            return Err(ModelError::PatchValue { role: name, field, value });
+        }
+    }
+    if !patch.e31_c_m2.is_finite() || patch.e31_c_m2 == 0.0 {
+        return Err(ModelError::PatchValue { role: name, field: "e31_c_m2 (magnitude)", value: patch.e31_c_m2 });
+    }
+    let a = patch.active_length_m;
+    if !(a.is_finite() && a > 0.0 && a <= patch.end_m - patch.start_m) {
+        return Err(ModelError::ActiveSpan { role: name, active_m: a, start_m: patch.start_m, end_m: patch.end_m });
+    }
+    Ok(patch)
+}
+
+/// ζ₁ from the logged free decay, if the profile gives one.
+fn calibrated_damping(calibration: Option<&Calibration>, omega1: f64) -> Result<Option<f64>, ModelError> {
+    let Some(d) = calibration.and_then(|c| c.damping.as_ref()) else {
+        return Ok(None);
+    };
+    let ok = d.settling_time_s.is_finite()
+        && d.settling_time_s > 0.0
+        && d.band_m.is_finite()
+        && d.band_m > 0.0
+        && d.initial_amplitude_m.is_finite()
+        && d.initial_amplitude_m > d.band_m;
+    if !ok {
+        return Err(ModelError::DampingCalibration {
+            settling_time_s: d.settling_time_s,
+            initial_amplitude_m: d.initial_amplitude_m,
+            band_m: d.band_m,
+        });
+    }
+    Ok(Some((d.initial_amplitude_m / d.band_m).ln() / (omega1 * d.settling_time_s)))
+}
+
+/// Fills `sensor_sensitivity` of every mode and returns ω_c (Eq 13).
+fn apply_sensor_circuit(circuit: &SensorCircuit, modes: &mut [Mode]) -> Result<f64, ModelError> {
+    let positive = |field: &'static str, value: f64| {
+        if value.is_finite() && value > 0.0 {
+            Ok(value)
+        } else {
+            Err(ModelError::SensorCircuit { field, value })
+        }
+    };
+    match *circuit {
+        SensorCircuit::Physical { resistance_ohm, capacitance_f } => {
+            let r = positive("resistance_ohm", resistance_ohm)?;
+            let c = positive("capacitance_f", capacitance_f)?;
+            modes.iter_mut().for_each(|m| m.sensor_sensitivity = m.sensor_coupling / c);
+            Ok(1.0 / (2.0 * r * c))
+        }
+        SensorCircuit::Identified { corner_hz, volts_per_tip_metre } => {
+            let corner = positive("corner_hz", corner_hz)?;
+            let volts = positive("volts_per_tip_metre", volts_per_tip_metre)?;
+            let kappa1 = modes[0].sensor_coupling;
+            if !(kappa1.is_finite() && kappa1 > 0.0) {
+                return Err(ModelError::SensorBlind(kappa1));
+            }
+            let s1 = volts * modes[0].tip_shape;
+            modes.iter_mut().for_each(|m| m.sensor_sensitivity = s1 * m.sensor_coupling / kappa1);
+            Ok(2.0 * std::f64::consts::PI * corner)
+        }
+    }
+}

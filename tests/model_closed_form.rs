@@ -1,0 +1,216 @@
+//! The finite-element link against closed-form beam theory: the uniform
+//! clamped-free cantilever with and without a tip mass, the convergence rate
+//! of Hermite cubics, the mass normalisation, the effective modal mass, and
+//! the static response to a patch's moment pair.
+
+use avc_tui::model::fe::{BeamLayout, FeModes};
+
+// The paper's link (Table 2): L 0.272 m, W 0.0397 m, h 0.0004 m, E 70 GPa, ρ 2700 kg/m³.
+// EI = 70e9·0.0397·0.0004³/12 = 0.0148213 N·m²;  ρA = 2700·0.0397·0.0004 = 0.042876 kg/m;
+// ρAL = 0.0116623 kg.
+const L: f64 = 0.272;
+const EI: f64 = 70e9 * 0.0397 * 0.0004 * 0.0004 * 0.0004 / 12.0;
+const RHO_A: f64 = 2700.0 * 0.0397 * 0.0004;
+const MT: f64 = 0.012;
+
+/// The frequency equation of the uniform cantilever with tip mass `mt`, in x = βL:
+/// `1 + cos x cosh x + μ x (cos x sinh x − sin x cosh x) = 0`, μ = Mt/(ρAL).
+fn frequency_equation(x: f64, mt: f64) -> f64 {
+    let mu = mt / (RHO_A * L);
+    1.0 + x.cos() * x.cosh() + mu * x * (x.cos() * x.sinh() - x.sin() * x.cosh())
+}
+
+/// The first `count` roots βL by scanning for sign changes and bisecting.
+fn roots(mt: f64, count: usize) -> Vec<f64> {
+    let mut out = Vec::new();
+    let step = 1e-3;
+    let mut x = 0.05;
+    while out.len() < count {
+        let (mut a, mut b) = (x, x + step);
+        if frequency_equation(a, mt).signum() != frequency_equation(b, mt).signum() {
+            for _ in 0..200 {
+                let m = 0.5 * (a + b);
+                if frequency_equation(a, mt).signum() == frequency_equation(m, mt).signum() {
+                    a = m;
+                } else {
+                    b = m;
+                }
+            }
+            out.push(0.5 * (a + b));
+        }
+        x += step;
+        assert!(x < 50.0, "roots not found");
+    }
+    out
+}
+
+/// ω = β² √(EI/ρA) from βL.
+fn omega(beta_l: f64) -> f64 {
+    (beta_l / L).powi(2) * (EI / RHO_A).sqrt()
+}
+
+#[test]
+fn root_finder_reproduces_the_textbook_roots() {
+    // Without tip mass: βL = 1.87510, 4.69409, 7.85476 (every vibration text).
+    let r = roots(0.0, 3);
+    for (got, want) in r.iter().zip([1.875104, 4.694091, 7.854757]) {
+        assert!((got - want).abs() < 2e-6, "{got} vs {want}");
+    }
+}
+
+#[test]
+fn uniform_cantilever_with_tip_mass_matches_closed_form() {
+    // μ = 0.012/0.0116623 = 1.02896. Roots (scipy brentq, checked by hand
+    // substitution): βL = 1.2407263, 4.0285778, 7.1324243, giving
+    // ω = βL²/L²·√(0.0148213/0.042876) = 12.2335, 128.974, 404.271 rad/s
+    // (1.94702, 20.5269, 64.3418 Hz).
+    let r = roots(MT, 3);
+    for (got, want) in r.iter().zip([1.2407263, 4.0285778, 7.1324243]) {
+        assert!((got - want).abs() < 1e-6, "root {got} vs hand {want}");
+    }
+    let hand_hz = [1.94702, 20.5269, 64.3418];
+    let fe = FeModes::solve(&BeamLayout::uniform(L, EI, RHO_A, MT), 60, 3).unwrap();
+    for n in 0..3 {
+        let exact = omega(r[n]);
+        let got = fe.omega(n).unwrap();
+        let rel = (got / exact - 1.0).abs();
+        // Asked for: better than 0.01 %. At 60 elements the error is ≤ 1.3e-7.
+        assert!(rel < 1e-6, "mode {}: FE {got} rad/s vs exact {exact} ({rel:e})", n + 1);
+        assert!((fe.frequency_hz(n).unwrap() / hand_hz[n] - 1.0).abs() < 1e-4);
+    }
+}
+
+#[test]
+fn uniform_cantilever_without_tip_mass_matches_closed_form() {
+    // βL = 1.8751041, 4.6940911, 7.8547574:
+    // ω = 27.9415, 175.106, 490.303 rad/s (4.44703, 27.8690, 78.0341 Hz).
+    let hand_hz = [4.44703, 27.8690, 78.0341];
+    let r = roots(0.0, 3);
+    let fe = FeModes::solve(&BeamLayout::uniform(L, EI, RHO_A, 0.0), 60, 3).unwrap();
+    for n in 0..3 {
+        let exact = omega(r[n]);
+        let rel = (fe.omega(n).unwrap() / exact - 1.0).abs();
+        assert!(rel < 1e-6, "mode {}: {rel:e}", n + 1);
+        assert!((fe.frequency_hz(n).unwrap() / hand_hz[n] - 1.0).abs() < 1e-5);
+    }
+}
+
+#[test]
+fn frequency_error_falls_like_h_to_the_fourth() {
+    // Hermite cubics with consistent mass: eigenvalue error O(h⁴), so halving
+    // the element length divides the error by about 16. Measured on this beam
+    // (tip mass 12 g), relative error of ω at 4, 8, 16, 32 elements:
+    //   mode 1: 1.18e-6, 7.50e-8, 4.71e-9, (2.8e-10: at the rounding floor)
+    //   mode 2: 6.30e-4, 4.04e-5, 2.54e-6, 1.59e-7
+    //   mode 3: 6.16e-3, 4.15e-4, 2.64e-5, 1.65e-6
+    // so mode 1 is checked on 4, 8, 16 only (see fe::lowest_modes on the floor).
+    let r = roots(MT, 3);
+    let layout = BeamLayout::uniform(L, EI, RHO_A, MT);
+    let meshes: [&[usize]; 3] = [&[4, 8, 16], &[4, 8, 16, 32], &[4, 8, 16, 32]];
+    for (n, &root) in r.iter().enumerate() {
+        let errors: Vec<f64> = meshes[n]
+            .iter()
+            .map(|&ne| (FeModes::solve(&layout, ne, 3).unwrap().omega(n).unwrap() / omega(root) - 1.0).abs())
+            .collect();
+        for pair in errors.windows(2) {
+            assert!(pair[1] < pair[0], "mode {}: error did not fall: {errors:?}", n + 1);
+            let rate = (pair[0] / pair[1]).log2();
+            assert!((3.8..4.2).contains(&rate), "mode {}: rate {rate} from {errors:?}", n + 1);
+        }
+    }
+}
+
+/// ∫ f(y) dy over each element by 5-point Gauss–Legendre (exact to degree 9;
+/// products of two Hermite cubics are degree 6).
+fn integrate(fe: &FeModes, f: impl Fn(f64, f64) -> f64) -> f64 {
+    let x = [0.0, 0.5384693101056831, 0.906179845938664];
+    let w = [0.5688888888888889, 0.47862867049936647, 0.23692688505618908];
+    fe.elements()
+        .iter()
+        .map(|e| {
+            let (c, hl) = (0.5 * (e.start_m + e.end_m), 0.5 * (e.end_m - e.start_m));
+            let mut s = w[0] * f(c, e.mass_per_length_kg_m);
+            for k in 1..3 {
+                s += w[k] * (f(c - hl * x[k], e.mass_per_length_kg_m) + f(c + hl * x[k], e.mass_per_length_kg_m));
+            }
+            s * hl
+        })
+        .sum()
+}
+
+#[test]
+fn modes_are_mass_normalised_and_orthogonal_on_a_stepped_beam() {
+    use avc_tui::model::fe::SectionAddition;
+    // A stepped beam with a heavy stiff patch near the root and a tip mass.
+    let layout = BeamLayout::uniform(L, EI, RHO_A, MT).with_addition(SectionAddition {
+        start_m: 0.025,
+        end_m: 0.091,
+        bending_stiffness_n_m2: 0.146,
+        mass_per_length_kg_m: 0.101,
+    });
+    let fe = FeModes::solve(&layout, 40, 4).unwrap();
+    for i in 0..4 {
+        for j in 0..4 {
+            let body = integrate(&fe, |y, ra| ra * fe.shape(i, y).unwrap() * fe.shape(j, y).unwrap());
+            let total = body + MT * fe.tip_shape(i).unwrap() * fe.tip_shape(j).unwrap();
+            let want = if i == j { 1.0 } else { 0.0 };
+            assert!((total - want).abs() < 1e-10, "⟨φ{i}, φ{j}⟩ = {total}");
+        }
+        let gamma = integrate(&fe, |y, ra| ra * fe.shape(i, y).unwrap()) + MT * fe.tip_shape(i).unwrap();
+        assert!((gamma - fe.participation(i).unwrap()).abs() < 1e-12 * gamma.abs().max(1.0));
+    }
+}
+
+#[test]
+fn effective_modal_mass_of_the_bare_cantilever() {
+    // Uniform cantilever, no tip mass: Γ₁²/(ρAL) = 0.6131 (first-mode effective
+    // mass fraction; e.g. Blevins, and Σ over all modes = 1).
+    let fe = FeModes::solve(&BeamLayout::uniform(L, EI, RHO_A, 0.0), 60, 6).unwrap();
+    let fraction = |n| fe.participation(n).unwrap().powi(2) / (RHO_A * L);
+    assert!((fraction(0) - 0.6131).abs() < 1e-4, "{}", fraction(0));
+    // Second mode 0.1883, third 0.0647 (same references): the sum creeps to 1.
+    assert!((fraction(1) - 0.1883).abs() < 1e-4, "{}", fraction(1));
+    assert!((fraction(2) - 0.0647).abs() < 1e-4, "{}", fraction(2));
+    // Tip shape of the bare cantilever: |φ(L)| = 2/√(ρAL) for every mode. At 60
+    // elements the FE is within 1.3e-9 (mode 1) to 1.6e-6 (mode 4) of it.
+    let tip = 2.0 / (RHO_A * L).sqrt();
+    for n in 0..6 {
+        let rel = (fe.tip_shape(n).unwrap() / tip - 1.0).abs();
+        assert!(rel < 2e-5, "mode {}: φ(L) off by {rel:e}", n + 1);
+    }
+}
+
+#[test]
+fn moment_pair_static_tip_deflection_from_modes() {
+    // A moment pair ±M at a, b (what a patch exerts) bends [a, b] with constant
+    // curvature M/EI and leaves the rest straight, so the tip deflects
+    // M/EI·(b − a)·(L − (a + b)/2). Here M = 1e-3 N·m, a = 0.030, b = 0.086:
+    // 1e-3/0.0148213·0.056·(0.272 − 0.058) = 8.0856e-4 m.
+    let (a, b, moment) = (0.030, 0.086, 1e-3);
+    let exact = moment / EI * (b - a) * (L - 0.5 * (a + b));
+    assert!((exact - 8.0856e-4).abs() < 1e-8, "{exact}");
+    let layout = BeamLayout::uniform(L, EI, RHO_A, MT).with_node(a).with_node(b);
+    let modal_sum = |fe: &FeModes, count: usize| -> f64 {
+        (0..count)
+            .map(|n| {
+                let chi = moment * (fe.slope(n, b).unwrap() - fe.slope(n, a).unwrap());
+                fe.tip_shape(n).unwrap() * chi / fe.omega(n).unwrap().powi(2)
+            })
+            .sum()
+    };
+    // Every mode of the mesh: the modal sum is the FE static solution, and
+    // cubics with nodes at a and b represent the constant curvature exactly.
+    let all = FeModes::solve(&layout, 30, 2 * 32).unwrap();
+    assert_eq!(all.elements().len(), 32);
+    let full = modal_sum(&all, 64);
+    assert!((full / exact - 1.0).abs() < 1e-8, "all modes: {full} vs {exact}");
+    // Six modes: truncation leaves a small residual (the pair sits near the
+    // root, where the higher modes' slopes change fastest).
+    let six = FeModes::solve(&layout, 60, 6).unwrap();
+    let truncated = modal_sum(&six, 6);
+    // Measured: 8.08556e-4 m, 1.04e-5 below the exact value.
+    assert!((truncated / exact - 1.0).abs() < 3e-5, "six modes: {truncated} vs {exact}");
+    // The first mode alone already carries most of it, from the right side.
+    let one = modal_sum(&six, 1);
+    assert!(one > 0.9 * exact && one < exact * 1.1, "one mode: {one}");
+}
