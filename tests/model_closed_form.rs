@@ -131,7 +131,8 @@ fn integrate(fe: &FeModes, f: impl Fn(f64, f64) -> f64) -> f64 {
             let (c, hl) = (0.5 * (e.start_m + e.end_m), 0.5 * (e.end_m - e.start_m));
             let mut s = w[0] * f(c, e.mass_per_length_kg_m);
             for k in 1..3 {
-                s += w[k] * (f(c - hl * x[k], e.mass_per_length_kg_m) + f(c + hl * x[k], e.mass_per_length_kg_m));
+                s += w[k]
+                    * (f(c - hl * x[k], e.mass_per_length_kg_m) + f(c + hl * x[k], e.mass_per_length_kg_m));
             }
             s * hl
         })

@@ -39,7 +39,9 @@ pub const MAX_MODES: usize = 6;
 pub enum ModelError {
     #[error("model.modes = {0}: the model keeps 1 to {MAX_MODES} modes; set [model] modes in that range")]
     ModeCount(usize),
-    #[error("the profile has {count} {role} patch(es); it needs exactly one [[patch]] with role = \"{role}\"")]
+    #[error(
+        "the profile has {count} {role} patch(es); it needs exactly one [[patch]] with role = \"{role}\""
+    )]
     PatchCount { role: &'static str, count: usize },
     #[error(
         "{role} patch: active length {active_m} m must be positive and no longer than its span \
@@ -67,6 +69,12 @@ pub enum ModelError {
 
 /// The modal model of the link in `profile`, calibrated as the profile says.
 pub fn build_model(profile: &Profile) -> Result<ModalModel, ModelError> {
+    Ok(build_model_with_shapes(profile)?.0)
+}
+
+/// [`build_model`] and the calibrated FE modes behind it (for plotting mode
+/// shapes or evaluating φ and φ' elsewhere on the link).
+pub fn build_model_with_shapes(profile: &Profile) -> Result<(ModalModel, FeModes), ModelError> {
     let n_modes = profile.model.modes;
     if !(1..=MAX_MODES).contains(&n_modes) {
         return Err(ModelError::ModeCount(n_modes));
@@ -116,12 +124,13 @@ pub fn build_model(profile: &Profile) -> Result<ModalModel, ModelError> {
     }
     let sensor_corner_rad_s = apply_sensor_circuit(&profile.sensor_circuit, &mut modes)?;
 
-    Ok(ModalModel {
+    let model = ModalModel {
         modes,
         sensor_corner_rad_s,
         length_m: link.length_m,
         calibration: CalibrationReport { uncalibrated_first_mode_hz: uncalibrated_hz, stiffness_scale },
-    })
+    };
+    Ok((model, fe))
 }
 
 fn role_name(role: PatchRole) -> &'static str {
@@ -136,7 +145,10 @@ fn single_patch(patches: &[Patch], role: PatchRole) -> Result<&Patch, ModelError
     let name = role_name(role);
     let mut found = patches.iter().filter(|p| p.role == role);
     let (Some(patch), None) = (found.next(), found.next()) else {
-        return Err(ModelError::PatchCount { role: name, count: patches.iter().filter(|p| p.role == role).count() });
+        return Err(ModelError::PatchCount {
+            role: name,
+            count: patches.iter().filter(|p| p.role == role).count(),
+        });
     };
     for (field, value) in [
         ("thickness_m", patch.thickness_m),
@@ -150,11 +162,20 @@ fn single_patch(patches: &[Patch], role: PatchRole) -> Result<&Patch, ModelError
         }
     }
     if !patch.e31_c_m2.is_finite() || patch.e31_c_m2 == 0.0 {
-        return Err(ModelError::PatchValue { role: name, field: "e31_c_m2 (magnitude)", value: patch.e31_c_m2 });
+        return Err(ModelError::PatchValue {
+            role: name,
+            field: "e31_c_m2 (magnitude)",
+            value: patch.e31_c_m2,
+        });
     }
     let a = patch.active_length_m;
     if !(a.is_finite() && a > 0.0 && a <= patch.end_m - patch.start_m) {
-        return Err(ModelError::ActiveSpan { role: name, active_m: a, start_m: patch.start_m, end_m: patch.end_m });
+        return Err(ModelError::ActiveSpan {
+            role: name,
+            active_m: a,
+            start_m: patch.start_m,
+            end_m: patch.end_m,
+        });
     }
     Ok(patch)
 }
@@ -207,5 +228,152 @@ fn apply_sensor_circuit(circuit: &SensorCircuit, modes: &mut [Mode]) -> Result<f
             modes.iter_mut().for_each(|m| m.sensor_sensitivity = s1 * m.sensor_coupling / kappa1);
             Ok(2.0 * std::f64::consts::PI * corner)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::fe::patch_pair_section;
+    use crate::profile::{load_profile, DampingCalibration};
+
+    fn shaker() -> Profile {
+        load_profile("bench_shaker").expect("shipped profile")
+    }
+
+    #[test]
+    fn mode_count_outside_one_to_six_is_an_error() {
+        let mut p = shaker();
+        for bad in [0, 7] {
+            p.model.modes = bad;
+            let err = build_model(&p).unwrap_err();
+            assert_eq!(err, ModelError::ModeCount(bad));
+            assert!(err.to_string().contains("1 to 6"), "{err}");
+        }
+        for good in [1, 6] {
+            p.model.modes = good;
+            assert_eq!(build_model(&p).unwrap().modes.len(), good);
+        }
+    }
+
+    #[test]
+    fn calibration_scales_every_frequency_by_the_same_factor() {
+        let mut p = shaker();
+        p.model.modes = 4;
+        let calibrated = build_model(&p).unwrap();
+        p.calibration = None;
+        let raw = build_model(&p).unwrap();
+        assert_eq!(raw.calibration.stiffness_scale, 1.0);
+        let scale = calibrated.calibration.stiffness_scale;
+        assert!((calibrated.first().frequency_hz - 3.59).abs() < 1e-9);
+        assert_eq!(calibrated.calibration.uncalibrated_first_mode_hz, raw.first().frequency_hz);
+        for (c, r) in calibrated.modes.iter().zip(&raw.modes) {
+            assert!((c.frequency_hz / r.frequency_hz - scale.sqrt()).abs() < 1e-12);
+            // Mass and shapes are untouched by a stiffness scale.
+            assert_eq!((c.tip_shape, c.participation), (r.tip_shape, r.participation));
+            assert_eq!((c.actuator_coupling, c.sensor_coupling), (r.actuator_coupling, r.sensor_coupling));
+        }
+    }
+
+    #[test]
+    fn damping_list_is_extended_and_the_free_decay_replaces_mode_one() {
+        let mut p = shaker();
+        p.model.modes = 4;
+        p.link.damping_ratios = vec![0.006, 0.02];
+        let m = build_model(&p).unwrap();
+        let zeta: Vec<f64> = m.modes.iter().map(|m| m.damping_ratio).collect();
+        assert_eq!(zeta, vec![0.006, 0.02, 0.02, 0.02]);
+        // Free decay 10 mm → 0.35 mm in 22.7 s at 3.59 Hz:
+        // ln(0.01/0.00035) = ln 28.5714 = 3.35241; ω₁ = 2π·3.59 = 22.5566 rad/s;
+        // ζ₁ = 3.35241/(22.5566·22.7) = 0.0065473.
+        let decay = DampingCalibration {
+            settling_time_s: 22.7,
+            initial_amplitude_m: 0.01,
+            band_m: 0.00035,
+            source: String::new(),
+        };
+        p.calibration.as_mut().expect("bench_shaker is calibrated").damping = Some(decay.clone());
+        let m = build_model(&p).unwrap();
+        assert!((m.first().damping_ratio - 0.0065473).abs() < 1e-7, "{}", m.first().damping_ratio);
+        assert_eq!(m.modes[1].damping_ratio, 0.02);
+        let bad = DampingCalibration { band_m: 0.02, ..decay };
+        p.calibration.as_mut().expect("calibrated").damping = Some(bad);
+        assert!(matches!(build_model(&p), Err(ModelError::DampingCalibration { .. })));
+    }
+
+    #[test]
+    fn couplings_follow_the_active_span_slopes() {
+        let p = shaker();
+        let m = build_model(&p).unwrap();
+        let fe = FeModes::solve(&BeamLayout::from_link(&p.link, &p.patches), p.model.elements, 3).unwrap();
+        // One actuator face: |ē31|·W_active·(h_p + h)/2 = 11.6·0.028·0.00035 = 1.1368e-4 N·m/V,
+        // half of Eq 4's pair value 11.6·0.028·0.0007 = 2.2736e-4.
+        // Active span: centre (0.025 + 0.091)/2 = 0.058 ± 0.028 → [0.030, 0.086].
+        let theta = 1.1368e-4;
+        // One sensor face: 11.6·0.014·0.00035 = 5.684e-5 C/m over its active span
+        // (0.005 + 0.021)/2 = 0.013 ± 0.0035 → [0.0095, 0.0165].
+        let sensor = 5.684e-5;
+        for (n, mode) in m.modes.iter().enumerate() {
+            let chi = theta * (fe.slope(n, 0.086).unwrap() - fe.slope(n, 0.030).unwrap());
+            let kappa = sensor * (fe.slope(n, 0.0165).unwrap() - fe.slope(n, 0.0095).unwrap());
+            assert!((mode.actuator_coupling / chi - 1.0).abs() < 1e-9, "χ{n}");
+            assert!((mode.sensor_coupling / kappa - 1.0).abs() < 1e-9, "κ{n}");
+            assert!((mode.participation - fe.participation(n).unwrap()).abs() < 1e-12);
+        }
+        // The stabilising wiring: χ₁κ₁ > 0 (and so χ₁s₁ > 0).
+        assert!(m.first().actuator_coupling > 0.0 && m.first().sensor_coupling > 0.0);
+        assert!(m.first().actuator_coupling * m.first().sensor_sensitivity > 0.0);
+        // The sections the couplings sit on are the sandwich ones.
+        let s = patch_pair_section(p.link.thickness_m, &p.patches[1]);
+        assert!((s.bending_stiffness_n_m2 - 0.14624064).abs() < 1e-12);
+    }
+
+    #[test]
+    fn physical_circuit_corner_and_sensitivity() {
+        let m = build_model(&shaker()).unwrap();
+        // ω_c = 1/(2·15e6·7.89e-9) = 1/0.2367 = 4.224757 rad/s.
+        assert!((m.sensor_corner_rad_s - 4.224757).abs() < 1e-6);
+        for mode in &m.modes {
+            assert!(
+                (mode.sensor_sensitivity - mode.sensor_coupling / 7.89e-9).abs()
+                    < 1e-9 * mode.sensor_sensitivity.abs()
+            );
+        }
+    }
+
+    #[test]
+    fn identified_circuit_reproduces_its_two_numbers() {
+        let mut p = shaker();
+        p.sensor_circuit = SensorCircuit::Identified { corner_hz: 0.5, volts_per_tip_metre: 1100.0 };
+        let m = build_model(&p).unwrap();
+        assert!((m.sensor_corner_rad_s - std::f64::consts::PI).abs() < 1e-12);
+        let first = m.first();
+        assert!((first.sensor_sensitivity / first.tip_shape - 1100.0).abs() < 1e-9);
+        for mode in &m.modes[1..] {
+            let ratio = mode.sensor_sensitivity / first.sensor_sensitivity;
+            assert!((ratio - mode.sensor_coupling / first.sensor_coupling).abs() < 1e-12);
+        }
+        p.sensor_circuit = SensorCircuit::Identified { corner_hz: -1.0, volts_per_tip_metre: 1100.0 };
+        assert!(matches!(build_model(&p), Err(ModelError::SensorCircuit { field: "corner_hz", .. })));
+    }
+
+    #[test]
+    fn profile_mistakes_are_named() {
+        let mut p = shaker();
+        p.patches.truncate(1);
+        let err = build_model(&p).unwrap_err();
+        assert_eq!(err, ModelError::PatchCount { role: "actuator", count: 0 });
+        let mut p = shaker();
+        p.patches[0].active_length_m = 0.02;
+        assert!(matches!(build_model(&p), Err(ModelError::ActiveSpan { role: "sensor", .. })));
+        let mut p = shaker();
+        p.patches[1].end_m = 0.3;
+        assert!(matches!(build_model(&p), Err(ModelError::Fe(FeError::Span { .. }))));
+        let mut p = shaker();
+        p.link.damping_ratios.clear();
+        assert!(matches!(build_model(&p), Err(ModelError::DampingRatios(_))));
+        let mut p = shaker();
+        p.calibration.as_mut().expect("calibrated").first_mode_hz = Some(0.0);
+        assert!(matches!(build_model(&p), Err(ModelError::CalibrationFrequency(_))));
     }
 }

@@ -52,7 +52,9 @@ pub enum FeError {
     Span { what: &'static str, start_m: f64, end_m: f64, length_m: f64 },
     #[error("{0} elements requested: use 1 to {MAX_ELEMENTS} (a few tens converge)")]
     Elements(usize),
-    #[error("{requested} modes requested but the mesh has only {available} degrees of freedom; use more elements")]
+    #[error(
+        "{requested} modes requested but the mesh has only {available} degrees of freedom; use more elements"
+    )]
     TooManyModes { requested: usize, available: usize },
     #[error("mode index {index} asked for but only {available} modes were solved")]
     NoSuchMode { index: usize, available: usize },
@@ -95,7 +97,12 @@ pub struct BeamLayout {
 
 impl BeamLayout {
     /// A uniform beam with no additions.
-    pub fn uniform(length_m: f64, bending_stiffness_n_m2: f64, mass_per_length_kg_m: f64, tip_mass_kg: f64) -> Self {
+    pub fn uniform(
+        length_m: f64,
+        bending_stiffness_n_m2: f64,
+        mass_per_length_kg_m: f64,
+        tip_mass_kg: f64,
+    ) -> Self {
         Self {
             length_m,
             bending_stiffness_n_m2,
@@ -138,10 +145,12 @@ impl BeamLayout {
     /// EI and ρA at `y_m`: the base section plus every addition whose span
     /// contains it (edges count as inside; the solver samples element midpoints).
     pub fn section_at(&self, y_m: f64) -> (f64, f64) {
-        self.additions.iter().filter(|a| a.start_m <= y_m && y_m <= a.end_m).fold(
-            (self.bending_stiffness_n_m2, self.mass_per_length_kg_m),
-            |(ei, ra), a| (ei + a.bending_stiffness_n_m2, ra + a.mass_per_length_kg_m),
-        )
+        self.additions
+            .iter()
+            .filter(|a| a.start_m <= y_m && y_m <= a.end_m)
+            .fold((self.bending_stiffness_n_m2, self.mass_per_length_kg_m), |(ei, ra), a| {
+                (ei + a.bending_stiffness_n_m2, ra + a.mass_per_length_kg_m)
+            })
     }
 
     fn validate(&self) -> Result<(), FeError> {
@@ -154,7 +163,12 @@ impl BeamLayout {
         }
         for a in &self.additions {
             if !(0.0 <= a.start_m && a.start_m < a.end_m && a.end_m <= l) {
-                return Err(FeError::Span { what: "section addition", start_m: a.start_m, end_m: a.end_m, length_m: l });
+                return Err(FeError::Span {
+                    what: "section addition",
+                    start_m: a.start_m,
+                    end_m: a.end_m,
+                    length_m: l,
+                });
             }
         }
         for &y in &self.required_nodes_m {
@@ -217,7 +231,10 @@ pub fn patch_pair_section(link_thickness_m: f64, patch: &Patch) -> SectionAdditi
     SectionAddition {
         start_m: patch.start_m,
         end_m: patch.end_m,
-        bending_stiffness_n_m2: 2.0 * patch.youngs_modulus_pa * patch.width_m * ((half + hp).powi(3) - half.powi(3))
+        bending_stiffness_n_m2: 2.0
+            * patch.youngs_modulus_pa
+            * patch.width_m
+            * ((half + hp).powi(3) - half.powi(3))
             / 3.0,
         mass_per_length_kg_m: 2.0 * patch.density_kg_m3 * patch.width_m * hp,
     }
@@ -463,7 +480,11 @@ fn assemble(elements: &[Element], tip_mass_kg: f64) -> (DMatrix<f64>, DMatrix<f6
 /// lowest ω² it encodes, which leaves a floor of about 1e-10 relative on ω₁
 /// at 32 elements and 1e-8 at 128. Diagonal scaling of the dofs does not move
 /// that floor; it is far below the discretisation error that matters (1e-4).
-fn lowest_modes(k: DMatrix<f64>, m: &DMatrix<f64>, count: usize) -> Result<(Vec<f64>, Vec<DVector<f64>>), FeError> {
+fn lowest_modes(
+    k: DMatrix<f64>,
+    m: &DMatrix<f64>,
+    count: usize,
+) -> Result<(Vec<f64>, Vec<DVector<f64>>), FeError> {
     let n = k.nrows();
     let chol = Cholesky::new(k).ok_or(FeError::NotPositiveDefinite("stiffness"))?;
     let l = chol.l();
@@ -495,7 +516,10 @@ fn lowest_modes(k: DMatrix<f64>, m: &DMatrix<f64>, count: usize) -> Result<(Vec<
         let reference = if tip.abs() > 1e-12 * phi.amax() {
             tip
         } else {
-            (0..n).step_by(2).map(|j| phi[j]).fold(0.0, |acc: f64, v| if v.abs() > acc.abs() { v } else { acc })
+            (0..n)
+                .step_by(2)
+                .map(|j| phi[j])
+                .fold(0.0, |acc: f64, v| if v.abs() > acc.abs() { v } else { acc })
         };
         if reference < 0.0 {
             phi = -phi;
@@ -526,7 +550,8 @@ mod tests {
             .with_node(0.03)
             .with_node(0.086);
         let nodes = layout.mesh_nodes(60).unwrap();
-        assert!(nodes.len() - 1 >= 60);
+        let elements = nodes.len() - 1;
+        assert!(elements >= 60, "{elements} elements");
         for y in [0.0, 0.025, 0.03, 0.086, 0.091, 0.272] {
             assert!(nodes.iter().any(|&x| (x - y).abs() < 1e-15), "no node at {y}");
         }

@@ -1,0 +1,93 @@
+//! `build_model` on the shipped bench_shaker profile, against an independent
+//! implementation of the same stepped-beam model and against the model notes'
+//! claims about Table 2.
+//!
+//! The reference numbers come from a separate NumPy/SciPy script (Hermite
+//! elements assembled by hand, `scipy.linalg.eigh(K, M)`, 200 elements, the
+//! same sandwich sections): with the profile's patches (sensor 5–21 mm,
+//! actuator 25–91 mm) the uncalibrated modes are 2.935490, 23.28062 and
+//! 62.21349 Hz; with the actuator flush at the clamp (0–66 mm, sensor 66–82 mm)
+//! 3.118669 Hz, and with the sensor flush (0–16 mm, actuator 16–82 mm) 3.096139 Hz.
+
+use avc_tui::model::build::build_model;
+use avc_tui::profile::{load_profile, Profile};
+
+fn shaker() -> Profile {
+    load_profile("bench_shaker").expect("shipped profile")
+}
+
+fn place(p: &mut Profile, sensor_start: f64, actuator_start: f64) {
+    p.patches[0].end_m = sensor_start + (p.patches[0].end_m - p.patches[0].start_m);
+    p.patches[0].start_m = sensor_start;
+    p.patches[1].end_m = actuator_start + (p.patches[1].end_m - p.patches[1].start_m);
+    p.patches[1].start_m = actuator_start;
+}
+
+#[test]
+fn calibrated_first_mode_and_the_uncalibrated_table_2_value() {
+    let m = build_model(&shaker()).unwrap();
+    assert_eq!(m.modes.len(), 3);
+    assert!((m.first().frequency_hz - 3.59).abs() < 0.02);
+    let cal = m.calibration;
+    assert!(cal.stiffness_scale > 1.0);
+    // 3.59/2.935490 squared = 1.495642.
+    assert!((cal.stiffness_scale - 1.495642).abs() < 1e-5, "{}", cal.stiffness_scale);
+    // The notes expect 3.0–3.3 Hz; this placement (gaps of 5 mm at the clamp
+    // and 4 mm between the pairs) gives 2.94 Hz, matched by the SciPy model.
+    assert!((cal.uncalibrated_first_mode_hz - 2.935490).abs() < 1e-5, "{}", cal.uncalibrated_first_mode_hz);
+    for (mode, raw_hz) in m.modes.iter().zip([2.935490, 23.28062, 62.21349]) {
+        let calibrated_hz = raw_hz * cal.stiffness_scale.sqrt();
+        assert!(
+            (mode.frequency_hz / calibrated_hz - 1.0).abs() < 2e-6,
+            "{} vs {calibrated_hz}",
+            mode.frequency_hz
+        );
+    }
+    assert_eq!(m.length_m, 0.272);
+}
+
+#[test]
+fn patches_flush_at_the_clamp_give_the_notes_value() {
+    // Model notes §1: "with the patches at the root the first mode comes out a
+    // little above 3.1 Hz".
+    let mut p = shaker();
+    p.calibration = None;
+    for (sensor, actuator, scipy_hz) in [(0.066, 0.0, 3.118669), (0.0, 0.016, 3.096139)] {
+        place(&mut p, sensor, actuator);
+        let f = build_model(&p).unwrap().first().frequency_hz;
+        assert!((3.0..3.3).contains(&f), "{f}");
+        assert!((f - scipy_hz).abs() < 1e-5, "{f} vs {scipy_hz}");
+    }
+}
+
+#[test]
+fn no_placement_reaches_the_measured_first_mode() {
+    // Model notes §1: no placement of the Table 2 patches reaches 3.59 Hz.
+    let mut p = shaker();
+    p.calibration = None;
+    p.model.elements = 30;
+    let mut highest: f64 = 0.0;
+    for step in 0..=18 {
+        let a = 0.01 * step as f64;
+        for (sensor, actuator) in [(a + 0.066, a), (a, a + 0.016)] {
+            place(&mut p, sensor, actuator);
+            highest = highest.max(build_model(&p).unwrap().first().frequency_hz);
+        }
+    }
+    assert!(highest < 3.2 && highest > 3.1, "highest first mode over placements {highest}");
+}
+
+#[test]
+fn mode_one_is_wired_to_stabilise_and_shapes_are_signed() {
+    let m = build_model(&shaker()).unwrap();
+    for mode in &m.modes {
+        assert!(mode.tip_shape > 0.0);
+    }
+    let first = m.first();
+    assert!(first.actuator_coupling * first.sensor_coupling > 0.0);
+    assert!(first.actuator_coupling * first.sensor_sensitivity > 0.0);
+    // Physical sensor: volts per metre of first-mode tip displacement,
+    // s₁/φ₁(L) = κ₁/(C φ₁(L)). About 0.73 V/mm for this placement.
+    let volts_per_mm = first.sensor_sensitivity / first.tip_shape / 1000.0;
+    assert!((0.6..0.9).contains(&volts_per_mm), "{volts_per_mm}");
+}
