@@ -4,7 +4,7 @@
 //!
 //! The reference numbers come from a separate NumPy/SciPy script (Hermite
 //! elements assembled by hand, `scipy.linalg.eigh(K, M)`, 200 elements, the
-//! same sandwich sections): with the profile's patches (sensor 5–21 mm,
+//! same sandwich sections): with the patches at sensor 5–21 mm,
 //! actuator 25–91 mm) the uncalibrated modes are 2.935490, 23.28062 and
 //! 62.21349 Hz; with the actuator flush at the clamp (0–66 mm, sensor 66–82 mm)
 //! 3.118669 Hz, and with the sensor flush (0–16 mm, actuator 16–82 mm) 3.096139 Hz.
@@ -24,16 +24,31 @@ fn place(p: &mut Profile, sensor_start: f64, actuator_start: f64) {
 }
 
 #[test]
-fn calibrated_first_mode_and_the_uncalibrated_table_2_value() {
+fn shipped_profile_calibrates_from_the_notes_value() {
+    // The shipped profile has the actuator pair flush at the clamp (0–66 mm)
+    // and the sensor pair next to it (66–82 mm): SciPy gives 3.118669 Hz.
     let m = build_model(&shaker()).unwrap();
     assert_eq!(m.modes.len(), 3);
+    assert!((m.first().frequency_hz - 3.59).abs() < 0.02);
+    let cal = m.calibration;
+    assert!((cal.uncalibrated_first_mode_hz - 3.118669).abs() < 1e-5, "{}", cal.uncalibrated_first_mode_hz);
+    // (3.59/3.118669)^2 = 1.325105.
+    assert!((cal.stiffness_scale - 1.325105).abs() < 1e-5, "{}", cal.stiffness_scale);
+}
+
+#[test]
+fn calibration_scales_every_mode_of_the_scipy_reference() {
+    let mut p = shaker();
+    // The placement the SciPy reference was run with: sensor 5–21 mm, actuator 25–91 mm.
+    place(&mut p, 0.005, 0.025);
+    let m = build_model(&p).unwrap();
     assert!((m.first().frequency_hz - 3.59).abs() < 0.02);
     let cal = m.calibration;
     assert!(cal.stiffness_scale > 1.0);
     // 3.59/2.935490 squared = 1.495642.
     assert!((cal.stiffness_scale - 1.495642).abs() < 1e-5, "{}", cal.stiffness_scale);
-    // The notes expect 3.0–3.3 Hz; this placement (gaps of 5 mm at the clamp
-    // and 4 mm between the pairs) gives 2.94 Hz, matched by the SciPy model.
+    // This placement (gaps of 5 mm at the clamp and 4 mm between the pairs)
+    // gives 2.94 Hz, matched by the SciPy model.
     assert!((cal.uncalibrated_first_mode_hz - 2.935490).abs() < 1e-5, "{}", cal.uncalibrated_first_mode_hz);
     for (mode, raw_hz) in m.modes.iter().zip([2.935490, 23.28062, 62.21349]) {
         let calibrated_hz = raw_hz * cal.stiffness_scale.sqrt();
@@ -86,8 +101,15 @@ fn mode_one_is_wired_to_stabilise_and_shapes_are_signed() {
     let first = m.first();
     assert!(first.actuator_coupling * first.sensor_coupling > 0.0);
     assert!(first.actuator_coupling * first.sensor_sensitivity > 0.0);
-    // Physical sensor: volts per metre of first-mode tip displacement,
-    // s₁/φ₁(L) = κ₁/(C φ₁(L)). About 0.73 V/mm for this placement.
+    // The identified circuit: s₁/φ₁(L) is the profile's volts per tip metre.
     let volts_per_mm = first.sensor_sensitivity / first.tip_shape / 1000.0;
-    assert!((0.6..0.9).contains(&volts_per_mm), "{volts_per_mm}");
+    assert!((volts_per_mm - 1.508).abs() < 1e-9, "{volts_per_mm}");
+    // The physical patch (R 15 MΩ, C 7.89 nF at the shipped layout) gives
+    // κ₁/(C φ₁(L)), about 0.66 V/mm: below the identified value.
+    let mut p = shaker();
+    p.sensor_circuit =
+        avc_tui::profile::SensorCircuit::Physical { resistance_ohm: 15.0e6, capacitance_f: 7.89e-9 };
+    let physical = build_model(&p).unwrap();
+    let volts_per_mm = physical.first().sensor_sensitivity / physical.first().tip_shape / 1000.0;
+    assert!((0.6..0.75).contains(&volts_per_mm), "{volts_per_mm}");
 }

@@ -237,8 +237,24 @@ mod tests {
     use crate::model::fe::patch_pair_section;
     use crate::profile::{load_profile, DampingCalibration};
 
+    /// The shipped bench, with the patch layout and the physical sensor circuit
+    /// the hand numbers below were worked out for (sensor 5–21 mm, actuator
+    /// 25–91 mm, R = 15 MΩ, C = 7.89 nF), so the shipped profile can move on.
     fn shaker() -> Profile {
-        load_profile("bench_shaker").expect("shipped profile")
+        let mut p = load_profile("bench_shaker").expect("shipped profile");
+        let s = &mut p.patches[0];
+        assert_eq!(s.role, crate::profile::PatchRole::Sensor);
+        (s.start_m, s.end_m) = (0.005, 0.021);
+        let a = &mut p.patches[1];
+        assert_eq!(a.role, crate::profile::PatchRole::Actuator);
+        (a.start_m, a.end_m) = (0.025, 0.091);
+        p.sensor_circuit =
+            crate::profile::SensorCircuit::Physical { resistance_ohm: 15.0e6, capacitance_f: 7.89e-9 };
+        p.link.damping_ratios = vec![0.006, 0.01, 0.01];
+        if let Some(c) = p.calibration.as_mut() {
+            c.damping = None;
+        }
+        p
     }
 
     #[test]
