@@ -13,8 +13,8 @@
 //! very nearly a parabola in `f` over three samples, even when they span the
 //! whole peak. A parabola on the magnitude in dB, tried first, underestimates
 //! the peak of a sharp resonance (0.35 % at ζ = 0.006 with 500 points over
-//! 1.5–6.75 Hz), which widens the bandwidth and put ζ 0.6 % high; on `1/|H|²`
-//! the same case is within 0.1 %.
+//! 1.5–6.75 Hz), which lowers the −3 dB level, widens the bandwidth and put ζ
+//! 0.63 % high; on `1/|H|²` the same case comes out 0.11 % low.
 //!
 //! Crossings: linear interpolation of the magnitude in dB between the samples
 //! either side of the −3.01 dB level. The log-magnitude of a resonance has
@@ -121,8 +121,7 @@ pub fn half_power(points: &[(f64, f64)]) -> Result<HalfPower, MeasureError> {
         (f, 1.0 / (m * m))
     };
     // Collinear 1/|H|² (a flat top) has no vertex: the sample is the peak then.
-    let (peak_hz, min_inv_sq) =
-        parabola_vertex(inv_sq(i - 1), inv_sq(i), inv_sq(i + 1)).unwrap_or(inv_sq(i));
+    let (peak_hz, min_inv_sq) = parabola_vertex(inv_sq(i - 1), inv_sq(i), inv_sq(i + 1)).unwrap_or(inv_sq(i));
     let peak_magnitude = min_inv_sq.sqrt().recip();
     let db = |k: usize| 20.0 * points[k].1.log10();
     let threshold_db = 20.0 * (peak_magnitude / std::f64::consts::SQRT_2).log10();
@@ -156,7 +155,7 @@ mod tests {
 
     /// Triangle in dB: peak 0 dB at 10 Hz, falling 1 dB per Hz each side.
     fn triangle() -> Vec<(f64, f64)> {
-        (0..21).map(|k| f64::from(k)).map(|f| (f, 10f64.powf(-(f - 10.0).abs() / 20.0))).collect()
+        (0..21).map(f64::from).map(|f| (f, 10f64.powf(-(f - 10.0).abs() / 20.0))).collect()
     }
 
     #[test]

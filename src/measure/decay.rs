@@ -243,7 +243,7 @@ impl DecayFit {
         let (st, stt, sy, sty, syy) =
             (self.st.value(), self.stt.value(), self.sy.value(), self.sty.value(), self.syy.value());
         let sxx = stt - st * st / n;
-        if !(sxx > 0.0) {
+        if sxx.is_nan() || sxx <= 0.0 {
             return Err(MeasureError::InvalidParameter {
                 what: "decay fit time span (s)",
                 value: self.last_tau,
@@ -282,9 +282,8 @@ mod tests {
         // Excursion 1: 0.5, 2.0, 1.8, 2.2 (ripple), 1.0, −0.5 closes it.
         // Excursion 2: 3.0 then −1.0. Hysteresis ±0.4.
         let xs = [0.0, 0.5, 2.0, 1.8, 2.2, 1.0, -0.5, 0.2, 3.0, -1.0, 0.0];
-        let peaks =
-            PeakTracker::peaks_in(0.4, -0.4, xs.iter().enumerate().map(|(k, &x)| (k as f64, x)))
-                .expect("valid levels");
+        let peaks = PeakTracker::peaks_in(0.4, -0.4, xs.iter().enumerate().map(|(k, &x)| (k as f64, x)))
+            .expect("valid levels");
         assert_eq!(peaks.len(), 2);
         // Parabola through (3, 1.8), (4, 2.2), (5, 1.0): a = ((−1.2) − 0.4)/2 = −0.8,
         // slope at 4: b = 0.4 + (−0.8)(1) = −0.4, dx = −b/(2a) = −0.25,

@@ -28,7 +28,7 @@ pub mod sine_fit;
 pub mod stats;
 
 pub use amplitude::{percent_decrease, AmplitudeMeter, AmplitudeSummary};
-pub use damping::{half_power, HalfPower};
+pub use damping::{half_power, HalfPower, ResponseKind};
 pub use decay::{log_decrement, DecayFit, DecayRate, LogDecrement, Peak, PeakTracker};
 pub use settling::SettlingDetector;
 pub use sine_fit::{frf_point, ratio, FrfFit, FrfPoint, SineEstimate, SineFit};
@@ -44,7 +44,9 @@ pub enum MeasureError {
     TooFewSamples { what: &'static str, needed: usize, got: usize },
     #[error("{what}: value {index} is not finite (NaN or infinite): check the recording")]
     NonFinite { what: &'static str, index: usize },
-    #[error("{what}: frequencies must be strictly increasing, but point {index} is not above the one before")]
+    #[error(
+        "{what}: frequencies must be strictly increasing, but point {index} is not above the one before"
+    )]
     NotIncreasing { what: &'static str, index: usize },
     #[error("sine fit at {frequency_hz} Hz is ill-conditioned: the window covers too little of a cycle; record at least half a period")]
     IllConditioned { frequency_hz: f64 },

@@ -69,8 +69,7 @@ impl SettlingDetector {
 
     /// Adds one sample. Times must not decrease.
     pub fn push(&mut self, t: f64, value: f64) {
-        // `!(t >= start)` also drops a NaN time.
-        if !(t >= self.start_s) {
+        if t.is_nan() || t < self.start_s {
             return;
         }
         let a = value.abs();

@@ -148,7 +148,7 @@ fn solve(frequency_hz: f64, basis: &Basis, ch: &Channel) -> Result<SineEstimate,
     // are ½, ½, 1; they collapse only for a small fraction of a cycle.
     let eig = (m / basis.n as f64).symmetric_eigenvalues();
     let (lo, hi) = (eig.min(), eig.max());
-    if !(lo > 1e-9 * hi) {
+    if lo.is_nan() || lo <= 1e-9 * hi {
         return Err(MeasureError::IllConditioned { frequency_hz });
     }
     let rhs = Vector3::new(ch.xs.value(), ch.xc.value(), ch.x.value());
@@ -295,7 +295,7 @@ pub fn ratio(output: &SineEstimate, input: &SineEstimate) -> Result<Complex64, M
             expected: "the same as the input fit's frequency",
         });
     }
-    if !(input.amplitude > 0.0) {
+    if input.amplitude.is_nan() || input.amplitude <= 0.0 {
         return Err(MeasureError::ZeroReference {
             what: "input amplitude",
             hint: "the base did not move at this frequency: check the excitation",

@@ -77,8 +77,7 @@ impl SpreadStats {
         let std = if n > 1 { (m2 / (n - 1) as f64).sqrt() } else { 0.0 };
         let mut sorted = values.to_vec();
         sorted.sort_by(f64::total_cmp);
-        let median =
-            if n % 2 == 1 { sorted[n / 2] } else { 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]) };
+        let median = if n % 2 == 1 { sorted[n / 2] } else { 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]) };
         Ok(Self { n, mean, std, min: sorted[0], max: sorted[n - 1], median })
     }
 }
