@@ -1,20 +1,130 @@
-//! `avc-tui model`: the modal summary and FRF table of a profile.
+//! `avc-tui model`: the modal summary, a short FRF table and the sampled
+//! loop's stability for a profile's link. `--json` gives the same for scripts.
 
+use anyhow::Context;
 use clap::Args;
 
+use avc_tui::model::build::build_model;
+use avc_tui::model::frf::linear_grid;
+use avc_tui::model::report::ModelReport;
 use avc_tui::profile::load_profile;
+
+use super::{print_out, UsageError};
 
 #[derive(Debug, Args)]
 pub struct ModelArgs {
     /// Profile name (looked up in profiles/) or path to a .toml file.
     #[arg(long, short)]
     pub profile: String,
-    /// Print JSON for scripts.
+    /// Print JSON for scripts (SI units; see the README).
     #[arg(long)]
     pub json: bool,
+    /// Gains for the FRF table, comma separated.
+    #[arg(long, value_delimiter = ',', default_values_t = [0.0, 260.0, 520.0, 1040.0])]
+    pub kp: Vec<f64>,
+    /// Lowest frequency of the FRF, Hz.
+    #[arg(long, default_value_t = 1.5)]
+    pub from_hz: f64,
+    /// Highest frequency of the FRF, Hz.
+    #[arg(long, default_value_t = 6.75)]
+    pub to_hz: f64,
+    /// Number of frequencies (linearly spaced).
+    #[arg(long, default_value_t = 8)]
+    pub points: usize,
+    /// Keep this many modes instead of the profile's `model.modes` (1 to 6):
+    /// the multi-mode stability check.
+    #[arg(long)]
+    pub modes: Option<usize>,
 }
 
 pub fn run(args: &ModelArgs) -> anyhow::Result<()> {
-    let _profile = load_profile(&args.profile)?;
-    anyhow::bail!("the model report is not wired yet")
+    if let Some(bad) = args.kp.iter().find(|k| !(k.is_finite() && **k >= 0.0)) {
+        return Err(UsageError(format!("--kp {bad}: gains must be finite and ≥ 0")).into());
+    }
+    let freqs = linear_grid(args.from_hz, args.to_hz, args.points)
+        .map_err(|e| UsageError(format!("--from-hz/--to-hz/--points: {e}")))?;
+    let mut profile = load_profile(&args.profile)?;
+    if let Some(n) = args.modes {
+        profile.model.modes = n;
+    }
+    let model = build_model(&profile).with_context(|| format!("building the model of {}", profile.name))?;
+    let report = ModelReport::new(&model, profile.controller.sample_rate_hz, &args.kp, &freqs)?;
+    if args.json {
+        print_out(&(serde_json::to_string_pretty(&report)? + "\n"))
+    } else {
+        print_out(&render(&profile.name, &report))
+    }
+}
+
+fn render(name: &str, r: &ModelReport) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let c = &r.calibration;
+    let _ = writeln!(s, "{name}: first mode {:.3} Hz", r.natural_frequency_hz);
+    let _ = writeln!(
+        s,
+        "  Table 2 dimensions alone give {:.3} Hz; EI scaled by {:.4} to match the calibration",
+        c.uncalibrated_first_mode_hz, c.stiffness_scale
+    );
+    let _ = writeln!(s, "  sensor corner {:.3} Hz\n", r.sensor_corner_hz);
+    let _ = writeln!(
+        s,
+        "{:>4} {:>10} {:>8} {:>12} {:>12} {:>12} {:>12} {:>10}",
+        "mode", "f (Hz)", "zeta", "phi(L)", "Gamma", "chi", "kappa", "V/mm tip"
+    );
+    let _ = writeln!(
+        s,
+        "{:>4} {:>10} {:>8} {:>12} {:>12} {:>12} {:>12} {:>10}",
+        "", "", "", "1/sqrt(kg)", "sqrt(kg)", "N/(V√kg)", "C/(m√kg)", ""
+    );
+    for (i, m) in r.modes.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "{:>4} {:>10.4} {:>8.5} {:>12.5} {:>12.5} {:>12.4e} {:>12.4e} {:>10.4}",
+            i + 1,
+            m.frequency_hz,
+            m.damping_ratio,
+            m.tip_shape,
+            m.participation,
+            m.actuator_coupling,
+            m.sensor_coupling,
+            m.sensor_sensitivity / m.tip_shape / 1000.0
+        );
+    }
+    let _ = writeln!(s, "\nFRF per metre of base displacement (continuous | sampled at the control rate)");
+    let _ = writeln!(
+        s,
+        "{:>8} {:>8} {:>10} {:>10} {:>12} {:>12}",
+        "Kp", "f (Hz)", "|tip/base|", "sampled", "|v/base| V/m", "sampled"
+    );
+    for row in &r.frf {
+        let _ = writeln!(
+            s,
+            "{:>8} {:>8.3} {:>10.3} {:>10.3} {:>12.1} {:>12.1}",
+            row.kp,
+            row.frequency_hz,
+            row.tip_over_base,
+            row.sampled_tip_over_base,
+            row.sensor_volts_per_m,
+            row.sampled_sensor_volts_per_m
+        );
+    }
+    let st = &r.stability;
+    let _ = writeln!(s, "\nSampled loop at {} Hz (one-sample delay):", st.sample_rate_hz);
+    for p in &st.poles {
+        let _ = writeln!(
+            s,
+            "  Kp {:>8}: spectral radius {:.6}, first mode {:.3} Hz, zeta {:.4}",
+            p.kp, p.spectral_radius, p.first_mode_hz, p.first_mode_damping_ratio
+        );
+    }
+    match st.unstable_from_kp {
+        Some(kp) => {
+            let _ = writeln!(s, "  the loop goes unstable from Kp = {kp:.1} (linear chain)");
+        }
+        None => {
+            let _ = writeln!(s, "  stable for every Kp up to {} (linear chain)", st.searched_up_to_kp);
+        }
+    }
+    s
 }

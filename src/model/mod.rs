@@ -22,6 +22,7 @@
 pub mod build;
 pub mod fe;
 pub mod frf;
+pub mod report;
 pub mod sampled;
 pub mod state_space;
 
