@@ -1,0 +1,58 @@
+//! `avc-tui model` through the binary: the calibrated first mode and the JSON
+//! a script reads.
+
+use std::process::Command;
+
+fn model_json(args: &[&str]) -> serde_json::Value {
+    let out = Command::new(env!("CARGO_BIN_EXE_avc-tui"))
+        .args(["model", "--profile", "bench_shaker", "--json"])
+        .args(args)
+        .output()
+        .expect("run avc-tui");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).expect("JSON on stdout")
+}
+
+#[test]
+fn bench_shaker_first_mode_is_the_calibrated_3_59_hz() {
+    let v = model_json(&[]);
+    let f = v["modes"][0]["frequency_hz"].as_f64().expect("frequency_hz");
+    assert!((f - 3.59).abs() < 0.02, "{f}");
+    // The calibration is visible: Table 2 alone gives 3.119 Hz.
+    let raw = v["calibration"]["uncalibrated_first_mode_hz"].as_f64().expect("uncalibrated");
+    assert!((raw - 3.1187).abs() < 1e-3, "{raw}");
+    for key in ["tip_shape", "participation", "actuator_coupling", "sensor_coupling"] {
+        assert!(v["modes"][0][key].as_f64().expect(key).is_finite(), "{key}");
+    }
+}
+
+#[test]
+fn frf_rows_cover_every_gain_and_frequency_and_peak_at_resonance_without_control() {
+    let v = model_json(&["--kp", "0,1040", "--from-hz", "3", "--to-hz", "4.2", "--points", "13"]);
+    let rows = v["frf"].as_array().expect("frf array");
+    assert_eq!(rows.len(), 2 * 13);
+    let open: Vec<(f64, f64)> = rows
+        .iter()
+        .filter(|r| r["kp"].as_f64() == Some(0.0))
+        .map(|r| (r["frequency_hz"].as_f64().unwrap(), r["tip_over_base"].as_f64().unwrap()))
+        .collect();
+    let peak = open.iter().copied().fold((0.0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
+    // Grid step 0.1 Hz: the uncontrolled peak sits on the 3.6 Hz point next to 3.59 Hz,
+    // where |T| ≈ φΓ/(2ζ) ≈ 8.42·0.130/(2·0.00576) ≈ 95 at exact resonance.
+    assert!((peak.0 - 3.6).abs() < 1e-9, "{peak:?}");
+    assert!(peak.1 > 40.0, "{peak:?}");
+    for r in rows {
+        assert!(r["sensor_volts_per_m"].as_f64().unwrap() > 0.0);
+        assert!(r["sensor_phase_deg"].as_f64().unwrap().abs() <= 180.0);
+    }
+}
+
+#[test]
+fn bad_gain_is_refused_with_status_2() {
+    let out = Command::new(env!("CARGO_BIN_EXE_avc-tui"))
+        .args(["model", "--profile", "bench_shaker", "--kp=-5"])
+        .output()
+        .expect("run avc-tui");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--kp -5"));
+}
