@@ -1,0 +1,925 @@
+//! Line plots as standalone SVG: time series, FRFs on log axes, and markers
+//! with error bars (settling time vs Kp, mean and spread over stop phases).
+//!
+//! Every plot is 800×500 px on a white background so that a folder of them
+//! reads as one set. Colours follow Okabe & Ito ("Color Universal Design",
+//! 2008), distinguishable with the common colour-vision deficiencies; yellow
+//! is last because it is faint on white. Ticks come from [`super::ticks`].
+//! Lines are clipped to the plot area (see [`super::geom`]), NaN and infinite
+//! points break a line rather than being joined across, and on a log axis so
+//! do values ≤ 0. The legend goes into whichever corner of the plot hides the
+//! fewest data points.
+//!
+//! Auto ranges: y spans the data (and error bars) visible in the x range plus
+//! 5 % each side; x spans the data exactly when every series is a line, and
+//! gets 4 % padding when markers would otherwise be cut in half at the edge.
+
+use std::fmt::{self, Write as _};
+use std::path::Path;
+
+use super::geom::{polylines, Axis, Rect};
+use super::ticks::{self, AxisTicks};
+use super::xml::{escape, px, text_width};
+use super::{write_atomic, ReportError};
+
+/// Width and height of every plot, px.
+pub const WIDTH: f64 = 800.0;
+pub const HEIGHT: f64 = 500.0;
+
+const FONT: &str = "DejaVu Sans, Helvetica, Arial, sans-serif";
+const TICK_FONT: f64 = 12.0;
+const LABEL_FONT: f64 = 14.0;
+const TITLE_FONT: f64 = 17.0;
+const LEGEND_FONT: f64 = 12.0;
+const MARKER_FONT: f64 = 11.0;
+const GRID_MAJOR: &str = "#dddddd";
+const GRID_MINOR: &str = "#f0f0f0";
+const AXIS: &str = "#444444";
+const TEXT: &str = "#222222";
+
+/// An sRGB colour.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Colour {
+    pub r: u8,
+    pub g: u8,
+    pub b: u8,
+}
+
+impl Colour {
+    pub const fn rgb(r: u8, g: u8, b: u8) -> Colour {
+        Colour { r, g, b }
+    }
+
+    /// `#rrggbb`.
+    pub fn hex(&self) -> String {
+        format!("#{:02x}{:02x}{:02x}", self.r, self.g, self.b)
+    }
+}
+
+/// Okabe–Ito palette in the order series take it: blue, vermillion, bluish
+/// green, orange, reddish purple, sky blue, black, yellow.
+pub const OKABE_ITO: [Colour; 8] = [
+    Colour::rgb(0, 114, 178),
+    Colour::rgb(213, 94, 0),
+    Colour::rgb(0, 158, 115),
+    Colour::rgb(230, 159, 0),
+    Colour::rgb(204, 121, 167),
+    Colour::rgb(86, 180, 233),
+    Colour::rgb(0, 0, 0),
+    Colour::rgb(240, 228, 66),
+];
+
+/// How a series is drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Style {
+    #[default]
+    Line,
+    Dashed,
+    Markers,
+    LineMarkers,
+}
+
+impl Style {
+    fn has_line(self) -> bool {
+        matches!(self, Style::Line | Style::Dashed | Style::LineMarkers)
+    }
+
+    fn has_markers(self) -> bool {
+        matches!(self, Style::Markers | Style::LineMarkers)
+    }
+}
+
+/// One named set of (x, y) points.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Series {
+    /// Legend text; an empty name keeps the series out of the legend.
+    pub name: String,
+    pub points: Vec<(f64, f64)>,
+    pub style: Style,
+    /// `None` takes the next colour of [`OKABE_ITO`] by series index.
+    pub colour: Option<Colour>,
+    /// Vertical bars `(low, high)` in y units, one per point, drawn at the
+    /// point's x (e.g. min and max of settling time over stop phases).
+    pub error_bars: Option<Vec<(f64, f64)>>,
+}
+
+impl Series {
+    pub fn new(name: impl Into<String>, points: Vec<(f64, f64)>, style: Style) -> Series {
+        Series {
+            name: name.into(),
+            points,
+            style,
+            colour: None,
+            error_bars: None,
+        }
+    }
+
+    pub fn line(name: impl Into<String>, points: Vec<(f64, f64)>) -> Series {
+        Series::new(name, points, Style::Line)
+    }
+
+    pub fn markers(name: impl Into<String>, points: Vec<(f64, f64)>) -> Series {
+        Series::new(name, points, Style::Markers)
+    }
+
+    pub fn with_colour(mut self, colour: Colour) -> Series {
+        self.colour = Some(colour);
+        self
+    }
+
+    pub fn with_error_bars(mut self, bars: Vec<(f64, f64)>) -> Series {
+        self.error_bars = Some(bars);
+        self
+    }
+}
+
+/// A 2-D plot of one or more series.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct LinePlot {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub series: Vec<Series>,
+    pub x_log: bool,
+    pub y_log: bool,
+    /// Fixed axis ranges `(low, high)`; `None` fits the data.
+    pub x_range: Option<(f64, f64)>,
+    pub y_range: Option<(f64, f64)>,
+    /// Dashed vertical lines with a label at the top, e.g. phase boundaries.
+    pub vertical_markers: Vec<(f64, String)>,
+}
+
+/// A series resolved to pixels.
+struct Drawn {
+    colour: String,
+    lines: Vec<Vec<(f64, f64)>>,
+    markers: Vec<(f64, f64)>,
+    /// x, y of the low and high end, and whether each end is a real end
+    /// (gets a cap) rather than cut at the plot edge.
+    bars: Vec<(f64, f64, f64, bool, bool)>,
+}
+
+struct Layout {
+    plot: Rect,
+    x: Axis,
+    y: Axis,
+    x_ticks: AxisTicks,
+    y_ticks: AxisTicks,
+}
+
+impl LinePlot {
+    pub fn new(
+        title: impl Into<String>,
+        x_label: impl Into<String>,
+        y_label: impl Into<String>,
+    ) -> LinePlot {
+        LinePlot {
+            title: title.into(),
+            x_label: x_label.into(),
+            y_label: y_label.into(),
+            ..LinePlot::default()
+        }
+    }
+
+    /// Adds a series (builder style).
+    pub fn with_series(mut self, series: Series) -> LinePlot {
+        self.series.push(series);
+        self
+    }
+
+    /// Reports what [`LinePlot::to_svg`] would otherwise quietly work around:
+    /// an invalid fixed range (to_svg then fits the data), error bars that do
+    /// not pair up with the points (to_svg draws the pairs that exist), and
+    /// non-finite vertical markers (to_svg skips them).
+    pub fn check(&self) -> Result<(), ReportError> {
+        let problem = |p: String| ReportError::Plot {
+            plot: self.title.clone(),
+            problem: p,
+        };
+        for (axis, range, log) in [("x", self.x_range, self.x_log), ("y", self.y_range, self.y_log)] {
+            if let Some((lo, hi)) = range {
+                if !range_ok(lo, hi, log) {
+                    return Err(problem(format!(
+                        "{axis}_range ({lo}, {hi}) needs finite low < high{}",
+                        if log { " and low > 0 on a log axis" } else { "" }
+                    )));
+                }
+            }
+        }
+        for s in &self.series {
+            if let Some(bars) = &s.error_bars {
+                if bars.len() != s.points.len() {
+                    return Err(problem(format!(
+                        "series \"{}\" has {} error bars for {} points; give one (low, high) per point",
+                        s.name,
+                        bars.len(),
+                        s.points.len()
+                    )));
+                }
+                if let Some((i, (lo, hi))) = bars.iter().enumerate().find(|(_, (lo, hi))| lo > hi) {
+                    return Err(problem(format!(
+                        "series \"{}\" error bar {i} has low {lo} above high {hi}",
+                        s.name
+                    )));
+                }
+            }
+        }
+        if let Some((x, label)) = self.vertical_markers.iter().find(|(x, _)| !x.is_finite()) {
+            return Err(problem(format!("vertical marker \"{label}\" is at x = {x}")));
+        }
+        Ok(())
+    }
+
+    /// Checks the plot and writes it atomically to `path`.
+    pub fn write(&self, path: impl AsRef<Path>) -> Result<(), ReportError> {
+        self.check()?;
+        write_atomic(path, self.to_svg())
+    }
+
+    /// The plot as a standalone SVG document.
+    pub fn to_svg(&self) -> String {
+        let mut out = String::with_capacity(16 * 1024);
+        self.render(&mut out)
+            .expect("formatting into a String cannot fail");
+        out
+    }
+
+    fn render(&self, out: &mut String) -> fmt::Result {
+        let layout = self.layout();
+        let drawn: Vec<Drawn> = self
+            .series
+            .iter()
+            .enumerate()
+            .map(|(i, s)| resolve_series(s, i, &layout))
+            .collect();
+        let has_data = drawn
+            .iter()
+            .any(|d| !d.lines.is_empty() || !d.markers.is_empty() || !d.bars.is_empty());
+        let plot = layout.plot;
+
+        writeln!(out, r#"<?xml version="1.0" encoding="UTF-8"?>"#)?;
+        writeln!(
+            out,
+            r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="{FONT}">"#,
+            w = WIDTH,
+            h = HEIGHT
+        )?;
+        writeln!(out, "<title>{}</title>", escape(&self.title))?;
+        writeln!(out, r#"<rect width="{WIDTH}" height="{HEIGHT}" fill="white"/>"#)?;
+        self.render_grid(out, &layout)?;
+
+        let marker_labels = self.marker_labels(&layout);
+        for (mx, _, _, _) in &marker_labels {
+            writeln!(
+                out,
+                r##"<path class="marker-line" d="M{x} {y0}V{y1}" stroke="#666666" stroke-width="1" stroke-dasharray="5 4" fill="none"/>"##,
+                x = px(*mx),
+                y0 = px(plot.y0),
+                y1 = px(plot.y1)
+            )?;
+        }
+
+        for (s, d) in self.series.iter().zip(&drawn) {
+            render_series(out, s, d)?;
+        }
+        if !has_data {
+            writeln!(
+                out,
+                r##"<text x="{}" y="{}" text-anchor="middle" font-size="18" fill="#888888">no data</text>"##,
+                px((plot.x0 + plot.x1) / 2.0),
+                px((plot.y0 + plot.y1) / 2.0)
+            )?;
+        }
+
+        writeln!(
+            out,
+            r#"<rect class="frame" x="{}" y="{}" width="{}" height="{}" fill="none" stroke="{AXIS}" stroke-width="1" shape-rendering="crispEdges"/>"#,
+            px(plot.x0),
+            px(plot.y0),
+            px(plot.x1 - plot.x0),
+            px(plot.y1 - plot.y0)
+        )?;
+        self.render_ticks(out, &layout)?;
+        for (mx, ty, anchor, label) in &marker_labels {
+            let tx = if *anchor == "start" { mx + 4.0 } else { mx - 4.0 };
+            writeln!(
+                out,
+                r#"<text class="marker-label" x="{}" y="{}" text-anchor="{anchor}" font-size="{MARKER_FONT}" fill="{TEXT}" stroke="white" stroke-width="3" paint-order="stroke">{}</text>"#,
+                px(tx),
+                px(*ty),
+                escape(label)
+            )?;
+        }
+        self.render_legend(out, &layout, &drawn, &marker_labels)?;
+        self.render_titles(out, &layout)?;
+        writeln!(out, "</svg>")
+    }
+
+    /// Ranges, plot rectangle and ticks. The left margin depends on the y
+    /// tick labels, so y is ticked first.
+    fn layout(&self) -> Layout {
+        let valid = |v: f64, log: bool| v.is_finite() && (!log || v > 0.0);
+        let pts: Vec<(f64, f64)> = self
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter().copied())
+            .filter(|&(x, y)| valid(x, self.x_log) && valid(y, self.y_log))
+            .collect();
+        let markers = self.series.iter().any(|s| s.style.has_markers());
+        let x_pad = if markers { 0.04 } else { 0.0 };
+        let (x_lo, x_hi) = resolve_range(
+            self.x_range,
+            self.x_log,
+            pts.iter().map(|p| p.0),
+            x_pad,
+        );
+        let in_x = |x: f64| x >= x_lo && x <= x_hi;
+        let bar_ends = self.series.iter().flat_map(|s| {
+            s.error_bars
+                .iter()
+                .flat_map(move |bars| s.points.iter().zip(bars.iter()))
+                .filter(|((x, y), _)| valid(*x, self.x_log) && y.is_finite())
+                .flat_map(|((x, _), (lo, hi))| [(*x, *lo), (*x, *hi)])
+        });
+        let ys: Vec<f64> = pts
+            .iter()
+            .copied()
+            .chain(bar_ends.filter(|&(_, y)| valid(y, self.y_log)))
+            .filter(|&(x, _)| in_x(x))
+            .map(|p| p.1)
+            .collect();
+        let (y_lo, y_hi) = resolve_range(self.y_range, self.y_log, ys.into_iter(), 0.05);
+
+        let top = if self.title.is_empty() { 22.0 } else { 46.0 };
+        let bottom = HEIGHT - if self.x_label.is_empty() { 40.0 } else { 58.0 };
+        let y_ticks = if self.y_log {
+            ticks::log_ticks(y_lo, y_hi, ((bottom - top) / 30.0) as usize)
+        } else {
+            ticks::linear_ticks(y_lo, y_hi, ((bottom - top) / 60.0).round() as usize)
+        };
+        let label_w = y_ticks
+            .major
+            .iter()
+            .map(|t| text_width(&t.label, TICK_FONT))
+            .fold(0.0, f64::max);
+        let label_room = if self.y_label.is_empty() { 8.0 } else { 30.0 };
+        let left = (label_room + label_w + 12.0).max(56.0);
+        let right = WIDTH - 26.0;
+        let x_ticks = x_ticks_fitting(x_lo, x_hi, self.x_log, right - left);
+        let plot = Rect {
+            x0: left,
+            y0: top,
+            x1: right,
+            y1: bottom,
+        };
+        Layout {
+            plot,
+            x: Axis {
+                lo: x_lo,
+                hi: x_hi,
+                log: self.x_log,
+                px_lo: plot.x0,
+                px_hi: plot.x1,
+            },
+            y: Axis {
+                lo: y_lo,
+                hi: y_hi,
+                log: self.y_log,
+                px_lo: plot.y1,
+                px_hi: plot.y0,
+            },
+            x_ticks,
+            y_ticks,
+        }
+    }
+
+    fn render_grid(&self, out: &mut String, l: &Layout) -> fmt::Result {
+        let p = l.plot;
+        let mut minor = String::new();
+        let mut major = String::new();
+        for v in &l.x_ticks.minor {
+            if let Some(x) = l.x.map(*v) {
+                write!(minor, "M{} {}V{}", px(x), px(p.y0), px(p.y1))?;
+            }
+        }
+        for v in &l.y_ticks.minor {
+            if let Some(y) = l.y.map(*v) {
+                write!(minor, "M{} {}H{}", px(p.x0), px(y), px(p.x1))?;
+            }
+        }
+        for t in &l.x_ticks.major {
+            if let Some(x) = l.x.map(t.value) {
+                write!(major, "M{} {}V{}", px(x), px(p.y0), px(p.y1))?;
+            }
+        }
+        for t in &l.y_ticks.major {
+            if let Some(y) = l.y.map(t.value) {
+                write!(major, "M{} {}H{}", px(p.x0), px(y), px(p.x1))?;
+            }
+        }
+        for (class, d, colour) in [("grid-minor", minor, GRID_MINOR), ("grid-major", major, GRID_MAJOR)] {
+            if !d.is_empty() {
+                writeln!(
+                    out,
+                    r#"<path class="{class}" d="{d}" stroke="{colour}" stroke-width="1" fill="none" shape-rendering="crispEdges"/>"#
+                )?;
+            }
+        }
+        Ok(())
+    }
+
+    fn render_ticks(&self, out: &mut String, l: &Layout) -> fmt::Result {
+        let p = l.plot;
+        let mut d = String::new();
+        for t in &l.x_ticks.major {
+            if let Some(x) = l.x.map(t.value) {
+                write!(d, "M{} {}v5", px(x), px(p.y1))?;
+            }
+        }
+        for v in &l.x_ticks.minor {
+            if let Some(x) = l.x.map(*v) {
+                write!(d, "M{} {}v3", px(x), px(p.y1))?;
+            }
+        }
+        for t in &l.y_ticks.major {
+            if let Some(y) = l.y.map(t.value) {
+                write!(d, "M{} {}h-5", px(p.x0), px(y))?;
+            }
+        }
+        for v in &l.y_ticks.minor {
+            if let Some(y) = l.y.map(*v) {
+                write!(d, "M{} {}h-3", px(p.x0), px(y))?;
+            }
+        }
+        if !d.is_empty() {
+            writeln!(
+                out,
+                r#"<path class="ticks" d="{d}" stroke="{AXIS}" stroke-width="1" fill="none"/>"#
+            )?;
+        }
+        for t in &l.x_ticks.major {
+            if let Some(x) = l.x.map(t.value) {
+                writeln!(
+                    out,
+                    r#"<text class="tick-label" x="{}" y="{}" text-anchor="middle" font-size="{TICK_FONT}" fill="{TEXT}">{}</text>"#,
+                    px(x),
+                    px(p.y1 + 19.0),
+                    escape(&t.label)
+                )?;
+            }
+        }
+        for t in &l.y_ticks.major {
+            if let Some(y) = l.y.map(t.value) {
+                writeln!(
+                    out,
+                    r#"<text class="tick-label" x="{}" y="{}" text-anchor="end" font-size="{TICK_FONT}" fill="{TEXT}">{}</text>"#,
+                    px(p.x0 - 8.0),
+                    px(y + 4.0),
+                    escape(&t.label)
+                )?;
+            }
+        }
+        if let Some(k) = l.x_ticks.multiplier_exp {
+            writeln!(
+                out,
+                r#"<text class="multiplier" x="{}" y="{}" text-anchor="end" font-size="{TICK_FONT}" fill="{TEXT}">×10{}</text>"#,
+                px(p.x1),
+                px(p.y1 + 36.0),
+                ticks::superscript(k)
+            )?;
+        }
+        if let Some(k) = l.y_ticks.multiplier_exp {
+            writeln!(
+                out,
+                r#"<text class="multiplier" x="{}" y="{}" text-anchor="start" font-size="{TICK_FONT}" fill="{TEXT}">×10{}</text>"#,
+                px(p.x0),
+                px(p.y0 - 6.0),
+                ticks::superscript(k)
+            )?;
+        }
+        Ok(())
+    }
+
+    fn render_titles(&self, out: &mut String, l: &Layout) -> fmt::Result {
+        let p = l.plot;
+        if !self.title.is_empty() {
+            let (text, size) = fit_text(&self.title, TITLE_FONT, WIDTH - 20.0);
+            writeln!(
+                out,
+                r#"<text class="title" x="{}" y="28" text-anchor="middle" font-size="{size}" font-weight="bold" fill="{TEXT}">{}</text>"#,
+                px(WIDTH / 2.0),
+                escape(&text)
+            )?;
+        }
+        if !self.x_label.is_empty() {
+            let (text, size) = fit_text(&self.x_label, LABEL_FONT, p.x1 - p.x0 - 80.0);
+            writeln!(
+                out,
+                r#"<text class="axis-label" x="{}" y="{}" text-anchor="middle" font-size="{size}" fill="{TEXT}">{}</text>"#,
+                px((p.x0 + p.x1) / 2.0),
+                px(HEIGHT - 12.0),
+                escape(&text)
+            )?;
+        }
+        if !self.y_label.is_empty() {
+            let (text, size) = fit_text(&self.y_label, LABEL_FONT, p.y1 - p.y0);
+            let (x, y) = (px(20.0), px((p.y0 + p.y1) / 2.0));
+            writeln!(
+                out,
+                r#"<text class="axis-label" x="{x}" y="{y}" transform="rotate(-90 {x} {y})" text-anchor="middle" font-size="{size}" fill="{TEXT}">{}</text>"#,
+                escape(&text)
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Visible vertical markers as (pixel x, label baseline y, anchor, label).
+    /// Labels that would overlap go one line lower, up to four lines.
+    fn marker_labels(&self, l: &Layout) -> Vec<(f64, f64, &'static str, String)> {
+        let mut out = Vec::new();
+        let mut taken: Vec<Vec<(f64, f64)>> = vec![Vec::new(); 4];
+        let mut markers: Vec<&(f64, String)> = self
+            .vertical_markers
+            .iter()
+            .filter(|(x, _)| l.x.contains(*x))
+            .collect();
+        markers.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for (x, label) in markers {
+            let Some(mx) = l.x.map(*x) else { continue };
+            let w = text_width(label, MARKER_FONT);
+            let (anchor, span) = if mx + 4.0 + w <= l.plot.x1 - 2.0 {
+                ("start", (mx, mx + 4.0 + w))
+            } else {
+                ("end", (mx - 4.0 - w, mx))
+            };
+            let level = (0..taken.len())
+                .find(|&k| taken[k].iter().all(|&(a, b)| span.1 + 4.0 < a || span.0 > b + 4.0))
+                .unwrap_or(taken.len() - 1);
+            taken[level].push(span);
+            let y = l.plot.y0 + 14.0 + 14.0 * level as f64;
+            out.push((mx, y, anchor, label.clone()));
+        }
+        out
+    }
+
+    fn render_legend(
+        &self,
+        out: &mut String,
+        l: &Layout,
+        drawn: &[Drawn],
+        marker_labels: &[(f64, f64, &'static str, String)],
+    ) -> fmt::Result {
+        let entries: Vec<(&Series, &Drawn, String)> = self
+            .series
+            .iter()
+            .zip(drawn)
+            .filter(|(s, _)| !s.name.is_empty())
+            .map(|(s, d)| (s, d, fit_text(&s.name, LEGEND_FONT, 260.0).0))
+            .collect();
+        if entries.is_empty() {
+            return Ok(());
+        }
+        const ROW: f64 = 18.0;
+        const SAMPLE: f64 = 26.0;
+        let text_w = entries
+            .iter()
+            .map(|e| text_width(&e.2, LEGEND_FONT))
+            .fold(0.0, f64::max);
+        let w = 8.0 + SAMPLE + 6.0 + text_w + 8.0;
+        let h = 6.0 + ROW * entries.len() as f64 + 2.0;
+        let b = place_legend(l.plot, w, h, drawn, marker_labels);
+        writeln!(out, r#"<g class="legend">"#)?;
+        writeln!(
+            out,
+            r##"<rect x="{}" y="{}" width="{}" height="{}" rx="3" fill="white" fill-opacity="0.9" stroke="#bbbbbb" stroke-width="1"/>"##,
+            px(b.x0),
+            px(b.y0),
+            px(w),
+            px(h)
+        )?;
+        for (i, (s, d, name)) in entries.iter().enumerate() {
+            let cy = b.y0 + 6.0 + ROW * (i as f64 + 0.5);
+            let x0 = b.x0 + 8.0;
+            writeln!(out, r#"<g class="legend-entry">"#)?;
+            if s.style.has_line() {
+                writeln!(
+                    out,
+                    r#"<path class="legend-sample" d="M{} {}h{SAMPLE}" stroke="{}" stroke-width="2"{} fill="none"/>"#,
+                    px(x0),
+                    px(cy),
+                    d.colour,
+                    dash(s.style)
+                )?;
+            }
+            if s.error_bars.is_some() {
+                writeln!(
+                    out,
+                    r#"<path class="legend-sample" d="M{x} {}V{}M{} {}h8M{} {}h8" stroke="{}" stroke-width="1.5" fill="none"/>"#,
+                    px(cy - 6.0),
+                    px(cy + 6.0),
+                    px(x0 + SAMPLE / 2.0 - 4.0),
+                    px(cy - 6.0),
+                    px(x0 + SAMPLE / 2.0 - 4.0),
+                    px(cy + 6.0),
+                    d.colour,
+                    x = px(x0 + SAMPLE / 2.0)
+                )?;
+            }
+            if s.style.has_markers() {
+                writeln!(
+                    out,
+                    r#"<path class="legend-sample" d="{}" fill="{}" stroke="white" stroke-width="0.8"/>"#,
+                    circle(x0 + SAMPLE / 2.0, cy, marker_radius(s.style)),
+                    d.colour
+                )?;
+            }
+            writeln!(
+                out,
+                r#"<text x="{}" y="{}" font-size="{LEGEND_FONT}" fill="{TEXT}">{}</text>"#,
+                px(x0 + SAMPLE + 6.0),
+                px(cy + 4.0),
+                escape(name)
+            )?;
+            writeln!(out, "</g>")?;
+        }
+        writeln!(out, "</g>")
+    }
+}
+
+fn range_ok(lo: f64, hi: f64, log: bool) -> bool {
+    lo.is_finite() && hi.is_finite() && lo < hi && (!log || lo > 0.0)
+}
+
+/// The user's range if valid, else the data's span padded by `pad` of it on
+/// each side (in log10 on a log axis).
+fn resolve_range(
+    user: Option<(f64, f64)>,
+    log: bool,
+    values: impl Iterator<Item = f64>,
+    pad: f64,
+) -> (f64, f64) {
+    if let Some((lo, hi)) = user {
+        if range_ok(lo, hi, log) {
+            return (lo, hi);
+        }
+    }
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+        (a.min(v), b.max(v))
+    });
+    if lo > hi {
+        return if log { (1.0, 10.0) } else { (0.0, 1.0) };
+    }
+    if log {
+        let (a, b) = (lo.log10(), hi.log10());
+        if b - a < 1e-9 {
+            return (lo / 2.0, hi * 2.0);
+        }
+        let p = (b - a) * pad;
+        (10f64.powf(a - p), 10f64.powf(b + p))
+    } else {
+        let scale = lo.abs().max(hi.abs());
+        if hi - lo <= 1e-12 * scale || scale == 0.0 {
+            return if scale == 0.0 {
+                (-1.0, 1.0)
+            } else {
+                (lo - 0.1 * scale, hi + 0.1 * scale)
+            };
+        }
+        let p = (hi - lo) * pad;
+        (lo - p, hi + p)
+    }
+}
+
+/// x ticks whose labels do not run into each other across `width` px.
+fn x_ticks_fitting(lo: f64, hi: f64, log: bool, width: f64) -> AxisTicks {
+    let fits = |t: &AxisTicks| {
+        let total: f64 = t
+            .major
+            .iter()
+            .map(|t| text_width(&t.label, TICK_FONT) + 14.0)
+            .sum();
+        total <= width
+    };
+    if log {
+        let mut max_labels = (width / 60.0) as usize;
+        loop {
+            let t = ticks::log_ticks(lo, hi, max_labels);
+            if fits(&t) || max_labels <= 2 {
+                return t;
+            }
+            max_labels -= 1;
+        }
+    }
+    let Some(mut step) = ticks::nice_step(hi - lo, (width / 100.0).round() as usize) else {
+        return AxisTicks::default();
+    };
+    loop {
+        let t = ticks::linear_ticks_with_step(lo, hi, step);
+        if fits(&t) || t.major.len() <= 2 {
+            return t;
+        }
+        step = ticks::coarser_step(step);
+    }
+}
+
+/// Shrinks the font (down to 10 px) and then truncates with "…" to fit `max_w`.
+fn fit_text(text: &str, size: f64, max_w: f64) -> (String, f64) {
+    let mut size = size;
+    while text_width(text, size) > max_w && size > 10.0 {
+        size -= 1.0;
+    }
+    if text_width(text, size) <= max_w {
+        return (text.to_string(), size);
+    }
+    let keep = ((max_w / (0.62 * size)) as usize).saturating_sub(1);
+    let mut t: String = text.chars().take(keep).collect();
+    t.push('…');
+    (t, size)
+}
+
+fn marker_radius(style: Style) -> f64 {
+    if style == Style::Markers {
+        4.0
+    } else {
+        3.0
+    }
+}
+
+fn dash(style: Style) -> &'static str {
+    if style == Style::Dashed {
+        r#" stroke-dasharray="7 4""#
+    } else {
+        ""
+    }
+}
+
+/// A circle as two arcs, so all markers of a series fit in one `<path>`.
+fn circle(x: f64, y: f64, r: f64) -> String {
+    format!(
+        "M{} {}a{r} {r} 0 1 0 {d} 0a{r} {r} 0 1 0 -{d} 0",
+        px(x - r),
+        px(y),
+        d = 2.0 * r
+    )
+}
+
+fn resolve_series(s: &Series, index: usize, l: &Layout) -> Drawn {
+    let colour = s
+        .colour
+        .unwrap_or(OKABE_ITO[index % OKABE_ITO.len()])
+        .hex();
+    let mapped: Vec<Option<(f64, f64)>> = s
+        .points
+        .iter()
+        .map(|&(x, y)| Some((l.x.map(x)?, l.y.map(y)?)))
+        .collect();
+    let lines = if s.style.has_line() {
+        polylines(&mapped, &l.plot)
+    } else {
+        Vec::new()
+    };
+    let markers = if s.style.has_markers() {
+        mapped
+            .iter()
+            .flatten()
+            .copied()
+            .filter(|&p| l.plot.contains(p))
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let mut bars = Vec::new();
+    if let Some(eb) = &s.error_bars {
+        for (m, &(lo, hi)) in mapped.iter().zip(eb) {
+            let Some((x, _)) = m else { continue };
+            if !(l.plot.x0..=l.plot.x1).contains(x) || lo.is_nan() || hi.is_nan() {
+                continue;
+            }
+            // Below zero on a log axis, or beyond the range: run to the edge, no cap.
+            let y_lo = l.y.map(lo).unwrap_or(f64::INFINITY);
+            let y_hi = l.y.map(hi).unwrap_or(f64::NEG_INFINITY);
+            let (a, b) = (y_lo.min(l.plot.y1), y_hi.max(l.plot.y0));
+            if a < l.plot.y0 || b > l.plot.y1 {
+                continue;
+            }
+            bars.push((*x, a, b, y_lo <= l.plot.y1, y_hi >= l.plot.y0));
+        }
+    }
+    Drawn {
+        colour,
+        lines,
+        markers,
+        bars,
+    }
+}
+
+fn render_series(out: &mut String, s: &Series, d: &Drawn) -> fmt::Result {
+    if !d.lines.is_empty() {
+        let mut path = String::new();
+        for line in &d.lines {
+            for (i, p) in line.iter().enumerate() {
+                write!(path, "{}{} {}", if i == 0 { 'M' } else { 'L' }, px(p.0), px(p.1))?;
+            }
+        }
+        writeln!(
+            out,
+            r#"<path class="series-line" d="{path}" stroke="{}" stroke-width="1.8"{} stroke-linejoin="round" stroke-linecap="round" fill="none"/>"#,
+            d.colour,
+            dash(s.style)
+        )?;
+    }
+    if !d.bars.is_empty() {
+        let mut path = String::new();
+        for &(x, lo, hi, cap_lo, cap_hi) in &d.bars {
+            write!(path, "M{} {}V{}", px(x), px(lo), px(hi))?;
+            for (cap, y) in [(cap_lo, lo), (cap_hi, hi)] {
+                if cap {
+                    write!(path, "M{} {}h8", px(x - 4.0), px(y))?;
+                }
+            }
+        }
+        writeln!(
+            out,
+            r#"<path class="error-bars" d="{path}" stroke="{}" stroke-width="1.5" fill="none"/>"#,
+            d.colour
+        )?;
+    }
+    if !d.markers.is_empty() {
+        let r = marker_radius(s.style);
+        let path: String = d.markers.iter().map(|&(x, y)| circle(x, y, r)).collect();
+        writeln!(
+            out,
+            r#"<path class="series-markers" d="{path}" fill="{}" stroke="white" stroke-width="0.8"/>"#,
+            d.colour
+        )?;
+    }
+    Ok(())
+}
+
+/// The corner (top-right, top-left, bottom-right, bottom-left) where a
+/// `w`×`h` legend covers the fewest drawn points; marker labels count heavily.
+fn place_legend(
+    plot: Rect,
+    w: f64,
+    h: f64,
+    drawn: &[Drawn],
+    marker_labels: &[(f64, f64, &'static str, String)],
+) -> Rect {
+    const INSET: f64 = 10.0;
+    let corners = [
+        (plot.x1 - INSET - w, plot.y0 + INSET),
+        (plot.x0 + INSET, plot.y0 + INSET),
+        (plot.x1 - INSET - w, plot.y1 - INSET - h),
+        (plot.x0 + INSET, plot.y1 - INSET - h),
+    ];
+    let mut samples: Vec<(f64, f64)> = Vec::new();
+    for d in drawn {
+        for line in &d.lines {
+            for seg in line.windows(2) {
+                let (a, b) = (seg[0], seg[1]);
+                let n = ((b.0 - a.0).hypot(b.1 - a.1) / 8.0).ceil().max(1.0) as usize;
+                samples.extend((0..n).map(|k| {
+                    let t = k as f64 / n as f64;
+                    (a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1))
+                }));
+            }
+            samples.extend(line.last().copied());
+        }
+        samples.extend(&d.markers);
+        samples.extend(d.bars.iter().flat_map(|b| [(b.0, b.1), (b.0, b.2)]));
+    }
+    let label_boxes: Vec<Rect> = marker_labels
+        .iter()
+        .map(|(mx, y, anchor, label)| {
+            let tw = text_width(label, MARKER_FONT);
+            let x0 = if *anchor == "start" { mx + 4.0 } else { mx - 4.0 - tw };
+            Rect {
+                x0,
+                y0: y - MARKER_FONT,
+                x1: x0 + tw,
+                y1: y + 3.0,
+            }
+        })
+        .collect();
+    let mut best = (usize::MAX, corners[0]);
+    for (x0, y0) in corners {
+        let r = Rect {
+            x0,
+            y0,
+            x1: x0 + w,
+            y1: y0 + h,
+        };
+        let score = samples.iter().filter(|&&p| r.contains(p)).count()
+            + 1000 * label_boxes.iter().filter(|b| b.overlaps(&r)).count();
+        if score < best.0 {
+            best = (score, (x0, y0));
+        }
+    }
+    let (x0, y0) = best.1;
+    Rect {
+        x0,
+        y0,
+        x1: x0 + w,
+        y1: y0 + h,
+    }
+}

@@ -1,0 +1,731 @@
+//! Tests of the output writers: ticks against hand-picked values, SVG checked
+//! by a small independent XML/path reader, CSV read back field by field,
+//! atomic directories inspected on disk, tables compared to hand-written text.
+
+use std::fs;
+use std::path::Path;
+
+use avc_tui::report::ticks::{linear_ticks, log_ticks};
+use avc_tui::report::{
+    write_atomic, Align, Column, CsvWriter, LinePlot, OutputDir, ReportError, Series, Style, Table,
+};
+
+// ---------------------------------------------------------------- ticks
+
+fn values(t: &avc_tui::report::ticks::AxisTicks) -> Vec<f64> {
+    t.major.iter().map(|t| t.value).collect()
+}
+
+fn labels(t: &avc_tui::report::ticks::AxisTicks) -> Vec<&str> {
+    t.major.iter().map(|t| t.label.as_str()).collect()
+}
+
+#[test]
+fn linear_ticks_by_hand() {
+    // 3040/7 = 434 → between √10·100 and √50·100 → step 500; ticks inside [0, 3040].
+    let t = linear_ticks(0.0, 3040.0, 7);
+    assert_eq!(values(&t), [0.0, 500.0, 1000.0, 1500.0, 2000.0, 2500.0, 3000.0]);
+    assert_eq!(labels(&t), ["0", "500", "1000", "1500", "2000", "2500", "3000"]);
+    // 5.25/6 = 0.875 ≥ √50·0.1 → step 1; multiples of 1 in [1.5, 6.75].
+    let t = linear_ticks(1.5, 6.75, 6);
+    assert_eq!(values(&t), [2.0, 3.0, 4.0, 5.0, 6.0]);
+    assert_eq!(labels(&t), ["2", "3", "4", "5", "6"]);
+    // 1/5 = 0.2 → step 0.2: labels need one decimal, and 0.6 must not print as 0.6000000000000001.
+    let t = linear_ticks(0.0, 1.0, 5);
+    assert_eq!(labels(&t), ["0.0", "0.2", "0.4", "0.6", "0.8", "1.0"]);
+    // Symmetric range through zero: -2.5..2.5 over 5 → step 1; zero is "0", not "-0".
+    let t = linear_ticks(-2.5, 2.5, 5);
+    assert_eq!(labels(&t), ["-2", "-1", "0", "1", "2"]);
+}
+
+#[test]
+fn tiny_and_huge_values_get_a_multiplier() {
+    // Tip displacement ±1.2 mm: 2.4e-3/6 = 4e-4 → step 5e-4 < 1e-3 → scaled by 10^-3
+    // (largest tick 1e-3 has exponent -3), labels -1.0, -0.5, 0.0, 0.5, 1.0.
+    let t = linear_ticks(-1.2e-3, 1.2e-3, 6);
+    assert_eq!(t.multiplier_exp, Some(-3));
+    assert_eq!(labels(&t), ["-1.0", "-0.5", "0.0", "0.5", "1.0"]);
+    // 0..3e6 over 6 → step 5e5; max 3e6 ≥ 1e6 → scaled by 10^6: 0.0, 0.5, …, 3.0.
+    let t = linear_ticks(0.0, 3e6, 6);
+    assert_eq!(t.multiplier_exp, Some(6));
+    assert_eq!(labels(&t), ["0.0", "0.5", "1.0", "1.5", "2.0", "2.5", "3.0"]);
+}
+
+#[test]
+fn log_ticks_by_hand() {
+    // 1e-3..2: decades 1e-3, 1e-2, 1e-1, 1 inside; minors 2..9 × each decade up to 2.
+    let t = log_ticks(1e-3, 2.0, 10);
+    assert_eq!(values(&t), [1e-3, 1e-2, 1e-1, 1.0]);
+    assert_eq!(labels(&t), ["0.001", "0.01", "0.1", "1"]);
+    assert_eq!(t.minor.len(), 3 * 8 + 1, "2..9 × 1e-3, 1e-2, 1e-1 and 2 × 1");
+    assert!((t.minor.last().copied().unwrap() - 2.0).abs() < 1e-12);
+    // 1e-9..1e3 is 13 decades; with at most 5 labels every 3rd decade is labelled.
+    let t = log_ticks(1e-9, 1e3, 5);
+    assert_eq!(labels(&t), ["10⁻⁹", "10⁻⁶", "0.001", "1", "1000"]);
+    // 3..40 holds one decade (10) only: label 5, 10, 20 (the 1-2-5 mantissas inside).
+    let t = log_ticks(3.0, 40.0, 10);
+    assert_eq!(labels(&t), ["5", "10", "20"]);
+}
+
+// ---------------------------------------------------------------- SVG reader
+
+#[derive(Debug)]
+struct Element {
+    name: String,
+    attrs: Vec<(String, String)>,
+    text: String,
+}
+
+impl Element {
+    fn attr(&self, key: &str) -> Option<&str> {
+        self.attrs
+            .iter()
+            .find(|(k, _)| k == key)
+            .map(|(_, v)| v.as_str())
+    }
+}
+
+/// Decodes the five XML entities; panics on any other '&'.
+fn unescape(s: &str) -> String {
+    let mut out = String::new();
+    let mut rest = s;
+    while let Some(i) = rest.find('&') {
+        out.push_str(&rest[..i]);
+        let semi = rest[i..].find(';').expect("'&' without ';'") + i;
+        out.push_str(match &rest[i + 1..semi] {
+            "amp" => "&",
+            "lt" => "<",
+            "gt" => ">",
+            "quot" => "\"",
+            "apos" => "'",
+            e => panic!("unknown entity &{e};"),
+        });
+        rest = &rest[semi + 1..];
+    }
+    out.push_str(rest);
+    out
+}
+
+/// Parses the subset of XML the plots use, checking that every tag closes in
+/// order and every '&' is an entity. Returns elements in document order.
+fn parse_xml(doc: &str) -> Vec<Element> {
+    let mut elements: Vec<Element> = Vec::new();
+    let mut stack: Vec<(String, usize)> = Vec::new();
+    let mut rest = doc.trim_start();
+    assert!(rest.starts_with("<?xml"), "missing XML declaration");
+    rest = &rest[rest.find("?>").expect("unterminated declaration") + 2..];
+    loop {
+        let lt = rest.find('<');
+        let text = &rest[..lt.unwrap_or(rest.len())];
+        assert!(!text.contains('>'), "stray '>' in text {text:?}");
+        if let Some(&(_, idx)) = stack.last() {
+            elements[idx].text.push_str(&unescape(text));
+        } else {
+            assert!(text.trim().is_empty(), "text outside the root: {text:?}");
+        }
+        let Some(lt) = lt else { break };
+        rest = &rest[lt + 1..];
+        let gt = rest.find('>').expect("unterminated tag");
+        let tag = &rest[..gt];
+        rest = &rest[gt + 1..];
+        if let Some(name) = tag.strip_prefix('/') {
+            let (open, _) = stack.pop().expect("closing tag without opening");
+            assert_eq!(open, name.trim(), "tags closed out of order");
+            continue;
+        }
+        let self_closing = tag.ends_with('/');
+        let tag = tag.trim_end_matches('/');
+        let name_end = tag.find(char::is_whitespace).unwrap_or(tag.len());
+        let name = tag[..name_end].to_string();
+        let mut attrs = Vec::new();
+        let mut a = tag[name_end..].trim_start();
+        while !a.is_empty() {
+            let eq = a.find('=').expect("attribute without value");
+            let key = a[..eq].trim().to_string();
+            let quote = a[eq + 1..].chars().next().expect("attribute value");
+            assert!(quote == '"' || quote == '\'', "unquoted attribute {key}");
+            let body = &a[eq + 2..];
+            let end = body.find(quote).expect("unterminated attribute");
+            assert!(!body[..end].contains('<'), "'<' in attribute {key}");
+            attrs.push((key, unescape(&body[..end])));
+            a = body[end + 1..].trim_start();
+        }
+        if stack.is_empty() {
+            assert!(elements.is_empty(), "second root element <{name}>");
+        }
+        elements.push(Element {
+            name: name.clone(),
+            attrs,
+            text: String::new(),
+        });
+        if !self_closing {
+            stack.push((name, elements.len() - 1));
+        }
+    }
+    assert!(stack.is_empty(), "unclosed tags: {stack:?}");
+    elements
+}
+
+/// Every point a path visits (M L H V absolute, h v relative, a relative arcs).
+fn path_points(d: &str) -> Vec<(f64, f64)> {
+    let mut tokens: Vec<String> = Vec::new();
+    let mut num = String::new();
+    for c in d.chars() {
+        if c.is_ascii_alphabetic() && c != 'e' {
+            if !num.is_empty() {
+                tokens.push(std::mem::take(&mut num));
+            }
+            tokens.push(c.to_string());
+        } else if c == ' ' || c == ',' {
+            if !num.is_empty() {
+                tokens.push(std::mem::take(&mut num));
+            }
+        } else if c == '-' && !num.is_empty() && !num.ends_with('e') {
+            tokens.push(std::mem::take(&mut num));
+            num.push(c);
+        } else {
+            num.push(c);
+        }
+    }
+    if !num.is_empty() {
+        tokens.push(num);
+    }
+    let mut pts = Vec::new();
+    let (mut x, mut y) = (0.0, 0.0);
+    let mut i = 0;
+    let n = |i: usize| -> f64 { tokens[i].parse().expect("number in path") };
+    while i < tokens.len() {
+        let cmd = tokens[i].clone();
+        i += 1;
+        match cmd.as_str() {
+            "M" | "L" => {
+                x = n(i);
+                y = n(i + 1);
+                i += 2;
+            }
+            "H" => {
+                x = n(i);
+                i += 1;
+            }
+            "V" => {
+                y = n(i);
+                i += 1;
+            }
+            "h" => {
+                x += n(i);
+                i += 1;
+            }
+            "v" => {
+                y += n(i);
+                i += 1;
+            }
+            "a" => {
+                x += n(i + 5);
+                y += n(i + 6);
+                i += 7;
+            }
+            c => panic!("unexpected path command {c} in {d}"),
+        }
+        pts.push((x, y));
+    }
+    pts
+}
+
+fn count_class(els: &[Element], name: &str, class: &str) -> usize {
+    els.iter()
+        .filter(|e| e.name == name && e.attr("class") == Some(class))
+        .count()
+}
+
+fn frame(els: &[Element]) -> (f64, f64, f64, f64) {
+    let f = els
+        .iter()
+        .find(|e| e.attr("class") == Some("frame"))
+        .expect("frame rect");
+    let g = |k: &str| f.attr(k).unwrap().parse::<f64>().unwrap();
+    (g("x"), g("y"), g("x") + g("width"), g("y") + g("height"))
+}
+
+/// Checks root, viewBox, and that every coordinate lies inside the viewBox.
+fn check_svg(doc: &str) -> Vec<Element> {
+    let els = parse_xml(doc);
+    assert_eq!(els[0].name, "svg");
+    assert_eq!(els[0].attr("viewBox"), Some("0 0 800 500"));
+    for e in &els {
+        for (k, v) in &e.attrs {
+            let limit = match k.as_str() {
+                "x" | "x1" | "x2" | "cx" | "width" => 800.0,
+                "y" | "y1" | "y2" | "cy" | "height" => 500.0,
+                _ => continue,
+            };
+            let v: f64 = v.parse().unwrap_or_else(|_| panic!("{k}={v:?} not a number"));
+            assert!((0.0..=limit).contains(&v), "<{}> {k}={v} outside the viewBox", e.name);
+        }
+        if let Some(d) = e.attr("d") {
+            for (x, y) in path_points(d) {
+                assert!(
+                    (0.0..=800.0).contains(&x) && (0.0..=500.0).contains(&y),
+                    "path point ({x}, {y}) outside the viewBox in {:?}",
+                    e.attr("class")
+                );
+            }
+        }
+    }
+    els
+}
+
+// ---------------------------------------------------------------- SVG tests
+
+#[test]
+fn svg_structure_counts_and_escaping() {
+    let t: Vec<f64> = (0..=200).map(|i| i as f64 * 0.05).collect();
+    let mut with_gap: Vec<(f64, f64)> = t.iter().map(|&t| (t, (2.0 * t).sin())).collect();
+    with_gap[100].1 = f64::NAN; // breaks the line into two subpaths
+    let plot = LinePlot {
+        title: "Tip <displacement> & \"control\"".into(),
+        x_label: "time (s)".into(),
+        y_label: "tip (m)".into(),
+        series: vec![
+            Series::line("a<b & c", with_gap),
+            Series::new("dashed", t.iter().map(|&t| (t, 0.5 * t.cos())).collect(), Style::Dashed),
+            Series::new(
+                "both",
+                t.iter().step_by(20).map(|&t| (t, -0.8)).collect(),
+                Style::LineMarkers,
+            ),
+            Series::markers("", vec![(1.0, 0.1), (2.0, f64::INFINITY), (3.0, 0.3)]),
+        ],
+        vertical_markers: vec![(2.5, "stop 1".into()), (7.5, "stop 2".into())],
+        ..LinePlot::default()
+    };
+    plot.check().unwrap();
+    let doc = plot.to_svg();
+    let els = check_svg(&doc);
+    // Three series have lines, two have markers; the unnamed one has no legend entry.
+    assert_eq!(count_class(&els, "path", "series-line"), 3);
+    assert_eq!(count_class(&els, "path", "series-markers"), 2);
+    assert_eq!(count_class(&els, "g", "legend-entry"), 3);
+    assert_eq!(count_class(&els, "path", "marker-line"), 2);
+    // Escaped on the wire, intact after decoding.
+    assert!(doc.contains("a&lt;b &amp; c"));
+    assert!(els.iter().any(|e| e.text == "a<b & c"));
+    assert!(els
+        .iter()
+        .any(|e| e.attr("class") == Some("title") && e.text == "Tip <displacement> & \"control\""));
+    // The NaN splits the first line: two "M" subpaths.
+    let first = els
+        .iter()
+        .find(|e| e.attr("class") == Some("series-line"))
+        .unwrap();
+    assert_eq!(first.attr("d").unwrap().matches('M').count(), 2);
+    // The infinite marker is skipped: two circles of two arcs each.
+    let unnamed = els
+        .iter()
+        .filter(|e| e.attr("class") == Some("series-markers"))
+        .nth(1)
+        .unwrap();
+    assert_eq!(unnamed.attr("d").unwrap().matches('a').count(), 4);
+    // Legend box and every series point lie inside the plot frame.
+    let (x0, y0, x1, y1) = frame(&els);
+    for e in els.iter().filter(|e| {
+        matches!(e.attr("class"), Some("series-line") | Some("series-markers"))
+    }) {
+        for (x, y) in path_points(e.attr("d").unwrap()) {
+            assert!(x >= x0 - 4.1 && x <= x1 + 4.1 && y >= y0 - 4.1 && y <= y1 + 4.1);
+        }
+    }
+}
+
+#[test]
+fn fixed_ranges_map_corners_and_clip() {
+    // y = x/10 on x∈[0,10], y∈[0,1] runs from the frame's bottom-left to its
+    // top-right corner. Points beyond x = 10 are clipped at the right edge.
+    let plot = LinePlot {
+        series: vec![Series::line("", vec![(0.0, 0.0), (10.0, 1.0), (20.0, 2.0)])],
+        x_range: Some((0.0, 10.0)),
+        y_range: Some((0.0, 1.0)),
+        ..LinePlot::default()
+    };
+    let els = check_svg(&plot.to_svg());
+    let (x0, y0, x1, y1) = frame(&els);
+    let line = els
+        .iter()
+        .find(|e| e.attr("class") == Some("series-line"))
+        .unwrap();
+    let pts = path_points(line.attr("d").unwrap());
+    let close = |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).abs() <= 0.1 && (a.1 - b.1).abs() <= 0.1;
+    assert_eq!(pts.len(), 2, "{pts:?}");
+    assert!(close(pts[0], (x0, y1)), "{pts:?} vs frame {x0},{y1}");
+    assert!(close(pts[1], (x1, y0)), "{pts:?} vs frame {x1},{y0}");
+    // y ticks: a 438 px tall plot asks for 438/60 ≈ 7 intervals; 1/7 = 0.143 ≥ √2·0.1 → step 0.2.
+    let y_labels: Vec<&str> = els
+        .iter()
+        .filter(|e| e.attr("class") == Some("tick-label") && e.attr("text-anchor") == Some("end"))
+        .map(|e| e.text.as_str())
+        .collect();
+    assert_eq!(y_labels, ["0.0", "0.2", "0.4", "0.6", "0.8", "1.0"]);
+}
+
+#[test]
+fn log_axes_break_at_non_positive_values() {
+    // A magnitude with a zero in the middle: on a log y axis the zero cannot be
+    // drawn, so the line has two parts; decades 0.01..100 are labelled.
+    let pts: Vec<(f64, f64)> = (0..50)
+        .map(|i| {
+            let f = 10f64.powf(i as f64 / 49.0 * 3.0); // 1..1000 Hz
+            (f, if i == 25 { 0.0 } else { 100.0 / f })
+        })
+        .collect();
+    let plot = LinePlot {
+        series: vec![Series::line("open loop", pts)],
+        x_log: true,
+        y_log: true,
+        ..LinePlot::default()
+    };
+    let els = check_svg(&plot.to_svg());
+    let line = els
+        .iter()
+        .find(|e| e.attr("class") == Some("series-line"))
+        .unwrap();
+    assert_eq!(line.attr("d").unwrap().matches('M').count(), 2);
+    let x_labels: Vec<&str> = els
+        .iter()
+        .filter(|e| e.attr("class") == Some("tick-label") && e.attr("text-anchor") == Some("middle"))
+        .map(|e| e.text.as_str())
+        .collect();
+    assert_eq!(x_labels, ["1", "10", "100", "1000"]);
+    assert_eq!(count_class(&els, "path", "grid-minor"), 1);
+}
+
+#[test]
+fn empty_plot_says_no_data() {
+    let plot = LinePlot::new("Nothing yet", "Kp", "settling time (s)");
+    let els = check_svg(&plot.to_svg());
+    assert!(els.iter().any(|e| e.name == "text" && e.text == "no data"));
+    assert_eq!(count_class(&els, "path", "series-line"), 0);
+    // A series with only NaNs is no data either, but keeps its legend entry.
+    let plot = plot.with_series(Series::line("gone", vec![(f64::NAN, 1.0), (2.0, f64::NAN)]));
+    let els = check_svg(&plot.to_svg());
+    assert!(els.iter().any(|e| e.text == "no data"));
+    assert_eq!(count_class(&els, "g", "legend-entry"), 1);
+}
+
+#[test]
+fn error_bars_drawn_and_checked() {
+    // Settling time vs Kp: mean at 3 s with spread 2..4 s for each of three gains.
+    let plot = LinePlot::new("Settling", "Kp", "settling time (s)").with_series(
+        Series::markers("sim", vec![(1.0, 3.0), (2.0, 3.0), (3.0, 3.0)])
+            .with_error_bars(vec![(2.0, 4.0); 3]),
+    );
+    plot.check().unwrap();
+    let els = check_svg(&plot.to_svg());
+    let bars = els
+        .iter()
+        .find(|e| e.attr("class") == Some("error-bars"))
+        .unwrap();
+    let d = bars.attr("d").unwrap();
+    // Per bar: one vertical stroke and two caps.
+    assert_eq!(d.matches('V').count(), 3);
+    assert_eq!(d.matches('h').count(), 6);
+    // y auto range covers 2..4 plus 5 %: the bar ends are strictly inside the frame.
+    let (_, y0, _, y1) = frame(&els);
+    for (_, y) in path_points(d) {
+        assert!(y > y0 && y < y1);
+    }
+    // Mismatched lengths and reversed bars are reported by check().
+    let bad = LinePlot::default()
+        .with_series(Series::markers("s", vec![(1.0, 1.0), (2.0, 2.0)]).with_error_bars(vec![(0.0, 1.0)]));
+    let msg = bad.check().unwrap_err().to_string();
+    assert!(msg.contains("1 error bars for 2 points"), "{msg}");
+    let bad = LinePlot::default()
+        .with_series(Series::markers("s", vec![(1.0, 1.0)]).with_error_bars(vec![(2.0, 1.0)]));
+    assert!(matches!(bad.check(), Err(ReportError::Plot { .. })));
+    let bad = LinePlot {
+        y_log: true,
+        y_range: Some((0.0, 10.0)),
+        ..LinePlot::default()
+    };
+    assert!(bad.check().unwrap_err().to_string().contains("log axis"));
+}
+
+#[test]
+fn long_series_are_decimated() {
+    // 25 s at 1 kHz: 25 001 points. Per-pixel decimation keeps ≤ 4 per column
+    // of a ~700 px plot, so the path holds at most ~2 900 points.
+    let pts: Vec<(f64, f64)> = (0..=25_000)
+        .map(|i| {
+            let t = i as f64 * 1e-3;
+            (t, (-0.2 * t).exp() * (2.0 * std::f64::consts::PI * 8.0 * t).sin())
+        })
+        .collect();
+    let plot = LinePlot::default().with_series(Series::line("tip", pts));
+    let doc = plot.to_svg();
+    let els = check_svg(&doc);
+    let line = els
+        .iter()
+        .find(|e| e.attr("class") == Some("series-line"))
+        .unwrap();
+    let n = path_points(line.attr("d").unwrap()).len();
+    assert!(n < 2_900, "{n} points");
+    assert!(doc.len() < 80_000, "{} bytes", doc.len());
+}
+
+#[test]
+#[ignore = "renders example plots to /tmp/report_examples for a human to look at"]
+fn render_examples() {
+    let dir = Path::new("/tmp/report_examples");
+    fs::create_dir_all(dir).unwrap();
+    let two_pi = 2.0 * std::f64::consts::PI;
+    // Tip displacement: free decay vs controlled decay after each robot stop.
+    let tip = |zeta: f64| -> Vec<(f64, f64)> {
+        (0..=25_000)
+            .map(|i| {
+                let t = i as f64 * 1e-3;
+                let since_stop = if t < 5.0 { t + 10.0 } else if t < 15.0 { t - 5.0 } else { t - 15.0 };
+                let wn = two_pi * 7.9;
+                (t, 1.2e-3 * (-zeta * wn * since_stop).exp() * (wn * since_stop).sin())
+            })
+            .collect()
+    };
+    let time = LinePlot {
+        title: "Tip displacement, robot stops at 5 s and 15 s".into(),
+        x_label: "time (s)".into(),
+        y_label: "tip displacement (m)".into(),
+        series: vec![Series::line("control off", tip(0.004)), Series::line("Kp = 40", tip(0.03))],
+        vertical_markers: vec![(5.0, "stop 1".into()), (15.0, "stop 2".into())],
+        ..LinePlot::default()
+    };
+    time.write(dir.join("time.svg")).unwrap();
+    // FRF magnitude of a two-mode link, open and closed loop.
+    let frf = |zeta: f64| -> Vec<(f64, f64)> {
+        (0..600)
+            .map(|i| {
+                let f = 10f64.powf(i as f64 / 599.0 * 3.0);
+                let mag = [(7.9, 1.0), (49.5, 0.3)]
+                    .iter()
+                    .map(|&(fn_, g)| {
+                        let r = f / fn_;
+                        g / ((1.0 - r * r).powi(2) + (2.0 * zeta * r).powi(2)).sqrt()
+                    })
+                    .sum::<f64>();
+                (f, mag)
+            })
+            .collect()
+    };
+    let frf_plot = LinePlot {
+        title: "Base acceleration → tip, magnitude".into(),
+        x_label: "frequency (Hz)".into(),
+        y_label: "|H| (m/(m/s²))".into(),
+        series: vec![
+            Series::line("open loop", frf(0.004)),
+            Series::new("Kp = 40", frf(0.03), Style::Dashed),
+        ],
+        x_log: true,
+        y_log: true,
+        ..LinePlot::default()
+    };
+    frf_plot.write(dir.join("frf.svg")).unwrap();
+    let kp: Vec<f64> = (0..=8).map(|i| i as f64 * 10.0).collect();
+    let settling = LinePlot {
+        title: "Settling time vs Kp (mean, min–max over 4 stops)".into(),
+        x_label: "Kp".into(),
+        y_label: "settling time (s)".into(),
+        series: vec![
+            Series::new("simulated", kp.iter().map(|&k| (k, 12.0 / (1.0 + k / 15.0))).collect(), Style::LineMarkers)
+                .with_error_bars(kp.iter().map(|&k| (11.0 / (1.0 + k / 15.0), 13.5 / (1.0 + k / 15.0))).collect()),
+            Series::markers("bench", kp.iter().map(|&k| (k + 0.8, 12.8 / (1.0 + k / 17.0))).collect())
+                .with_error_bars(kp.iter().map(|&k| (11.2 / (1.0 + k / 17.0), 14.9 / (1.0 + k / 17.0))).collect()),
+        ],
+        ..LinePlot::default()
+    };
+    settling.write(dir.join("settling.svg")).unwrap();
+    LinePlot::new("No stops detected", "Kp", "settling time (s)")
+        .write(dir.join("empty.svg"))
+        .unwrap();
+}
+
+// ---------------------------------------------------------------- CSV
+
+#[test]
+fn csv_round_trip_and_header() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.csv");
+    let cols = [
+        Column::new("time", "s"),
+        Column::new("tip", "m"),
+        Column::new("count", ""),
+    ];
+    let rows: Vec<[f64; 3]> = vec![
+        [0.0, 1.0 / 3.0, 1.0],
+        [1e-3, -1.234_567_890_123_456_7e-7, 2.0],
+        [0.1 + 0.2, 1e-300, f64::NAN],
+        [12345.678, f64::INFINITY, f64::NEG_INFINITY],
+        [1e20, -0.0, 5e-324],
+    ];
+    let mut w = CsvWriter::create(&path, &cols).unwrap();
+    for r in &rows {
+        w.write_row(r).unwrap();
+    }
+    assert_eq!(w.rows(), 5);
+    w.finish().unwrap();
+
+    let text = fs::read_to_string(&path).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("time_s,tip_m,count"));
+    let back: Vec<Vec<f64>> = lines
+        .map(|l| {
+            l.split(',')
+                .map(|f| if f.is_empty() { f64::NAN } else { f.parse().unwrap() })
+                .collect()
+        })
+        .collect();
+    assert_eq!(back.len(), rows.len());
+    for (a, b) in rows.iter().zip(&back) {
+        for (x, y) in a.iter().zip(b) {
+            assert!(x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan()), "{x} vs {y}");
+        }
+    }
+    // 1e-300 in exponent form, not 300 zeros; NaN as an empty field.
+    assert!(text.contains("1e-300"));
+    assert!(text.lines().nth(3).unwrap().ends_with(','));
+}
+
+#[test]
+fn csv_rejects_wrong_row_length_and_bad_names() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("x.csv");
+    let mut w = CsvWriter::create(&path, &[Column::new("time", "s"), Column::new("u", "V")]).unwrap();
+    w.write_row(&[0.0, 1.0]).unwrap();
+    let e = w.write_row(&[1.0, 2.0, 3.0]).unwrap_err();
+    assert_eq!(e.kind(), std::io::ErrorKind::InvalidInput);
+    assert!(e.to_string().contains("row 2: 3 values for 2 columns"), "{e}");
+    w.finish().unwrap();
+    // The bad row left nothing behind.
+    assert_eq!(fs::read_to_string(&path).unwrap(), "time_s,u_V\n0,1\n");
+    let e = CsvWriter::create(dir.path().join("y.csv"), &[Column::new("a,b", "")]).unwrap_err();
+    assert!(e.to_string().contains("a,b"), "{e}");
+}
+
+#[test]
+fn csv_streams_to_disk_before_finish() {
+    // 10 000 rows × ~30 bytes ≫ the 8 KiB buffer: most of it must already be
+    // on disk before finish(), i.e. rows are not held in memory.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("long.csv");
+    let mut w = CsvWriter::create(&path, &[Column::new("t", "s"), Column::new("y", "m")]).unwrap();
+    for i in 0..10_000 {
+        w.write_row(&[i as f64 * 1e-3, (i as f64).sin()]).unwrap();
+    }
+    let on_disk = fs::metadata(&path).unwrap().len();
+    assert!(on_disk > 200_000, "{on_disk} bytes on disk before finish");
+    w.finish().unwrap();
+}
+
+// ---------------------------------------------------------------- atomic output
+
+fn names(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn output_dir_appears_only_on_commit() {
+    let root = tempfile::tempdir().unwrap();
+    let target = root.path().join("results").join("run1");
+    let out = OutputDir::create(&target).unwrap();
+    out.write("summary.json", "{}").unwrap();
+    fs::write(out.join("tip.csv"), "t_s\n0\n").unwrap();
+    assert!(!target.exists(), "visible before commit");
+    assert!(out.path().starts_with(root.path().join("results")));
+    let done = out.commit().unwrap();
+    assert_eq!(done, target);
+    assert_eq!(names(&target), ["summary.json", "tip.csv"]);
+    assert_eq!(names(&root.path().join("results")), ["run1"], "temporary left behind");
+}
+
+#[test]
+fn output_dir_dropped_without_commit_leaves_no_trace() {
+    let root = tempfile::tempdir().unwrap();
+    let target = root.path().join("run1");
+    {
+        let out = OutputDir::create(&target).unwrap();
+        out.write("half.csv", "t_s\n").unwrap();
+        assert!(out.path().exists());
+    }
+    assert!(names(root.path()).is_empty(), "{:?}", names(root.path()));
+}
+
+#[test]
+fn output_dir_replaces_old_results_only_on_commit() {
+    let root = tempfile::tempdir().unwrap();
+    let target = root.path().join("run1");
+    fs::create_dir(&target).unwrap();
+    fs::write(target.join("old.csv"), "old").unwrap();
+    // Abandoned attempt: the old results stay exactly as they were.
+    {
+        let out = OutputDir::create(&target).unwrap();
+        out.write("new.csv", "new").unwrap();
+    }
+    assert_eq!(names(&target), ["old.csv"]);
+    // Committed attempt: only the new results remain, no old/tmp siblings.
+    let out = OutputDir::create(&target).unwrap();
+    out.write("new.csv", "new").unwrap();
+    assert_eq!(names(&target), ["old.csv"], "replaced before commit");
+    out.commit().unwrap();
+    assert_eq!(names(&target), ["new.csv"]);
+    assert_eq!(fs::read_to_string(target.join("new.csv")).unwrap(), "new");
+    assert_eq!(names(root.path()), ["run1"]);
+}
+
+#[test]
+fn output_dir_refuses_to_replace_a_file() {
+    let root = tempfile::tempdir().unwrap();
+    let target = root.path().join("run1");
+    fs::write(&target, "not a dir").unwrap();
+    let e = OutputDir::create(&target).unwrap_err();
+    assert!(matches!(e, ReportError::NotADirectory { .. }));
+    assert!(e.to_string().contains("run1"), "{e}");
+}
+
+#[test]
+fn write_atomic_replaces_whole_files() {
+    let root = tempfile::tempdir().unwrap();
+    let path = root.path().join("summary.json");
+    write_atomic(&path, "first").unwrap();
+    write_atomic(&path, "second, longer").unwrap();
+    assert_eq!(fs::read_to_string(&path).unwrap(), "second, longer");
+    assert_eq!(names(root.path()), ["summary.json"]);
+    let e = write_atomic(root.path(), "x").unwrap_err();
+    assert!(e.to_string().contains("directory"), "{e}");
+    let e = write_atomic(root.path().join("missing").join("f"), "x").unwrap_err();
+    assert!(e.to_string().contains("parent directory exists"), "{e}");
+}
+
+// ---------------------------------------------------------------- tables
+
+#[test]
+fn table_alignment_by_hand() {
+    let mut t = Table::new(["phase", "Kp", "settling (s)", "note"]);
+    t.row(["stop 1", "40", "1.25", "ok"]);
+    t.row(["stop 2", "40", "-", "never settled"]);
+    t.row(["stop 10", "120", "12.5", "ok"]);
+    // Widths: 7, 3, 12, 13. Kp and settling are numeric ("-" is a placeholder)
+    // and right-aligned, header included; text columns left-aligned; no trailing spaces.
+    let expected = "\
+phase     Kp  settling (s)  note
+-------  ---  ------------  -------------
+stop 1    40          1.25  ok
+stop 2    40             -  never settled
+stop 10  120          12.5  ok
+";
+    assert_eq!(t.render(), expected);
+    assert_eq!(t.to_string(), expected);
+    // An override, a short row padded, a long row kept.
+    let mut t = Table::new(["id", "v"]);
+    t.align(0, Align::Right).row(["7"]).row(["12", "3", "extra"]);
+    assert_eq!(t.render(), "id  v\n--  -  -----\n 7\n12  3  extra\n");
+}
