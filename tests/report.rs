@@ -2,6 +2,9 @@
 //! by a small independent XML/path reader, CSV read back field by field,
 //! atomic directories inspected on disk, tables compared to hand-written text.
 
+// Test helpers outside #[test] fns are test code too: a panic is the failure report.
+#![allow(clippy::unwrap_used)]
+
 use std::fs;
 use std::path::Path;
 
@@ -78,10 +81,7 @@ struct Element {
 
 impl Element {
     fn attr(&self, key: &str) -> Option<&str> {
-        self.attrs
-            .iter()
-            .find(|(k, _)| k == key)
-            .map(|(_, v)| v.as_str())
+        self.attrs.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str())
     }
 }
 
@@ -153,11 +153,7 @@ fn parse_xml(doc: &str) -> Vec<Element> {
         if stack.is_empty() {
             assert!(elements.is_empty(), "second root element <{name}>");
         }
-        elements.push(Element {
-            name: name.clone(),
-            attrs,
-            text: String::new(),
-        });
+        elements.push(Element { name: name.clone(), attrs, text: String::new() });
         if !self_closing {
             stack.push((name, elements.len() - 1));
         }
@@ -232,16 +228,11 @@ fn path_points(d: &str) -> Vec<(f64, f64)> {
 }
 
 fn count_class(els: &[Element], name: &str, class: &str) -> usize {
-    els.iter()
-        .filter(|e| e.name == name && e.attr("class") == Some(class))
-        .count()
+    els.iter().filter(|e| e.name == name && e.attr("class") == Some(class)).count()
 }
 
 fn frame(els: &[Element]) -> (f64, f64, f64, f64) {
-    let f = els
-        .iter()
-        .find(|e| e.attr("class") == Some("frame"))
-        .expect("frame rect");
+    let f = els.iter().find(|e| e.attr("class") == Some("frame")).expect("frame rect");
     let g = |k: &str| f.attr(k).unwrap().parse::<f64>().unwrap();
     (g("x"), g("y"), g("x") + g("width"), g("y") + g("height"))
 }
@@ -288,11 +279,7 @@ fn svg_structure_counts_and_escaping() {
         series: vec![
             Series::line("a<b & c", with_gap),
             Series::new("dashed", t.iter().map(|&t| (t, 0.5 * t.cos())).collect(), Style::Dashed),
-            Series::new(
-                "both",
-                t.iter().step_by(20).map(|&t| (t, -0.8)).collect(),
-                Style::LineMarkers,
-            ),
+            Series::new("both", t.iter().step_by(20).map(|&t| (t, -0.8)).collect(), Style::LineMarkers),
             Series::markers("", vec![(1.0, 0.1), (2.0, f64::INFINITY), (3.0, 0.3)]),
         ],
         vertical_markers: vec![(2.5, "stop 1".into()), (7.5, "stop 2".into())],
@@ -313,23 +300,14 @@ fn svg_structure_counts_and_escaping() {
         .iter()
         .any(|e| e.attr("class") == Some("title") && e.text == "Tip <displacement> & \"control\""));
     // The NaN splits the first line: two "M" subpaths.
-    let first = els
-        .iter()
-        .find(|e| e.attr("class") == Some("series-line"))
-        .unwrap();
+    let first = els.iter().find(|e| e.attr("class") == Some("series-line")).unwrap();
     assert_eq!(first.attr("d").unwrap().matches('M').count(), 2);
     // The infinite marker is skipped: two circles of two arcs each.
-    let unnamed = els
-        .iter()
-        .filter(|e| e.attr("class") == Some("series-markers"))
-        .nth(1)
-        .unwrap();
+    let unnamed = els.iter().filter(|e| e.attr("class") == Some("series-markers")).nth(1).unwrap();
     assert_eq!(unnamed.attr("d").unwrap().matches('a').count(), 4);
     // Legend box and every series point lie inside the plot frame.
     let (x0, y0, x1, y1) = frame(&els);
-    for e in els.iter().filter(|e| {
-        matches!(e.attr("class"), Some("series-line") | Some("series-markers"))
-    }) {
+    for e in els.iter().filter(|e| matches!(e.attr("class"), Some("series-line") | Some("series-markers"))) {
         for (x, y) in path_points(e.attr("d").unwrap()) {
             assert!(x >= x0 - 4.1 && x <= x1 + 4.1 && y >= y0 - 4.1 && y <= y1 + 4.1);
         }
@@ -348,10 +326,7 @@ fn fixed_ranges_map_corners_and_clip() {
     };
     let els = check_svg(&plot.to_svg());
     let (x0, y0, x1, y1) = frame(&els);
-    let line = els
-        .iter()
-        .find(|e| e.attr("class") == Some("series-line"))
-        .unwrap();
+    let line = els.iter().find(|e| e.attr("class") == Some("series-line")).unwrap();
     let pts = path_points(line.attr("d").unwrap());
     let close = |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).abs() <= 0.1 && (a.1 - b.1).abs() <= 0.1;
     assert_eq!(pts.len(), 2, "{pts:?}");
@@ -383,10 +358,7 @@ fn log_axes_break_at_non_positive_values() {
         ..LinePlot::default()
     };
     let els = check_svg(&plot.to_svg());
-    let line = els
-        .iter()
-        .find(|e| e.attr("class") == Some("series-line"))
-        .unwrap();
+    let line = els.iter().find(|e| e.attr("class") == Some("series-line")).unwrap();
     assert_eq!(line.attr("d").unwrap().matches('M').count(), 2);
     let x_labels: Vec<&str> = els
         .iter()
@@ -403,6 +375,8 @@ fn empty_plot_says_no_data() {
     let els = check_svg(&plot.to_svg());
     assert!(els.iter().any(|e| e.name == "text" && e.text == "no data"));
     assert_eq!(count_class(&els, "path", "series-line"), 0);
+    // No made-up numbers on automatic axes without data.
+    assert_eq!(count_class(&els, "text", "tick-label"), 0);
     // A series with only NaNs is no data either, but keeps its legend entry.
     let plot = plot.with_series(Series::line("gone", vec![(f64::NAN, 1.0), (2.0, f64::NAN)]));
     let els = check_svg(&plot.to_svg());
@@ -414,15 +388,11 @@ fn empty_plot_says_no_data() {
 fn error_bars_drawn_and_checked() {
     // Settling time vs Kp: mean at 3 s with spread 2..4 s for each of three gains.
     let plot = LinePlot::new("Settling", "Kp", "settling time (s)").with_series(
-        Series::markers("sim", vec![(1.0, 3.0), (2.0, 3.0), (3.0, 3.0)])
-            .with_error_bars(vec![(2.0, 4.0); 3]),
+        Series::markers("sim", vec![(1.0, 3.0), (2.0, 3.0), (3.0, 3.0)]).with_error_bars(vec![(2.0, 4.0); 3]),
     );
     plot.check().unwrap();
     let els = check_svg(&plot.to_svg());
-    let bars = els
-        .iter()
-        .find(|e| e.attr("class") == Some("error-bars"))
-        .unwrap();
+    let bars = els.iter().find(|e| e.attr("class") == Some("error-bars")).unwrap();
     let d = bars.attr("d").unwrap();
     // Per bar: one vertical stroke and two caps.
     assert_eq!(d.matches('V').count(), 3);
@@ -440,11 +410,7 @@ fn error_bars_drawn_and_checked() {
     let bad = LinePlot::default()
         .with_series(Series::markers("s", vec![(1.0, 1.0)]).with_error_bars(vec![(2.0, 1.0)]));
     assert!(matches!(bad.check(), Err(ReportError::Plot { .. })));
-    let bad = LinePlot {
-        y_log: true,
-        y_range: Some((0.0, 10.0)),
-        ..LinePlot::default()
-    };
+    let bad = LinePlot { y_log: true, y_range: Some((0.0, 10.0)), ..LinePlot::default() };
     assert!(bad.check().unwrap_err().to_string().contains("log axis"));
 }
 
@@ -461,10 +427,7 @@ fn long_series_are_decimated() {
     let plot = LinePlot::default().with_series(Series::line("tip", pts));
     let doc = plot.to_svg();
     let els = check_svg(&doc);
-    let line = els
-        .iter()
-        .find(|e| e.attr("class") == Some("series-line"))
-        .unwrap();
+    let line = els.iter().find(|e| e.attr("class") == Some("series-line")).unwrap();
     let n = path_points(line.attr("d").unwrap()).len();
     assert!(n < 2_900, "{n} points");
     assert!(doc.len() < 80_000, "{} bytes", doc.len());
@@ -481,7 +444,13 @@ fn render_examples() {
         (0..=25_000)
             .map(|i| {
                 let t = i as f64 * 1e-3;
-                let since_stop = if t < 5.0 { t + 10.0 } else if t < 15.0 { t - 5.0 } else { t - 15.0 };
+                let since_stop = if t < 5.0 {
+                    t + 10.0
+                } else if t < 15.0 {
+                    t - 5.0
+                } else {
+                    t - 15.0
+                };
                 let wn = two_pi * 7.9;
                 (t, 1.2e-3 * (-zeta * wn * since_stop).exp() * (wn * since_stop).sin())
             })
@@ -516,10 +485,7 @@ fn render_examples() {
         title: "Base acceleration → tip, magnitude".into(),
         x_label: "frequency (Hz)".into(),
         y_label: "|H| (m/(m/s²))".into(),
-        series: vec![
-            Series::line("open loop", frf(0.004)),
-            Series::new("Kp = 40", frf(0.03), Style::Dashed),
-        ],
+        series: vec![Series::line("open loop", frf(0.004)), Series::new("Kp = 40", frf(0.03), Style::Dashed)],
         x_log: true,
         y_log: true,
         ..LinePlot::default()
@@ -531,17 +497,52 @@ fn render_examples() {
         x_label: "Kp".into(),
         y_label: "settling time (s)".into(),
         series: vec![
-            Series::new("simulated", kp.iter().map(|&k| (k, 12.0 / (1.0 + k / 15.0))).collect(), Style::LineMarkers)
-                .with_error_bars(kp.iter().map(|&k| (11.0 / (1.0 + k / 15.0), 13.5 / (1.0 + k / 15.0))).collect()),
+            Series::new(
+                "simulated",
+                kp.iter().map(|&k| (k, 12.0 / (1.0 + k / 15.0))).collect(),
+                Style::LineMarkers,
+            )
+            .with_error_bars(
+                kp.iter().map(|&k| (11.0 / (1.0 + k / 15.0), 13.5 / (1.0 + k / 15.0))).collect(),
+            ),
             Series::markers("bench", kp.iter().map(|&k| (k + 0.8, 12.8 / (1.0 + k / 17.0))).collect())
-                .with_error_bars(kp.iter().map(|&k| (11.2 / (1.0 + k / 17.0), 14.9 / (1.0 + k / 17.0))).collect()),
+                .with_error_bars(
+                    kp.iter().map(|&k| (11.2 / (1.0 + k / 17.0), 14.9 / (1.0 + k / 17.0))).collect(),
+                ),
         ],
         ..LinePlot::default()
     };
     settling.write(dir.join("settling.svg")).unwrap();
-    LinePlot::new("No stops detected", "Kp", "settling time (s)")
-        .write(dir.join("empty.svg"))
-        .unwrap();
+    LinePlot::new("No stops detected", "Kp", "settling time (s)").write(dir.join("empty.svg")).unwrap();
+    // Stress: long title and names, 9 series (palette wraps), a 10⁻⁵ x scale,
+    // a fixed y range that clips, crowded marker labels, one at the right edge.
+    let stress = LinePlot {
+        title: "A very long title that goes on and on about the phases of the experiment and what the robot did in each one".into(),
+        x_label: "time (s)".into(),
+        y_label: "strain sensor voltage after the charge amplifier (V)".into(),
+        series: (0..9)
+            .map(|k| {
+                Series::line(
+                    format!("series number {k} with a long descriptive name"),
+                    (0..200)
+                        .map(|i| {
+                            let t = i as f64 * 1e-7;
+                            (t, -3.0 + (k as f64 * 0.4) + (t * 1e6 * (k + 1) as f64).sin())
+                        })
+                        .collect(),
+                )
+            })
+            .collect(),
+        y_range: Some((-3.0, 2.0)),
+        vertical_markers: vec![
+            (2e-6, "phase A".into()),
+            (2.1e-6, "phase B".into()),
+            (2.2e-6, "phase C".into()),
+            (1.98e-5, "end".into()),
+        ],
+        ..LinePlot::default()
+    };
+    stress.write(dir.join("stress.svg")).unwrap();
 }
 
 // ---------------------------------------------------------------- CSV
@@ -550,11 +551,7 @@ fn render_examples() {
 fn csv_round_trip_and_header() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("run.csv");
-    let cols = [
-        Column::new("time", "s"),
-        Column::new("tip", "m"),
-        Column::new("count", ""),
-    ];
+    let cols = [Column::new("time", "s"), Column::new("tip", "m"), Column::new("count", "")];
     let rows: Vec<[f64; 3]> = vec![
         [0.0, 1.0 / 3.0, 1.0],
         [1e-3, -1.234_567_890_123_456_7e-7, 2.0],
@@ -573,11 +570,7 @@ fn csv_round_trip_and_header() {
     let mut lines = text.lines();
     assert_eq!(lines.next(), Some("time_s,tip_m,count"));
     let back: Vec<Vec<f64>> = lines
-        .map(|l| {
-            l.split(',')
-                .map(|f| if f.is_empty() { f64::NAN } else { f.parse().unwrap() })
-                .collect()
-        })
+        .map(|l| l.split(',').map(|f| if f.is_empty() { f64::NAN } else { f.parse().unwrap() }).collect())
         .collect();
     assert_eq!(back.len(), rows.len());
     for (a, b) in rows.iter().zip(&back) {
@@ -624,10 +617,8 @@ fn csv_streams_to_disk_before_finish() {
 // ---------------------------------------------------------------- atomic output
 
 fn names(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
+    let mut v: Vec<String> =
+        fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
     v.sort();
     v
 }

@@ -50,22 +50,10 @@ impl OutputDir {
         loop {
             let tmp = sibling(&final_path, "tmp")?;
             match fs::create_dir(&tmp) {
-                Ok(()) => {
-                    return Ok(OutputDir {
-                        final_path,
-                        tmp,
-                        committed: false,
-                    })
-                }
+                Ok(()) => return Ok(OutputDir { final_path, tmp, committed: false }),
                 // A leftover from an earlier process with our pid: take the next number.
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
-                Err(e) => {
-                    return Err(ReportError::io(
-                        "create the temporary output directory",
-                        &tmp,
-                        e,
-                    ))
-                }
+                Err(e) => return Err(ReportError::io("create the temporary output directory", &tmp, e)),
             }
         }
     }
@@ -97,9 +85,7 @@ impl OutputDir {
         sync_tree(&self.tmp)?;
         if self.final_path.exists() {
             if !self.final_path.is_dir() {
-                return Err(ReportError::NotADirectory {
-                    path: self.final_path.clone(),
-                });
+                return Err(ReportError::NotADirectory { path: self.final_path.clone() });
             }
             let old = sibling(&self.final_path, "old")?;
             fs::rename(&self.final_path, &old).map_err(|e| {
@@ -119,11 +105,7 @@ impl OutputDir {
                 .map_err(|e| ReportError::io("remove the previous output directory", &old, e))?;
         } else {
             fs::rename(&self.tmp, &self.final_path).map_err(|e| {
-                ReportError::io(
-                    "rename the new output directory into place",
-                    &self.final_path,
-                    e,
-                )
+                ReportError::io("rename the new output directory into place", &self.final_path, e)
             })?;
             self.committed = true;
         }
@@ -149,20 +131,15 @@ pub fn write_atomic(path: impl AsRef<Path>, bytes: impl AsRef<[u8]>) -> Result<(
         return Err(ReportError::io(
             "replace",
             path,
-            std::io::Error::new(
-                std::io::ErrorKind::InvalidInput,
-                "it is a directory, not a file",
-            ),
+            std::io::Error::new(std::io::ErrorKind::InvalidInput, "it is a directory, not a file"),
         ));
     }
     let tmp = sibling(path, "tmp")?;
     let result = (|| {
-        let mut file = File::create(&tmp)
-            .map_err(|e| ReportError::io("create the temporary file", &tmp, e))?;
-        file.write_all(bytes.as_ref())
-            .map_err(|e| ReportError::io("write the temporary file", &tmp, e))?;
-        file.sync_all()
-            .map_err(|e| ReportError::io("sync the temporary file", &tmp, e))?;
+        let mut file =
+            File::create(&tmp).map_err(|e| ReportError::io("create the temporary file", &tmp, e))?;
+        file.write_all(bytes.as_ref()).map_err(|e| ReportError::io("write the temporary file", &tmp, e))?;
+        file.sync_all().map_err(|e| ReportError::io("sync the temporary file", &tmp, e))?;
         fs::rename(&tmp, path).map_err(|e| ReportError::io("rename the file into place", path, e))
     })();
     if result.is_err() {
@@ -176,9 +153,7 @@ pub fn write_atomic(path: impl AsRef<Path>, bytes: impl AsRef<[u8]>) -> Result<(
 /// `path`'s parent, with "" (a bare relative name) meaning ".".
 fn parent_of(path: &Path) -> Result<PathBuf, ReportError> {
     if path.file_name().is_none() {
-        return Err(ReportError::BadPath {
-            path: path.to_path_buf(),
-        });
+        return Err(ReportError::BadPath { path: path.to_path_buf() });
     }
     Ok(match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
@@ -188,9 +163,7 @@ fn parent_of(path: &Path) -> Result<PathBuf, ReportError> {
 
 /// `NAME.<tag>-<pid>-<n>` beside `path`.
 fn sibling(path: &Path, tag: &str) -> Result<PathBuf, ReportError> {
-    let name = path.file_name().ok_or_else(|| ReportError::BadPath {
-        path: path.to_path_buf(),
-    })?;
+    let name = path.file_name().ok_or_else(|| ReportError::BadPath { path: path.to_path_buf() })?;
     let n = COUNTER.fetch_add(1, Ordering::Relaxed);
     let mut sibling_name = name.to_os_string();
     sibling_name.push(format!(".{tag}-{}-{n}", std::process::id()));
@@ -199,20 +172,15 @@ fn sibling(path: &Path, tag: &str) -> Result<PathBuf, ReportError> {
 
 /// fsyncs every file under `dir` and the directories themselves.
 fn sync_tree(dir: &Path) -> Result<(), ReportError> {
-    let entries =
-        fs::read_dir(dir).map_err(|e| ReportError::io("list the output directory", dir, e))?;
+    let entries = fs::read_dir(dir).map_err(|e| ReportError::io("list the output directory", dir, e))?;
     for entry in entries {
         let entry = entry.map_err(|e| ReportError::io("list the output directory", dir, e))?;
         let path = entry.path();
-        let kind = entry
-            .file_type()
-            .map_err(|e| ReportError::io("inspect", &path, e))?;
+        let kind = entry.file_type().map_err(|e| ReportError::io("inspect", &path, e))?;
         if kind.is_dir() {
             sync_tree(&path)?;
         } else if kind.is_file() {
-            File::open(&path)
-                .and_then(|f| f.sync_all())
-                .map_err(|e| ReportError::io("sync", &path, e))?;
+            File::open(&path).and_then(|f| f.sync_all()).map_err(|e| ReportError::io("sync", &path, e))?;
         }
     }
     sync_dir(dir);

@@ -56,10 +56,7 @@ impl CsvWriter<BufWriter<File>> {
     pub fn create(path: impl AsRef<Path>, columns: &[Column<'_>]) -> io::Result<Self> {
         let path = path.as_ref();
         let file = File::create(path).map_err(|e| {
-            io::Error::new(
-                e.kind(),
-                format!("could not create CSV file `{}`: {e}", path.display()),
-            )
+            io::Error::new(e.kind(), format!("could not create CSV file `{}`: {e}", path.display()))
         })?;
         CsvWriter::from_writer(BufWriter::new(file), columns, path)
     }
@@ -68,20 +65,14 @@ impl CsvWriter<BufWriter<File>> {
     /// silently discards a write error such as a full disk.
     pub fn finish(self) -> io::Result<()> {
         let label = self.label.clone();
-        self.into_inner()?
-            .into_inner()
-            .map_err(|e| context(&label, "flush", e.into_error()))?;
+        self.into_inner()?.into_inner().map_err(|e| context(&label, "flush", e.into_error()))?;
         Ok(())
     }
 }
 
 impl<W: Write> CsvWriter<W> {
     /// Writes the header to `out`; `label` names it in error messages.
-    pub fn from_writer(
-        mut out: W,
-        columns: &[Column<'_>],
-        label: impl Into<PathBuf>,
-    ) -> io::Result<Self> {
+    pub fn from_writer(mut out: W, columns: &[Column<'_>], label: impl Into<PathBuf>) -> io::Result<Self> {
         let label = label.into();
         if columns.is_empty() {
             return Err(io::Error::new(
@@ -110,8 +101,7 @@ impl<W: Write> CsvWriter<W> {
             header.push_str(&c.header());
         }
         header.push('\n');
-        out.write_all(header.as_bytes())
-            .map_err(|e| context(&label, "write the header of", e))?;
+        out.write_all(header.as_bytes()).map_err(|e| context(&label, "write the header of", e))?;
         Ok(CsvWriter {
             out,
             label,
@@ -143,9 +133,7 @@ impl<W: Write> CsvWriter<W> {
             push_number(&mut self.line, v);
         }
         self.line.push('\n');
-        self.out
-            .write_all(self.line.as_bytes())
-            .map_err(|e| context(&self.label, "write a row to", e))?;
+        self.out.write_all(self.line.as_bytes()).map_err(|e| context(&self.label, "write a row to", e))?;
         self.rows += 1;
         Ok(())
     }
@@ -157,9 +145,7 @@ impl<W: Write> CsvWriter<W> {
 
     /// Flushes and returns the underlying writer.
     pub fn into_inner(mut self) -> io::Result<W> {
-        self.out
-            .flush()
-            .map_err(|e| context(&self.label, "flush", e))?;
+        self.out.flush().map_err(|e| context(&self.label, "flush", e))?;
         Ok(self.out)
     }
 }
@@ -175,16 +161,9 @@ pub fn push_number(line: &mut String, v: f64) {
     }
     let a = v.abs();
     // Writing to a String cannot fail.
-    let _ = if a != 0.0 && !(1e-4..1e15).contains(&a) {
-        write!(line, "{v:e}")
-    } else {
-        write!(line, "{v}")
-    };
+    let _ = if a != 0.0 && !(1e-4..1e15).contains(&a) { write!(line, "{v:e}") } else { write!(line, "{v}") };
 }
 
 fn context(label: &Path, action: &str, e: io::Error) -> io::Error {
-    io::Error::new(
-        e.kind(),
-        format!("could not {action} CSV `{}`: {e}", label.display()),
-    )
+    io::Error::new(e.kind(), format!("could not {action} CSV `{}`: {e}", label.display()))
 }

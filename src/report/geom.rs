@@ -87,12 +87,7 @@ pub fn clip_segment(p: (f64, f64), q: (f64, f64), r: &Rect) -> Option<((f64, f64
     let mut t0: f64 = 0.0;
     let mut t1: f64 = 1.0;
     // Each edge as (-direction, distance inside): p·t ≤ q form of Liang–Barsky.
-    for (pk, qk) in [
-        (-dx, p.0 - r.x0),
-        (dx, r.x1 - p.0),
-        (-dy, p.1 - r.y0),
-        (dy, r.y1 - p.1),
-    ] {
+    for (pk, qk) in [(-dx, p.0 - r.x0), (dx, r.x1 - p.0), (-dy, p.1 - r.y0), (dy, r.y1 - p.1)] {
         if pk == 0.0 {
             if qk < 0.0 {
                 return None;
@@ -109,10 +104,7 @@ pub fn clip_segment(p: (f64, f64), q: (f64, f64), r: &Rect) -> Option<((f64, f64
     if t0 > t1 {
         return None;
     }
-    Some((
-        (p.0 + t0 * dx, p.1 + t0 * dy),
-        (p.0 + t1 * dx, p.1 + t1 * dy),
-    ))
+    Some(((p.0 + t0 * dx, p.1 + t0 * dy), (p.0 + t1 * dx, p.1 + t1 * dy)))
 }
 
 /// Splits a sequence of optional pixel points into drawable polylines inside
@@ -129,9 +121,8 @@ pub fn polylines(points: &[Option<(f64, f64)>], r: &Rect) -> Vec<Vec<(f64, f64)>
                 // neither starts nor ends a line.
                 Some((a, b)) if (a.0 - b.0).abs() < 1e-9 && (a.1 - b.1).abs() < 1e-9 => {}
                 Some((a, b)) => {
-                    let continues = current
-                        .last()
-                        .is_some_and(|l| (l.0 - a.0).abs() < 1e-9 && (l.1 - a.1).abs() < 1e-9);
+                    let continues =
+                        current.last().is_some_and(|l| (l.0 - a.0).abs() < 1e-9 && (l.1 - a.1).abs() < 1e-9);
                     if !continues {
                         if current.len() >= 2 {
                             lines.push(std::mem::take(&mut current));
@@ -199,26 +190,15 @@ pub fn decimate(run: &[(f64, f64)], width_px: f64) -> Vec<(f64, f64)> {
 mod tests {
     use super::*;
 
-    const R: Rect = Rect {
-        x0: 0.0,
-        y0: 0.0,
-        x1: 10.0,
-        y1: 10.0,
-    };
+    const R: Rect = Rect { x0: 0.0, y0: 0.0, x1: 10.0, y1: 10.0 };
 
     #[test]
     fn clipping_by_hand() {
         // (-5,5)→(15,5) crosses the box horizontally: enters at x=0, leaves at x=10.
-        assert_eq!(
-            clip_segment((-5.0, 5.0), (15.0, 5.0), &R),
-            Some(((0.0, 5.0), (10.0, 5.0)))
-        );
+        assert_eq!(clip_segment((-5.0, 5.0), (15.0, 5.0), &R), Some(((0.0, 5.0), (10.0, 5.0))));
         // The diagonal y = x + 10 from (-10,0) to (10,20) meets the box only
         // at its corner (0,10), halfway along (t0 = t1 = 0.5).
-        assert_eq!(
-            clip_segment((-10.0, 0.0), (10.0, 20.0), &R),
-            Some(((0.0, 10.0), (0.0, 10.0)))
-        );
+        assert_eq!(clip_segment((-10.0, 0.0), (10.0, 20.0), &R), Some(((0.0, 10.0), (0.0, 10.0))));
         assert_eq!(clip_segment((11.0, 0.0), (12.0, 5.0), &R), None);
     }
 
@@ -235,17 +215,11 @@ mod tests {
     #[test]
     fn decimation_keeps_the_envelope() {
         // 1000 points over 10 px columns: a sawtooth between 0 and 9 per column.
-        let run: Vec<(f64, f64)> = (0..1000)
-            .map(|i| (i as f64 / 100.0, (i % 10) as f64))
-            .collect();
+        let run: Vec<(f64, f64)> = (0..1000).map(|i| (i as f64 / 100.0, (i % 10) as f64)).collect();
         let d = decimate(&run, 10.0);
         assert!(d.len() <= 40, "{} points", d.len());
         for c in 0..10 {
-            let col: Vec<f64> = d
-                .iter()
-                .filter(|p| p.0.floor() == c as f64)
-                .map(|p| p.1)
-                .collect();
+            let col: Vec<f64> = d.iter().filter(|p| p.0.floor() == c as f64).map(|p| p.1).collect();
             assert_eq!(col.iter().cloned().fold(f64::INFINITY, f64::min), 0.0);
             assert_eq!(col.iter().cloned().fold(f64::NEG_INFINITY, f64::max), 9.0);
         }

@@ -54,11 +54,7 @@ pub enum ReportError {
 
 impl ReportError {
     pub(crate) fn io(action: &'static str, path: impl Into<PathBuf>, source: io::Error) -> Self {
-        ReportError::Io {
-            action,
-            path: path.into(),
-            source,
-        }
+        ReportError::Io { action, path: path.into(), source }
     }
 }
 

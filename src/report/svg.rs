@@ -30,6 +30,8 @@ const FONT: &str = "DejaVu Sans, Helvetica, Arial, sans-serif";
 const TICK_FONT: f64 = 12.0;
 const LABEL_FONT: f64 = 14.0;
 const TITLE_FONT: f64 = 17.0;
+/// Baseline distance of a two-line title.
+const TITLE_LINE: f64 = 19.0;
 const LEGEND_FONT: f64 = 12.0;
 const MARKER_FONT: f64 = 11.0;
 const GRID_MAJOR: &str = "#dddddd";
@@ -105,13 +107,7 @@ pub struct Series {
 
 impl Series {
     pub fn new(name: impl Into<String>, points: Vec<(f64, f64)>, style: Style) -> Series {
-        Series {
-            name: name.into(),
-            points,
-            style,
-            colour: None,
-            error_bars: None,
-        }
+        Series { name: name.into(), points, style, colour: None, error_bars: None }
     }
 
     pub fn line(name: impl Into<String>, points: Vec<(f64, f64)>) -> Series {
@@ -168,11 +164,7 @@ struct Layout {
 }
 
 impl LinePlot {
-    pub fn new(
-        title: impl Into<String>,
-        x_label: impl Into<String>,
-        y_label: impl Into<String>,
-    ) -> LinePlot {
+    pub fn new(title: impl Into<String>, x_label: impl Into<String>, y_label: impl Into<String>) -> LinePlot {
         LinePlot {
             title: title.into(),
             x_label: x_label.into(),
@@ -192,10 +184,7 @@ impl LinePlot {
     /// not pair up with the points (to_svg draws the pairs that exist), and
     /// non-finite vertical markers (to_svg skips them).
     pub fn check(&self) -> Result<(), ReportError> {
-        let problem = |p: String| ReportError::Plot {
-            plot: self.title.clone(),
-            problem: p,
-        };
+        let problem = |p: String| ReportError::Plot { plot: self.title.clone(), problem: p };
         for (axis, range, log) in [("x", self.x_range, self.x_log), ("y", self.y_range, self.y_log)] {
             if let Some((lo, hi)) = range {
                 if !range_ok(lo, hi, log) {
@@ -239,22 +228,16 @@ impl LinePlot {
     /// The plot as a standalone SVG document.
     pub fn to_svg(&self) -> String {
         let mut out = String::with_capacity(16 * 1024);
-        self.render(&mut out)
-            .expect("formatting into a String cannot fail");
+        self.render(&mut out).expect("formatting into a String cannot fail");
         out
     }
 
     fn render(&self, out: &mut String) -> fmt::Result {
         let layout = self.layout();
-        let drawn: Vec<Drawn> = self
-            .series
-            .iter()
-            .enumerate()
-            .map(|(i, s)| resolve_series(s, i, &layout))
-            .collect();
-        let has_data = drawn
-            .iter()
-            .any(|d| !d.lines.is_empty() || !d.markers.is_empty() || !d.bars.is_empty());
+        let drawn: Vec<Drawn> =
+            self.series.iter().enumerate().map(|(i, s)| resolve_series(s, i, &layout)).collect();
+        let has_data =
+            drawn.iter().any(|d| !d.lines.is_empty() || !d.markers.is_empty() || !d.bars.is_empty());
         let plot = layout.plot;
 
         writeln!(out, r#"<?xml version="1.0" encoding="UTF-8"?>"#)?;
@@ -327,12 +310,7 @@ impl LinePlot {
             .collect();
         let markers = self.series.iter().any(|s| s.style.has_markers());
         let x_pad = if markers { 0.04 } else { 0.0 };
-        let (x_lo, x_hi) = resolve_range(
-            self.x_range,
-            self.x_log,
-            pts.iter().map(|p| p.0),
-            x_pad,
-        );
+        let (x_lo, x_hi) = resolve_range(self.x_range, self.x_log, pts.iter().map(|p| p.0), x_pad);
         let in_x = |x: f64| x >= x_lo && x <= x_hi;
         let bar_ends = self.series.iter().flat_map(|s| {
             s.error_bars
@@ -348,46 +326,38 @@ impl LinePlot {
             .filter(|&(x, _)| in_x(x))
             .map(|p| p.1)
             .collect();
+        let no_y_data = ys.is_empty();
         let (y_lo, y_hi) = resolve_range(self.y_range, self.y_log, ys.into_iter(), 0.05);
+        // Without data an automatic range is made up: numbers on it would mislead.
+        let blank_x = pts.is_empty() && !self.x_range.is_some_and(|(a, b)| range_ok(a, b, self.x_log));
+        let blank_y = no_y_data && !self.y_range.is_some_and(|(a, b)| range_ok(a, b, self.y_log));
 
-        let top = if self.title.is_empty() { 22.0 } else { 46.0 };
+        let top = match self.title_lines().0.len() {
+            0 => 22.0,
+            n => 46.0 + TITLE_LINE * (n as f64 - 1.0),
+        };
         let bottom = HEIGHT - if self.x_label.is_empty() { 40.0 } else { 58.0 };
-        let y_ticks = if self.y_log {
+        let y_ticks = if blank_y {
+            AxisTicks::default()
+        } else if self.y_log {
             ticks::log_ticks(y_lo, y_hi, ((bottom - top) / 30.0) as usize)
         } else {
             ticks::linear_ticks(y_lo, y_hi, ((bottom - top) / 60.0).round() as usize)
         };
-        let label_w = y_ticks
-            .major
-            .iter()
-            .map(|t| text_width(&t.label, TICK_FONT))
-            .fold(0.0, f64::max);
+        let label_w = y_ticks.major.iter().map(|t| text_width(&t.label, TICK_FONT)).fold(0.0, f64::max);
         let label_room = if self.y_label.is_empty() { 8.0 } else { 30.0 };
         let left = (label_room + label_w + 12.0).max(56.0);
         let right = WIDTH - 26.0;
-        let x_ticks = x_ticks_fitting(x_lo, x_hi, self.x_log, right - left);
-        let plot = Rect {
-            x0: left,
-            y0: top,
-            x1: right,
-            y1: bottom,
+        let x_ticks = if blank_x {
+            AxisTicks::default()
+        } else {
+            x_ticks_fitting(x_lo, x_hi, self.x_log, right - left)
         };
+        let plot = Rect { x0: left, y0: top, x1: right, y1: bottom };
         Layout {
             plot,
-            x: Axis {
-                lo: x_lo,
-                hi: x_hi,
-                log: self.x_log,
-                px_lo: plot.x0,
-                px_hi: plot.x1,
-            },
-            y: Axis {
-                lo: y_lo,
-                hi: y_hi,
-                log: self.y_log,
-                px_lo: plot.y1,
-                px_hi: plot.y0,
-            },
+            x: Axis { lo: x_lo, hi: x_hi, log: self.x_log, px_lo: plot.x0, px_hi: plot.x1 },
+            y: Axis { lo: y_lo, hi: y_hi, log: self.y_log, px_lo: plot.y1, px_hi: plot.y0 },
             x_ticks,
             y_ticks,
         }
@@ -452,10 +422,7 @@ impl LinePlot {
             }
         }
         if !d.is_empty() {
-            writeln!(
-                out,
-                r#"<path class="ticks" d="{d}" stroke="{AXIS}" stroke-width="1" fill="none"/>"#
-            )?;
+            writeln!(out, r#"<path class="ticks" d="{d}" stroke="{AXIS}" stroke-width="1" fill="none"/>"#)?;
         }
         for t in &l.x_ticks.major {
             if let Some(x) = l.x.map(t.value) {
@@ -464,7 +431,7 @@ impl LinePlot {
                     r#"<text class="tick-label" x="{}" y="{}" text-anchor="middle" font-size="{TICK_FONT}" fill="{TEXT}">{}</text>"#,
                     px(x),
                     px(p.y1 + 19.0),
-                    escape(&t.label)
+                    escape(&minus(&t.label))
                 )?;
             }
         }
@@ -475,7 +442,7 @@ impl LinePlot {
                     r#"<text class="tick-label" x="{}" y="{}" text-anchor="end" font-size="{TICK_FONT}" fill="{TEXT}">{}</text>"#,
                     px(p.x0 - 8.0),
                     px(y + 4.0),
-                    escape(&t.label)
+                    escape(&minus(&t.label))
                 )?;
             }
         }
@@ -502,13 +469,14 @@ impl LinePlot {
 
     fn render_titles(&self, out: &mut String, l: &Layout) -> fmt::Result {
         let p = l.plot;
-        if !self.title.is_empty() {
-            let (text, size) = fit_text(&self.title, TITLE_FONT, WIDTH - 20.0);
+        let (lines, size) = self.title_lines();
+        for (i, line) in lines.iter().enumerate() {
             writeln!(
                 out,
-                r#"<text class="title" x="{}" y="28" text-anchor="middle" font-size="{size}" font-weight="bold" fill="{TEXT}">{}</text>"#,
+                r#"<text class="title" x="{}" y="{}" text-anchor="middle" font-size="{size}" font-weight="bold" fill="{TEXT}">{}</text>"#,
                 px(WIDTH / 2.0),
-                escape(&text)
+                px(28.0 + TITLE_LINE * i as f64),
+                escape(line)
             )?;
         }
         if !self.x_label.is_empty() {
@@ -533,16 +501,40 @@ impl LinePlot {
         Ok(())
     }
 
+    /// The title as one line, or as two at a smaller size when it is too
+    /// long; each line is shrunk or truncated if it still does not fit.
+    fn title_lines(&self) -> (Vec<String>, f64) {
+        let max_w = WIDTH - 20.0;
+        let title = self.title.trim();
+        if title.is_empty() {
+            return (Vec::new(), TITLE_FONT);
+        }
+        if text_width(title, TITLE_FONT) <= max_w {
+            return (vec![title.to_string()], TITLE_FONT);
+        }
+        // Break at the space that makes the longer half shortest.
+        let split = title
+            .char_indices()
+            .filter(|&(_, c)| c == ' ')
+            .map(|(i, _)| i)
+            .min_by_key(|&i| title[..i].chars().count().max(title[i..].chars().count()));
+        let Some(i) = split else {
+            let (t, size) = fit_text(title, TITLE_FONT, max_w);
+            return (vec![t], size);
+        };
+        let size = TITLE_FONT - 2.0;
+        let (a, sa) = fit_text(title[..i].trim(), size, max_w);
+        let (b, sb) = fit_text(title[i..].trim(), size, max_w);
+        (vec![a, b], sa.min(sb))
+    }
+
     /// Visible vertical markers as (pixel x, label baseline y, anchor, label).
     /// Labels that would overlap go one line lower, up to four lines.
     fn marker_labels(&self, l: &Layout) -> Vec<(f64, f64, &'static str, String)> {
         let mut out = Vec::new();
         let mut taken: Vec<Vec<(f64, f64)>> = vec![Vec::new(); 4];
-        let mut markers: Vec<&(f64, String)> = self
-            .vertical_markers
-            .iter()
-            .filter(|(x, _)| l.x.contains(*x))
-            .collect();
+        let mut markers: Vec<&(f64, String)> =
+            self.vertical_markers.iter().filter(|(x, _)| l.x.contains(*x)).collect();
         markers.sort_by(|a, b| a.0.total_cmp(&b.0));
         for (x, label) in markers {
             let Some(mx) = l.x.map(*x) else { continue };
@@ -581,10 +573,7 @@ impl LinePlot {
         }
         const ROW: f64 = 18.0;
         const SAMPLE: f64 = 26.0;
-        let text_w = entries
-            .iter()
-            .map(|e| text_width(&e.2, LEGEND_FONT))
-            .fold(0.0, f64::max);
+        let text_w = entries.iter().map(|e| text_width(&e.2, LEGEND_FONT)).fold(0.0, f64::max);
         let w = 8.0 + SAMPLE + 6.0 + text_w + 8.0;
         let h = 6.0 + ROW * entries.len() as f64 + 2.0;
         let b = place_legend(l.plot, w, h, drawn, marker_labels);
@@ -663,9 +652,7 @@ fn resolve_range(
             return (lo, hi);
         }
     }
-    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-        (a.min(v), b.max(v))
-    });
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
     if lo > hi {
         return if log { (1.0, 10.0) } else { (0.0, 1.0) };
     }
@@ -679,11 +666,7 @@ fn resolve_range(
     } else {
         let scale = lo.abs().max(hi.abs());
         if hi - lo <= 1e-12 * scale || scale == 0.0 {
-            return if scale == 0.0 {
-                (-1.0, 1.0)
-            } else {
-                (lo - 0.1 * scale, hi + 0.1 * scale)
-            };
+            return if scale == 0.0 { (-1.0, 1.0) } else { (lo - 0.1 * scale, hi + 0.1 * scale) };
         }
         let p = (hi - lo) * pad;
         (lo - p, hi + p)
@@ -693,11 +676,7 @@ fn resolve_range(
 /// x ticks whose labels do not run into each other across `width` px.
 fn x_ticks_fitting(lo: f64, hi: f64, log: bool, width: f64) -> AxisTicks {
     let fits = |t: &AxisTicks| {
-        let total: f64 = t
-            .major
-            .iter()
-            .map(|t| text_width(&t.label, TICK_FONT) + 14.0)
-            .sum();
+        let total: f64 = t.major.iter().map(|t| text_width(&t.label, TICK_FONT) + 14.0).sum();
         total <= width
     };
     if log {
@@ -737,6 +716,12 @@ fn fit_text(text: &str, size: f64, max_w: f64) -> (String, f64) {
     (t, size)
 }
 
+/// Tick labels with U+2212 MINUS SIGN, which is as wide as a digit and sits
+/// at the height of a plus; the ASCII hyphen looks stunted next to numbers.
+fn minus(label: &str) -> String {
+    label.replace('-', "\u{2212}")
+}
+
 fn marker_radius(style: Style) -> f64 {
     if style == Style::Markers {
         4.0
@@ -755,36 +740,16 @@ fn dash(style: Style) -> &'static str {
 
 /// A circle as two arcs, so all markers of a series fit in one `<path>`.
 fn circle(x: f64, y: f64, r: f64) -> String {
-    format!(
-        "M{} {}a{r} {r} 0 1 0 {d} 0a{r} {r} 0 1 0 -{d} 0",
-        px(x - r),
-        px(y),
-        d = 2.0 * r
-    )
+    format!("M{} {}a{r} {r} 0 1 0 {d} 0a{r} {r} 0 1 0 -{d} 0", px(x - r), px(y), d = 2.0 * r)
 }
 
 fn resolve_series(s: &Series, index: usize, l: &Layout) -> Drawn {
-    let colour = s
-        .colour
-        .unwrap_or(OKABE_ITO[index % OKABE_ITO.len()])
-        .hex();
-    let mapped: Vec<Option<(f64, f64)>> = s
-        .points
-        .iter()
-        .map(|&(x, y)| Some((l.x.map(x)?, l.y.map(y)?)))
-        .collect();
-    let lines = if s.style.has_line() {
-        polylines(&mapped, &l.plot)
-    } else {
-        Vec::new()
-    };
+    let colour = s.colour.unwrap_or(OKABE_ITO[index % OKABE_ITO.len()]).hex();
+    let mapped: Vec<Option<(f64, f64)>> =
+        s.points.iter().map(|&(x, y)| Some((l.x.map(x)?, l.y.map(y)?))).collect();
+    let lines = if s.style.has_line() { polylines(&mapped, &l.plot) } else { Vec::new() };
     let markers = if s.style.has_markers() {
-        mapped
-            .iter()
-            .flatten()
-            .copied()
-            .filter(|&p| l.plot.contains(p))
-            .collect()
+        mapped.iter().flatten().copied().filter(|&p| l.plot.contains(p)).collect()
     } else {
         Vec::new()
     };
@@ -805,12 +770,7 @@ fn resolve_series(s: &Series, index: usize, l: &Layout) -> Drawn {
             bars.push((*x, a, b, y_lo <= l.plot.y1, y_hi >= l.plot.y0));
         }
     }
-    Drawn {
-        colour,
-        lines,
-        markers,
-        bars,
-    }
+    Drawn { colour, lines, markers, bars }
 }
 
 fn render_series(out: &mut String, s: &Series, d: &Drawn) -> fmt::Result {
@@ -893,22 +853,12 @@ fn place_legend(
         .map(|(mx, y, anchor, label)| {
             let tw = text_width(label, MARKER_FONT);
             let x0 = if *anchor == "start" { mx + 4.0 } else { mx - 4.0 - tw };
-            Rect {
-                x0,
-                y0: y - MARKER_FONT,
-                x1: x0 + tw,
-                y1: y + 3.0,
-            }
+            Rect { x0, y0: y - MARKER_FONT, x1: x0 + tw, y1: y + 3.0 }
         })
         .collect();
     let mut best = (usize::MAX, corners[0]);
     for (x0, y0) in corners {
-        let r = Rect {
-            x0,
-            y0,
-            x1: x0 + w,
-            y1: y0 + h,
-        };
+        let r = Rect { x0, y0, x1: x0 + w, y1: y0 + h };
         let score = samples.iter().filter(|&&p| r.contains(p)).count()
             + 1000 * label_boxes.iter().filter(|b| b.overlaps(&r)).count();
         if score < best.0 {
@@ -916,10 +866,5 @@ fn place_legend(
         }
     }
     let (x0, y0) = best.1;
-    Rect {
-        x0,
-        y0,
-        x1: x0 + w,
-        y1: y0 + h,
-    }
+    Rect { x0, y0, x1: x0 + w, y1: y0 + h }
 }

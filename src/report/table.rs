@@ -33,11 +33,7 @@ impl Table {
         I: IntoIterator<Item = S>,
         S: Into<String>,
     {
-        Table {
-            headers: headers.into_iter().map(Into::into).collect(),
-            rows: Vec::new(),
-            align: Vec::new(),
-        }
+        Table { headers: headers.into_iter().map(Into::into).collect(), rows: Vec::new(), align: Vec::new() }
     }
 
     /// Appends a row. A short row is padded with empty cells; a long row adds
@@ -70,15 +66,10 @@ impl Table {
     }
 
     fn column_count(&self) -> usize {
-        self.rows
-            .iter()
-            .map(Vec::len)
-            .chain(std::iter::once(self.headers.len()))
-            .max()
-            .unwrap_or(0)
+        self.rows.iter().map(Vec::len).chain(std::iter::once(self.headers.len())).max().unwrap_or(0)
     }
 
-    fn cell<'a>(row: &'a [String], col: usize) -> &'a str {
+    fn cell(row: &[String], col: usize) -> &str {
         row.get(col).map_or("", String::as_str)
     }
 

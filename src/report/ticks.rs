@@ -116,16 +116,9 @@ pub fn linear_ticks_with_step(lo: f64, hi: f64, step: f64) -> AxisTicks {
     let decimals = decimals_for_step(step / scale);
     let major = values
         .into_iter()
-        .map(|value| Tick {
-            value,
-            label: format_fixed(value / scale, decimals),
-        })
+        .map(|value| Tick { value, label: format_fixed(value / scale, decimals) })
         .collect();
-    AxisTicks {
-        major,
-        minor: Vec::new(),
-        multiplier_exp,
-    }
+    AxisTicks { major, minor: Vec::new(), multiplier_exp }
 }
 
 /// Log ticks for `[lo, hi]` (both > 0) with at most about `max_labels` labels.
@@ -147,10 +140,7 @@ pub fn log_ticks(lo: f64, hi: f64, max_labels: usize) -> AxisTicks {
             let decade = 10f64.powi(k);
             if k >= k_min {
                 if (k - k_min) as usize % stride == 0 {
-                    major.push(Tick {
-                        value: decade,
-                        label: decade_label(k),
-                    });
+                    major.push(Tick { value: decade, label: decade_label(k) });
                 } else {
                     minor.push(decade);
                 }
@@ -161,11 +151,7 @@ pub fn log_ticks(lo: f64, hi: f64, max_labels: usize) -> AxisTicks {
             }
         }
         minor.sort_by(f64::total_cmp);
-        return AxisTicks {
-            major,
-            minor,
-            multiplier_exp: None,
-        };
+        return AxisTicks { major, minor, multiplier_exp: None };
     }
 
     // Under two decades: label mantissas 1, 2, 5, or all of 1..9 if that is too few.
@@ -179,21 +165,14 @@ pub fn log_ticks(lo: f64, hi: f64, max_labels: usize) -> AxisTicks {
                     continue;
                 }
                 if mantissas.contains(&m) {
-                    major.push(Tick {
-                        value: v,
-                        label: mantissa_label(m, k),
-                    });
+                    major.push(Tick { value: v, label: mantissa_label(m, k) });
                 } else {
                     minor.push(v);
                 }
             }
         }
         if major.len() >= 3 {
-            return AxisTicks {
-                major,
-                minor,
-                multiplier_exp: None,
-            };
+            return AxisTicks { major, minor, multiplier_exp: None };
         }
     }
     // Less than a factor of ~2 wide: a log axis looks linear, so tick it linearly.
