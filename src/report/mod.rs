@@ -15,7 +15,9 @@
 
 pub mod atomic;
 pub mod csv;
+mod draw;
 mod geom;
+mod legend;
 pub mod svg;
 pub mod table;
 pub mod ticks;

@@ -17,7 +17,9 @@
 use std::fmt::{self, Write as _};
 use std::path::Path;
 
-use super::geom::{polylines, Axis, Rect};
+use super::draw::{render_series, resolve_series, Drawn};
+use super::geom::{Axis, Rect};
+use super::legend;
 use super::ticks::{self, AxisTicks};
 use super::xml::{escape, px, text_width};
 use super::{write_atomic, ReportError};
@@ -32,12 +34,12 @@ const LABEL_FONT: f64 = 14.0;
 const TITLE_FONT: f64 = 17.0;
 /// Baseline distance of a two-line title.
 const TITLE_LINE: f64 = 19.0;
-const LEGEND_FONT: f64 = 12.0;
-const MARKER_FONT: f64 = 11.0;
+pub(super) const LEGEND_FONT: f64 = 12.0;
+pub(super) const MARKER_FONT: f64 = 11.0;
 const GRID_MAJOR: &str = "#dddddd";
 const GRID_MINOR: &str = "#f0f0f0";
 const AXIS: &str = "#444444";
-const TEXT: &str = "#222222";
+pub(super) const TEXT: &str = "#222222";
 
 /// An sRGB colour.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -82,11 +84,11 @@ pub enum Style {
 }
 
 impl Style {
-    fn has_line(self) -> bool {
+    pub(super) fn has_line(self) -> bool {
         matches!(self, Style::Line | Style::Dashed | Style::LineMarkers)
     }
 
-    fn has_markers(self) -> bool {
+    pub(super) fn has_markers(self) -> bool {
         matches!(self, Style::Markers | Style::LineMarkers)
     }
 }
@@ -145,15 +147,9 @@ pub struct LinePlot {
     pub vertical_markers: Vec<(f64, String)>,
 }
 
-/// A series resolved to pixels.
-struct Drawn {
-    colour: String,
-    lines: Vec<Vec<(f64, f64)>>,
-    markers: Vec<(f64, f64)>,
-    /// x, y of the low and high end, and whether each end is a real end
-    /// (gets a cap) rather than cut at the plot edge.
-    bars: Vec<(f64, f64, f64, bool, bool)>,
-}
+/// A vertical marker's label: pixel x of the line, baseline y, text-anchor
+/// ("start" right of the line, "end" left of it), text.
+pub(super) type MarkerLabel = (f64, f64, &'static str, String);
 
 struct Layout {
     plot: Rect,
@@ -234,8 +230,12 @@ impl LinePlot {
 
     fn render(&self, out: &mut String) -> fmt::Result {
         let layout = self.layout();
-        let drawn: Vec<Drawn> =
-            self.series.iter().enumerate().map(|(i, s)| resolve_series(s, i, &layout)).collect();
+        let drawn: Vec<Drawn> = self
+            .series
+            .iter()
+            .enumerate()
+            .map(|(i, s)| resolve_series(s, i, &layout.x, &layout.y, &layout.plot))
+            .collect();
         let has_data =
             drawn.iter().any(|d| !d.lines.is_empty() || !d.markers.is_empty() || !d.bars.is_empty());
         let plot = layout.plot;
@@ -293,7 +293,7 @@ impl LinePlot {
                 escape(label)
             )?;
         }
-        self.render_legend(out, &layout, &drawn, &marker_labels)?;
+        legend::render(out, &self.series, layout.plot, &drawn, &marker_labels)?;
         self.render_titles(out, &layout)?;
         writeln!(out, "</svg>")
     }
@@ -530,7 +530,7 @@ impl LinePlot {
 
     /// Visible vertical markers as (pixel x, label baseline y, anchor, label).
     /// Labels that would overlap go one line lower, up to four lines.
-    fn marker_labels(&self, l: &Layout) -> Vec<(f64, f64, &'static str, String)> {
+    fn marker_labels(&self, l: &Layout) -> Vec<MarkerLabel> {
         let mut out = Vec::new();
         let mut taken: Vec<Vec<(f64, f64)>> = vec![Vec::new(); 4];
         let mut markers: Vec<&(f64, String)> =
@@ -552,86 +552,6 @@ impl LinePlot {
             out.push((mx, y, anchor, label.clone()));
         }
         out
-    }
-
-    fn render_legend(
-        &self,
-        out: &mut String,
-        l: &Layout,
-        drawn: &[Drawn],
-        marker_labels: &[(f64, f64, &'static str, String)],
-    ) -> fmt::Result {
-        let entries: Vec<(&Series, &Drawn, String)> = self
-            .series
-            .iter()
-            .zip(drawn)
-            .filter(|(s, _)| !s.name.is_empty())
-            .map(|(s, d)| (s, d, fit_text(&s.name, LEGEND_FONT, 260.0).0))
-            .collect();
-        if entries.is_empty() {
-            return Ok(());
-        }
-        const ROW: f64 = 18.0;
-        const SAMPLE: f64 = 26.0;
-        let text_w = entries.iter().map(|e| text_width(&e.2, LEGEND_FONT)).fold(0.0, f64::max);
-        let w = 8.0 + SAMPLE + 6.0 + text_w + 8.0;
-        let h = 6.0 + ROW * entries.len() as f64 + 2.0;
-        let b = place_legend(l.plot, w, h, drawn, marker_labels);
-        writeln!(out, r#"<g class="legend">"#)?;
-        writeln!(
-            out,
-            r##"<rect x="{}" y="{}" width="{}" height="{}" rx="3" fill="white" fill-opacity="0.9" stroke="#bbbbbb" stroke-width="1"/>"##,
-            px(b.x0),
-            px(b.y0),
-            px(w),
-            px(h)
-        )?;
-        for (i, (s, d, name)) in entries.iter().enumerate() {
-            let cy = b.y0 + 6.0 + ROW * (i as f64 + 0.5);
-            let x0 = b.x0 + 8.0;
-            writeln!(out, r#"<g class="legend-entry">"#)?;
-            if s.style.has_line() {
-                writeln!(
-                    out,
-                    r#"<path class="legend-sample" d="M{} {}h{SAMPLE}" stroke="{}" stroke-width="2"{} fill="none"/>"#,
-                    px(x0),
-                    px(cy),
-                    d.colour,
-                    dash(s.style)
-                )?;
-            }
-            if s.error_bars.is_some() {
-                writeln!(
-                    out,
-                    r#"<path class="legend-sample" d="M{x} {}V{}M{} {}h8M{} {}h8" stroke="{}" stroke-width="1.5" fill="none"/>"#,
-                    px(cy - 6.0),
-                    px(cy + 6.0),
-                    px(x0 + SAMPLE / 2.0 - 4.0),
-                    px(cy - 6.0),
-                    px(x0 + SAMPLE / 2.0 - 4.0),
-                    px(cy + 6.0),
-                    d.colour,
-                    x = px(x0 + SAMPLE / 2.0)
-                )?;
-            }
-            if s.style.has_markers() {
-                writeln!(
-                    out,
-                    r#"<path class="legend-sample" d="{}" fill="{}" stroke="white" stroke-width="0.8"/>"#,
-                    circle(x0 + SAMPLE / 2.0, cy, marker_radius(s.style)),
-                    d.colour
-                )?;
-            }
-            writeln!(
-                out,
-                r#"<text x="{}" y="{}" font-size="{LEGEND_FONT}" fill="{TEXT}">{}</text>"#,
-                px(x0 + SAMPLE + 6.0),
-                px(cy + 4.0),
-                escape(name)
-            )?;
-            writeln!(out, "</g>")?;
-        }
-        writeln!(out, "</g>")
     }
 }
 
@@ -702,7 +622,7 @@ fn x_ticks_fitting(lo: f64, hi: f64, log: bool, width: f64) -> AxisTicks {
 }
 
 /// Shrinks the font (down to 10 px) and then truncates with "…" to fit `max_w`.
-fn fit_text(text: &str, size: f64, max_w: f64) -> (String, f64) {
+pub(super) fn fit_text(text: &str, size: f64, max_w: f64) -> (String, f64) {
     let mut size = size;
     while text_width(text, size) > max_w && size > 10.0 {
         size -= 1.0;
@@ -720,151 +640,4 @@ fn fit_text(text: &str, size: f64, max_w: f64) -> (String, f64) {
 /// at the height of a plus; the ASCII hyphen looks stunted next to numbers.
 fn minus(label: &str) -> String {
     label.replace('-', "\u{2212}")
-}
-
-fn marker_radius(style: Style) -> f64 {
-    if style == Style::Markers {
-        4.0
-    } else {
-        3.0
-    }
-}
-
-fn dash(style: Style) -> &'static str {
-    if style == Style::Dashed {
-        r#" stroke-dasharray="7 4""#
-    } else {
-        ""
-    }
-}
-
-/// A circle as two arcs, so all markers of a series fit in one `<path>`.
-fn circle(x: f64, y: f64, r: f64) -> String {
-    format!("M{} {}a{r} {r} 0 1 0 {d} 0a{r} {r} 0 1 0 -{d} 0", px(x - r), px(y), d = 2.0 * r)
-}
-
-fn resolve_series(s: &Series, index: usize, l: &Layout) -> Drawn {
-    let colour = s.colour.unwrap_or(OKABE_ITO[index % OKABE_ITO.len()]).hex();
-    let mapped: Vec<Option<(f64, f64)>> =
-        s.points.iter().map(|&(x, y)| Some((l.x.map(x)?, l.y.map(y)?))).collect();
-    let lines = if s.style.has_line() { polylines(&mapped, &l.plot) } else { Vec::new() };
-    let markers = if s.style.has_markers() {
-        mapped.iter().flatten().copied().filter(|&p| l.plot.contains(p)).collect()
-    } else {
-        Vec::new()
-    };
-    let mut bars = Vec::new();
-    if let Some(eb) = &s.error_bars {
-        for (m, &(lo, hi)) in mapped.iter().zip(eb) {
-            let Some((x, _)) = m else { continue };
-            if !(l.plot.x0..=l.plot.x1).contains(x) || lo.is_nan() || hi.is_nan() {
-                continue;
-            }
-            // Below zero on a log axis, or beyond the range: run to the edge, no cap.
-            let y_lo = l.y.map(lo).unwrap_or(f64::INFINITY);
-            let y_hi = l.y.map(hi).unwrap_or(f64::NEG_INFINITY);
-            let (a, b) = (y_lo.min(l.plot.y1), y_hi.max(l.plot.y0));
-            if a < l.plot.y0 || b > l.plot.y1 {
-                continue;
-            }
-            bars.push((*x, a, b, y_lo <= l.plot.y1, y_hi >= l.plot.y0));
-        }
-    }
-    Drawn { colour, lines, markers, bars }
-}
-
-fn render_series(out: &mut String, s: &Series, d: &Drawn) -> fmt::Result {
-    if !d.lines.is_empty() {
-        let mut path = String::new();
-        for line in &d.lines {
-            for (i, p) in line.iter().enumerate() {
-                write!(path, "{}{} {}", if i == 0 { 'M' } else { 'L' }, px(p.0), px(p.1))?;
-            }
-        }
-        writeln!(
-            out,
-            r#"<path class="series-line" d="{path}" stroke="{}" stroke-width="1.8"{} stroke-linejoin="round" stroke-linecap="round" fill="none"/>"#,
-            d.colour,
-            dash(s.style)
-        )?;
-    }
-    if !d.bars.is_empty() {
-        let mut path = String::new();
-        for &(x, lo, hi, cap_lo, cap_hi) in &d.bars {
-            write!(path, "M{} {}V{}", px(x), px(lo), px(hi))?;
-            for (cap, y) in [(cap_lo, lo), (cap_hi, hi)] {
-                if cap {
-                    write!(path, "M{} {}h8", px(x - 4.0), px(y))?;
-                }
-            }
-        }
-        writeln!(
-            out,
-            r#"<path class="error-bars" d="{path}" stroke="{}" stroke-width="1.5" fill="none"/>"#,
-            d.colour
-        )?;
-    }
-    if !d.markers.is_empty() {
-        let r = marker_radius(s.style);
-        let path: String = d.markers.iter().map(|&(x, y)| circle(x, y, r)).collect();
-        writeln!(
-            out,
-            r#"<path class="series-markers" d="{path}" fill="{}" stroke="white" stroke-width="0.8"/>"#,
-            d.colour
-        )?;
-    }
-    Ok(())
-}
-
-/// The corner (top-right, top-left, bottom-right, bottom-left) where a
-/// `w`×`h` legend covers the fewest drawn points; marker labels count heavily.
-fn place_legend(
-    plot: Rect,
-    w: f64,
-    h: f64,
-    drawn: &[Drawn],
-    marker_labels: &[(f64, f64, &'static str, String)],
-) -> Rect {
-    const INSET: f64 = 10.0;
-    let corners = [
-        (plot.x1 - INSET - w, plot.y0 + INSET),
-        (plot.x0 + INSET, plot.y0 + INSET),
-        (plot.x1 - INSET - w, plot.y1 - INSET - h),
-        (plot.x0 + INSET, plot.y1 - INSET - h),
-    ];
-    let mut samples: Vec<(f64, f64)> = Vec::new();
-    for d in drawn {
-        for line in &d.lines {
-            for seg in line.windows(2) {
-                let (a, b) = (seg[0], seg[1]);
-                let n = ((b.0 - a.0).hypot(b.1 - a.1) / 8.0).ceil().max(1.0) as usize;
-                samples.extend((0..n).map(|k| {
-                    let t = k as f64 / n as f64;
-                    (a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1))
-                }));
-            }
-            samples.extend(line.last().copied());
-        }
-        samples.extend(&d.markers);
-        samples.extend(d.bars.iter().flat_map(|b| [(b.0, b.1), (b.0, b.2)]));
-    }
-    let label_boxes: Vec<Rect> = marker_labels
-        .iter()
-        .map(|(mx, y, anchor, label)| {
-            let tw = text_width(label, MARKER_FONT);
-            let x0 = if *anchor == "start" { mx + 4.0 } else { mx - 4.0 - tw };
-            Rect { x0, y0: y - MARKER_FONT, x1: x0 + tw, y1: y + 3.0 }
-        })
-        .collect();
-    let mut best = (usize::MAX, corners[0]);
-    for (x0, y0) in corners {
-        let r = Rect { x0, y0, x1: x0 + w, y1: y0 + h };
-        let score = samples.iter().filter(|&&p| r.contains(p)).count()
-            + 1000 * label_boxes.iter().filter(|b| b.overlaps(&r)).count();
-        if score < best.0 {
-            best = (score, (x0, y0));
-        }
-    }
-    let (x0, y0) = best.1;
-    Rect { x0, y0, x1: x0 + w, y1: y0 + h }
 }
