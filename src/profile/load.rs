@@ -1,39 +1,239 @@
-//! Finding and parsing profiles. TODO(skeleton): strict loading with file, line and column.
+//! Finding, reading, parsing and checking a profile.
+//!
+//! [`load_profile`] = [`resolve_profile_path`] + read + [`parse_profile`]:
+//! TOML syntax, unknown keys (every table is `deny_unknown_fields`), wrong
+//! types and missing keys come back as [`ProfileError::Parse`], printed
+//! `FILE:LINE:COLUMN: field.path: toml's message`; then the range checks of
+//! [`super::validate`] come back, all at once, as [`ProfileError::Invalid`],
+//! one `FILE:LINE:COLUMN: field = value: must be ...` per line.
+//!
+//! Positions come from toml's spans ([`locate`]). Tables with a `kind` or `on`
+//! tag (`[chain]`, `[sensor_circuit]`, `excitation`, `criterion`) are read by
+//! serde through a buffer that loses the spans inside them, so toml reports a
+//! problem there at the table; for an unknown key or an unknown `kind` the
+//! loader then finds the key itself in the table and points at it.
 
+use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use super::Profile;
+use toml::de::DeTable;
+
+use super::schema::{Excitation, Profile};
+use super::validate::{validate, RangeProblem};
+
+mod locate;
+
+/// Environment variable naming extra profile directories (a path list, searched first).
+pub const PROFILES_ENV: &str = "AVC_PROFILES";
 
 #[derive(Debug, thiserror::Error)]
 pub enum ProfileError {
-    #[error("{path}: {message}")]
-    Invalid { path: PathBuf, message: String },
+    /// No such profile name in the search directories, or no file at the path given.
+    #[error("{}", not_found_message(.name, .searched, .available))]
+    NotFound {
+        name: String,
+        /// The files or directories looked in, in search order.
+        searched: Vec<PathBuf>,
+        /// Profile names (file stems) found in the search directories.
+        available: Vec<String>,
+    },
+    /// The file exists but could not be read.
+    #[error("{}: cannot read the profile: {error}", .path.display())]
+    Io { path: PathBuf, error: std::io::Error },
+    /// Not valid TOML, or not the profile schema (unknown key, wrong type, missing key).
+    #[error("{}:{line}:{column}: {message}", .path.display())]
+    Parse { path: PathBuf, line: usize, column: usize, message: String },
+    /// Parsed, but values are out of range; every problem found is listed.
+    #[error("{}", invalid_message(.path, .problems))]
+    Invalid { path: PathBuf, problems: Vec<RangeProblem> },
 }
 
+/// The directories searched for a profile name, in order: each entry of
+/// `$AVC_PROFILES`, `./profiles`, then this crate's `profiles/`. Duplicates
+/// (the crate run from its own directory) are listed once.
+pub fn profile_search_dirs() -> Vec<PathBuf> {
+    let mut dirs: Vec<PathBuf> = Vec::new();
+    if let Some(list) = std::env::var_os(PROFILES_ENV) {
+        dirs.extend(std::env::split_paths(&list).filter(|p| !p.as_os_str().is_empty()));
+    }
+    let cwd_profiles = std::env::current_dir().map_or_else(|_| PathBuf::from("profiles"), |d| d.join("profiles"));
+    dirs.push(cwd_profiles);
+    dirs.push(Path::new(env!("CARGO_MANIFEST_DIR")).join("profiles"));
+    let mut unique: Vec<PathBuf> = Vec::new();
+    for d in dirs {
+        let same = |u: &PathBuf| u == &d || matches!((u.canonicalize(), d.canonicalize()), (Ok(a), Ok(b)) if a == b);
+        if !unique.iter().any(same) {
+            unique.push(d);
+        }
+    }
+    unique
+}
+
+/// Profile names (stems of `*.toml`) in `dirs`, sorted, each once.
+pub fn available_profiles(dirs: &[PathBuf]) -> Vec<String> {
+    let mut names: Vec<String> = dirs
+        .iter()
+        .filter_map(|d| std::fs::read_dir(d).ok())
+        .flatten()
+        .filter_map(Result::ok)
+        .map(|e| e.path())
+        .filter(|p| p.is_file() && p.extension().is_some_and(|x| x == "toml"))
+        .filter_map(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned()))
+        .collect();
+    names.sort();
+    names.dedup();
+    names
+}
+
+/// A name containing `/` or ending in `.toml` is a path, used as given;
+/// otherwise `NAME.toml` is looked for in [`profile_search_dirs`].
 pub fn resolve_profile_path(name: &str) -> Result<PathBuf, ProfileError> {
-    let p = Path::new(name);
-    if p.exists() {
-        return Ok(p.to_path_buf());
-    }
-    let candidate = Path::new(env!("CARGO_MANIFEST_DIR")).join("profiles").join(format!("{name}.toml"));
-    if candidate.exists() {
-        return Ok(candidate);
-    }
-    Err(ProfileError::Invalid { path: p.to_path_buf(), message: "no such profile".into() })
+    resolve_in(name, &profile_search_dirs())
 }
 
+fn resolve_in(name: &str, dirs: &[PathBuf]) -> Result<PathBuf, ProfileError> {
+    let not_found = |searched: Vec<PathBuf>| ProfileError::NotFound {
+        name: name.to_string(),
+        searched,
+        available: available_profiles(dirs),
+    };
+    if is_path_name(name) {
+        let path = PathBuf::from(name);
+        return if path.is_file() { Ok(path) } else { Err(not_found(vec![path])) };
+    }
+    if name.is_empty() {
+        return Err(not_found(dirs.to_vec()));
+    }
+    dirs.iter().map(|d| d.join(format!("{name}.toml"))).find(|p| p.is_file()).ok_or_else(|| not_found(dirs.to_vec()))
+}
+
+fn is_path_name(name: &str) -> bool {
+    name.contains('/') || name.contains(std::path::MAIN_SEPARATOR) || name.ends_with(".toml")
+}
+
+/// Resolve, read, parse and range-check a profile.
 pub fn load_profile(name: &str) -> Result<Profile, ProfileError> {
     let path = resolve_profile_path(name)?;
-    let text = std::fs::read_to_string(&path)
-        .map_err(|e| ProfileError::Invalid { path: path.clone(), message: e.to_string() })?;
-    toml::from_str(&text).map_err(|e| ProfileError::Invalid { path, message: e.to_string() })
+    let text = std::fs::read_to_string(&path).map_err(|error| ProfileError::Io { path: path.clone(), error })?;
+    parse_profile(&text, &path)
+}
+
+/// Parse and range-check the text of a profile; `path` is used in messages
+/// and to find CSV files named by experiments (relative to its directory).
+pub fn parse_profile(text: &str, path: &Path) -> Result<Profile, ProfileError> {
+    let doc = DeTable::parse(text).map_err(|e| parse_error(path, text, None, &e))?;
+    let doc = doc.get_ref();
+    let profile: Profile = toml::from_str(text).map_err(|e| parse_error(path, text, Some(doc), &e))?;
+    let mut problems = validate(&profile);
+    problems.extend(missing_files(&profile, path));
+    if problems.is_empty() {
+        return Ok(profile);
+    }
+    for p in &mut problems {
+        p.position = locate::value_span(doc, &p.field).map(|s| locate::line_col(text, s.start));
+    }
+    Err(ProfileError::Invalid { path: path.to_path_buf(), problems })
+}
+
+fn parse_error(path: &Path, text: &str, doc: Option<&DeTable<'_>>, e: &toml::de::Error) -> ProfileError {
+    // toml's message may run over lines ("expected ..."); keep one line.
+    let message = e.message().trim().lines().map(str::trim).collect::<Vec<_>>().join("; ");
+    // No span means the document as a whole (a missing top-level key).
+    let mut offset = e.span().map_or(0, |s| s.start);
+    let mut field = None;
+    if let Some(doc) = doc {
+        field = locate::path_at(doc, offset);
+        if let Some(table) = &field {
+            if let Some(span) = refine(doc, table, &message) {
+                offset = span.start;
+                field = locate::path_at(doc, offset);
+            }
+        }
+    }
+    let (line, column) = locate::line_col(text, offset);
+    let message = match field {
+        Some(f) => format!("{f}: {message}"),
+        None => message,
+    };
+    ProfileError::Parse { path: path.to_path_buf(), line, column, message }
+}
+
+/// Inside a tagged table toml can only point at the table. The message names
+/// the unknown key, the unknown tag value or the ill-typed value: find it.
+fn refine(doc: &DeTable<'_>, table: &str, message: &str) -> Option<std::ops::Range<usize>> {
+    let named = |prefix: &str| message.strip_prefix(prefix).and_then(|rest| rest.split('`').next());
+    if let Some(key) = named("unknown field `") {
+        return locate::key_span(doc, table, key);
+    }
+    for prefix in ["invalid type: ", "invalid value: "] {
+        if let Some((unexpected, _expected)) = message.strip_prefix(prefix).and_then(|m| m.rsplit_once(", expected")) {
+            return locate::entry_described_as(doc, table, unexpected);
+        }
+    }
+    if named("unknown variant `").is_some() {
+        for tag in ["kind", "on"] {
+            if let Some(span) = locate::value_span(doc, &format!("{table}.{tag}")) {
+                if locate::key_span(doc, table, tag).is_some() {
+                    return Some(span);
+                }
+            }
+        }
+    }
+    None
+}
+
+/// CSV excitations must name a file that exists, relative to the profile.
+fn missing_files(profile: &Profile, path: &Path) -> Vec<RangeProblem> {
+    let base = path.parent().unwrap_or_else(|| Path::new(""));
+    let mut out = Vec::new();
+    for (i, e) in profile.experiments.iter().enumerate() {
+        let (Excitation::Csv { path: file } | Excitation::JointCsv { path: file }) = &e.excitation else {
+            continue;
+        };
+        let full = base.join(file);
+        if !file.trim().is_empty() && !full.is_file() {
+            out.push(RangeProblem {
+                field: format!("experiment[{i}].excitation.path"),
+                value: format!("{file:?}"),
+                allowed: format!("an existing file, relative to the profile's directory (looked for {})", full.display()),
+                position: None,
+            });
+        }
+    }
+    out
+}
+
+fn not_found_message(name: &str, searched: &[PathBuf], available: &[String]) -> String {
+    let list = |v: &[PathBuf]| v.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ");
+    let mut s = if is_path_name(name) {
+        format!("profile file {name} does not exist")
+    } else {
+        format!("profile {name:?} not found: looked for {name}.toml in {}", list(searched))
+    };
+    if available.is_empty() {
+        s.push_str("; no profiles are available there");
+    } else {
+        let _ = write!(s, "; available profiles: {} (give one of these names, or a path to a .toml file)", available.join(", "));
+    }
+    s
+}
+
+fn invalid_message(path: &Path, problems: &[RangeProblem]) -> String {
+    let file = path.display();
+    let n = problems.len();
+    let mut s = format!("{file}: {n} value{} out of range:", if n == 1 { "" } else { "s" });
+    for p in problems {
+        match p.position {
+            Some((line, column)) => {
+                let _ = write!(s, "\n  {file}:{line}:{column}: {p}");
+            }
+            None => {
+                let _ = write!(s, "\n  {file}: {p}");
+            }
+        }
+    }
+    s
 }
 
 #[cfg(test)]
-mod tests {
-    #[test]
-    fn shipped_bench_shaker_parses() {
-        let p = super::load_profile("bench_shaker").expect("bench_shaker parses");
-        assert_eq!(p.patches.len(), 2);
-    }
-}
+mod tests;

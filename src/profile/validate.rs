@@ -1,1 +1,342 @@
-//! TODO(skeleton): range checks.
+//! Range checks on a parsed profile. Serde has already rejected unknown keys,
+//! wrong types and missing keys; here every value is checked against what the
+//! bench and the model can take, and every problem is reported at once, each
+//! naming the field path (`patch[1].start_m`, `experiment[2].kp[3]`, indices
+//! from 0 in file order), the bad value and the allowed range in words. A bad
+//! value is reported, never replaced by a default.
+//!
+//! Where the limits come from:
+//! - link and patches: the geometry of paper Fig 1 / Table 2 (patch spans
+//!   `[y1, y2]`, `[y3, y4]` inside `[0, L]`; the sensor and actuator pairs are
+//!   bonded on the same two faces, so their spans cannot overlap);
+//! - the controller and the chain: section 3.1 (DRV2700 stage limited to
+//!   350 V) and the MCP3008 datasheet ([`chain`]);
+//! - the robot: Table 1 (range of motion, maximum joint velocity), see [`plan`].
+
+use std::fmt;
+
+use super::schema::{Calibration, Link, ModelOptions, Patch, PatchRole, Profile, SensorCircuit};
+
+mod chain;
+mod plan;
+
+/// One value outside its allowed range.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RangeProblem {
+    /// Field path in the profile, e.g. `controller.kp`, `patch[1].start_m`.
+    pub field: String,
+    /// The offending value as found (numbers in SI, as in the file).
+    pub value: String,
+    /// What is allowed, in words; reads after "must be".
+    pub allowed: String,
+    /// 1-based line and column of the value in the file, when known (filled
+    /// in by the loader; `validate` alone works on a `Profile` without text).
+    pub position: Option<(usize, usize)>,
+}
+
+impl fmt::Display for RangeProblem {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} = {}: must be {}", self.field, self.value, self.allowed)
+    }
+}
+
+/// Every range problem of `profile`, in file order of the tables; empty when
+/// the profile is good.
+pub fn validate(profile: &Profile) -> Vec<RangeProblem> {
+    let mut c = Checker::default();
+    if profile.name.trim().is_empty() {
+        c.problem("name", quoted(&profile.name), "a non-empty name (normally the file stem)");
+    }
+    link(&mut c, &profile.link);
+    patches(&mut c, &profile.patches, &profile.link);
+    model(&mut c, &profile.model);
+    sensor_circuit(&mut c, &profile.sensor_circuit);
+    if let Some(cal) = &profile.calibration {
+        calibration(&mut c, cal);
+    }
+    chain::controller_and_chain(&mut c, &profile.controller, &profile.chain);
+    if let Some(robot) = &profile.robot {
+        plan::robot(&mut c, robot);
+    }
+    plan::experiments(&mut c, profile);
+    c.problems
+}
+
+/// One end of an interval.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum End {
+    Open(f64),
+    Closed(f64),
+}
+
+/// A real interval with its unit, printed as `(0, 350] V`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Interval {
+    pub lo: End,
+    pub hi: End,
+    pub unit: &'static str,
+}
+
+impl Interval {
+    fn contains(&self, v: f64) -> bool {
+        let above = match self.lo {
+            End::Open(a) => v > a,
+            End::Closed(a) => v >= a,
+        };
+        let below = match self.hi {
+            End::Open(b) => v < b,
+            End::Closed(b) => v <= b,
+        };
+        above && below
+    }
+
+    fn words(&self) -> String {
+        let (lo, l) = match self.lo {
+            End::Open(a) => (a, '('),
+            End::Closed(a) => (a, '['),
+        };
+        let (hi, h) = match self.hi {
+            End::Open(b) => (b, ')'),
+            End::Closed(b) => (b, ']'),
+        };
+        format!("in {l}{}, {}{h}{}", num(lo), num(hi), unit_suffix(self.unit))
+    }
+}
+
+/// Collects problems; each helper checks one value.
+#[derive(Debug, Default)]
+pub(crate) struct Checker {
+    pub problems: Vec<RangeProblem>,
+}
+
+impl Checker {
+    pub fn problem(&mut self, field: impl Into<String>, value: impl Into<String>, allowed: impl Into<String>) {
+        self.problems.push(RangeProblem {
+            field: field.into(),
+            value: value.into(),
+            allowed: allowed.into(),
+            position: None,
+        });
+    }
+
+    /// `v > 0` and finite.
+    pub fn positive(&mut self, field: impl Into<String>, v: f64, unit: &str) {
+        if !(v > 0.0 && v.is_finite()) {
+            self.problem(field, num(v), format!("> 0{} and finite", unit_suffix(unit)));
+        }
+    }
+
+    /// `v ≥ 0` and finite.
+    pub fn non_negative(&mut self, field: impl Into<String>, v: f64, unit: &str) {
+        if !(v >= 0.0 && v.is_finite()) {
+            self.problem(field, num(v), format!("≥ 0{} and finite", unit_suffix(unit)));
+        }
+    }
+
+    /// `v` in `range`; `why` (may be empty) follows the range after a colon.
+    pub fn within(&mut self, field: impl Into<String>, v: f64, range: Interval, why: &str) {
+        if !range.contains(v) {
+            let mut allowed = range.words();
+            if !why.is_empty() {
+                allowed.push_str(": ");
+                allowed.push_str(why);
+            }
+            self.problem(field, num(v), allowed);
+        }
+    }
+
+    /// An integer count in `lo..=hi`.
+    pub fn count(&mut self, field: impl Into<String>, v: u64, lo: u64, hi: Option<u64>, why: &str) {
+        let ok = v >= lo && hi.map_or(true, |h| v <= h);
+        if !ok {
+            let mut allowed = match hi {
+                Some(h) => format!("an integer from {lo} to {h}"),
+                None => format!("an integer ≥ {lo}"),
+            };
+            if !why.is_empty() {
+                allowed.push_str(": ");
+                allowed.push_str(why);
+            }
+            self.problem(field, v.to_string(), allowed);
+        }
+    }
+}
+
+fn unit_suffix(unit: &str) -> String {
+    if unit.is_empty() {
+        String::new()
+    } else {
+        format!(" {unit}")
+    }
+}
+
+/// A number as a person would write it: plain in [1e-4, 1e7), else with an
+/// exponent (`7.89e-9`), so that capacitances stay readable.
+pub(crate) fn num(v: f64) -> String {
+    let a = v.abs();
+    if v.is_nan() {
+        "nan".into()
+    } else if v.is_infinite() {
+        if v > 0.0 { "inf" } else { "-inf" }.into()
+    } else if a == 0.0 || (1e-4..1e7).contains(&a) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
+/// A derived number rounded to 6 significant digits (`106.061`, not
+/// `106.06060606060606`).
+pub(crate) fn approx(v: f64) -> String {
+    format!("{v:.5e}").parse::<f64>().map_or_else(|_| num(v), num)
+}
+
+pub(crate) fn quoted(s: &str) -> String {
+    format!("{s:?}")
+}
+
+fn link(c: &mut Checker, l: &Link) {
+    c.positive("link.length_m", l.length_m, "m");
+    c.positive("link.width_m", l.width_m, "m");
+    c.positive("link.thickness_m", l.thickness_m, "m");
+    c.positive("link.density_kg_m3", l.density_kg_m3, "kg/m³");
+    c.positive("link.youngs_modulus_pa", l.youngs_modulus_pa, "Pa");
+    c.non_negative("link.tip_mass_kg", l.tip_mass_kg, "kg");
+    if l.damping_ratios.is_empty() {
+        c.problem(
+            "link.damping_ratios",
+            "[]",
+            "a non-empty list of ratios in [0, 1), lowest mode first (later modes reuse the last)",
+        );
+    }
+    let unit_interval = Interval { lo: End::Closed(0.0), hi: End::Open(1.0), unit: "" };
+    for (i, &z) in l.damping_ratios.iter().enumerate() {
+        c.within(format!("link.damping_ratios[{i}]"), z, unit_interval, "a viscous damping ratio, under-damped");
+    }
+}
+
+fn patches(c: &mut Checker, patches: &[Patch], link: &Link) {
+    let sensors: Vec<usize> = role_indices(patches, PatchRole::Sensor);
+    let actuators: Vec<usize> = role_indices(patches, PatchRole::Actuator);
+    if sensors.len() != 1 || actuators.len() != 1 {
+        c.problem(
+            "patch",
+            format!("{} sensor and {} actuator pairs", sensors.len(), actuators.len()),
+            "exactly one sensor pair and one actuator pair: one [[patch]] with role = \"sensor\" \
+             and one with role = \"actuator\"",
+        );
+    }
+    // Against a bad link length only the sign can be checked; the length itself is reported once.
+    let length_ok = link.length_m > 0.0 && link.length_m.is_finite();
+    let hi = if length_ok { End::Closed(link.length_m) } else { End::Closed(f64::INFINITY) };
+    let on_link = Interval { lo: End::Closed(0.0), hi, unit: "m" };
+    let where_ = "on the link, 0 at the clamp to link.length_m at the tip";
+    for (i, p) in patches.iter().enumerate() {
+        let f = |k: &str| format!("patch[{i}].{k}");
+        c.within(f("start_m"), p.start_m, on_link, where_);
+        c.within(f("end_m"), p.end_m, on_link, where_);
+        if p.start_m.is_finite() && p.end_m.is_finite() && p.start_m >= p.end_m {
+            c.problem(f("end_m"), num(p.end_m), format!("> patch[{i}].start_m = {} m", num(p.start_m)));
+        }
+        c.positive(f("width_m"), p.width_m, "m");
+        c.positive(f("thickness_m"), p.thickness_m, "m");
+        c.positive(f("active_length_m"), p.active_length_m, "m");
+        c.positive(f("active_width_m"), p.active_width_m, "m");
+        c.positive(f("density_kg_m3"), p.density_kg_m3, "kg/m³");
+        c.positive(f("youngs_modulus_pa"), p.youngs_modulus_pa, "Pa");
+        c.positive(f("capacitance_f"), p.capacitance_f, "F");
+        if !(p.e31_c_m2 != 0.0 && p.e31_c_m2.is_finite()) {
+            c.problem(f("e31_c_m2"), num(p.e31_c_m2), "≠ 0 C/m² and finite (Table 2: -11.6 C/m²)");
+        }
+        let span = p.end_m - p.start_m;
+        if span > 0.0 && p.active_length_m > span {
+            c.problem(
+                f("active_length_m"),
+                num(p.active_length_m),
+                format!("≤ the overall length end_m − start_m = {} m (the electrodes lie inside the patch)", approx(span)),
+            );
+        }
+        if p.width_m > 0.0 && p.active_width_m > p.width_m {
+            c.problem(
+                f("active_width_m"),
+                num(p.active_width_m),
+                format!("≤ patch[{i}].width_m = {} m (the electrodes lie inside the patch)", num(p.width_m)),
+            );
+        }
+        if link.width_m > 0.0 && p.width_m > link.width_m {
+            c.problem(f("width_m"), num(p.width_m), format!("≤ link.width_m = {} m", num(link.width_m)));
+        }
+    }
+    for &s in &sensors {
+        for &a in &actuators {
+            let (ps, pa) = (&patches[s], &patches[a]);
+            if ps.start_m < pa.end_m && pa.start_m < ps.end_m {
+                // Name the later table: that is the one a reader reaches with both spans in mind.
+                let (other, this) = if s < a { (s, a) } else { (a, s) };
+                let (po, pt) = (&patches[other], &patches[this]);
+                c.problem(
+                    format!("patch[{this}]"),
+                    format!("[{}, {}] m", num(pt.start_m), num(pt.end_m)),
+                    format!(
+                        "clear of patch[{other}] = [{}, {}] m: the sensor and actuator pairs are bonded \
+                         on the same two faces, so their spans must not overlap",
+                        num(po.start_m),
+                        num(po.end_m)
+                    ),
+                );
+            }
+        }
+    }
+}
+
+fn role_indices(patches: &[Patch], role: PatchRole) -> Vec<usize> {
+    patches.iter().enumerate().filter(|(_, p)| p.role == role).map(|(i, _)| i).collect()
+}
+
+fn model(c: &mut Checker, m: &ModelOptions) {
+    c.count("model.modes", m.modes as u64, 1, Some(6), "");
+    c.count("model.elements", m.elements as u64, 4, Some(2000), "");
+    if let Some(l) = m.lambda_re {
+        c.positive("model.lambda_re", l, "");
+    }
+    if let Some(l) = m.lambda_img {
+        c.positive("model.lambda_img", l, "");
+    }
+}
+
+fn sensor_circuit(c: &mut Checker, s: &SensorCircuit) {
+    match s {
+        SensorCircuit::Physical { resistance_ohm, capacitance_f } => {
+            c.positive("sensor_circuit.resistance_ohm", *resistance_ohm, "Ω");
+            c.positive("sensor_circuit.capacitance_f", *capacitance_f, "F");
+        }
+        SensorCircuit::Identified { corner_hz, volts_per_tip_metre } => {
+            c.positive("sensor_circuit.corner_hz", *corner_hz, "Hz");
+            c.positive("sensor_circuit.volts_per_tip_metre", *volts_per_tip_metre, "V/m");
+        }
+    }
+}
+
+fn calibration(c: &mut Checker, cal: &Calibration) {
+    if let Some(f) = cal.first_mode_hz {
+        c.positive("calibration.first_mode_hz", f, "Hz");
+    }
+    if let Some(d) = &cal.damping {
+        c.positive("calibration.damping.settling_time_s", d.settling_time_s, "s");
+        c.positive("calibration.damping.initial_amplitude_m", d.initial_amplitude_m, "m");
+        c.positive("calibration.damping.band_m", d.band_m, "m");
+        if d.band_m > 0.0 && d.initial_amplitude_m > 0.0 && d.initial_amplitude_m <= d.band_m {
+            c.problem(
+                "calibration.damping.initial_amplitude_m",
+                num(d.initial_amplitude_m),
+                format!(
+                    "> calibration.damping.band_m = {} m (ζ ω₁ t = ln(A0/band) needs a decay from above the band)",
+                    num(d.band_m)
+                ),
+            );
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;
