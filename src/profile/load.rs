@@ -10,8 +10,12 @@
 //! Positions come from toml's spans ([`locate`]). Tables with a `kind` or `on`
 //! tag (`[chain]`, `[sensor_circuit]`, `excitation`, `criterion`) are read by
 //! serde through a buffer that loses the spans inside them, so toml reports a
-//! problem there at the table; for an unknown key or an unknown `kind` the
-//! loader then finds the key itself in the table and points at it.
+//! problem there at the table. For an unknown key, an unknown `kind` or a
+//! value of the wrong type (matched by serde's description of it, when only
+//! one entry of the table fits) the loader finds the entry itself and points
+//! at it; a missing key stays at the table's header, where it belongs.
+//!
+//! Not found: the error lists the directories searched and the names there.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -56,12 +60,14 @@ pub fn profile_search_dirs() -> Vec<PathBuf> {
     if let Some(list) = std::env::var_os(PROFILES_ENV) {
         dirs.extend(std::env::split_paths(&list).filter(|p| !p.as_os_str().is_empty()));
     }
-    let cwd_profiles = std::env::current_dir().map_or_else(|_| PathBuf::from("profiles"), |d| d.join("profiles"));
+    let cwd_profiles =
+        std::env::current_dir().map_or_else(|_| PathBuf::from("profiles"), |d| d.join("profiles"));
     dirs.push(cwd_profiles);
     dirs.push(Path::new(env!("CARGO_MANIFEST_DIR")).join("profiles"));
     let mut unique: Vec<PathBuf> = Vec::new();
     for d in dirs {
-        let same = |u: &PathBuf| u == &d || matches!((u.canonicalize(), d.canonicalize()), (Ok(a), Ok(b)) if a == b);
+        let same =
+            |u: &PathBuf| u == &d || matches!((u.canonicalize(), d.canonicalize()), (Ok(a), Ok(b)) if a == b);
         if !unique.iter().any(same) {
             unique.push(d);
         }
@@ -104,7 +110,10 @@ fn resolve_in(name: &str, dirs: &[PathBuf]) -> Result<PathBuf, ProfileError> {
     if name.is_empty() {
         return Err(not_found(dirs.to_vec()));
     }
-    dirs.iter().map(|d| d.join(format!("{name}.toml"))).find(|p| p.is_file()).ok_or_else(|| not_found(dirs.to_vec()))
+    dirs.iter()
+        .map(|d| d.join(format!("{name}.toml")))
+        .find(|p| p.is_file())
+        .ok_or_else(|| not_found(dirs.to_vec()))
 }
 
 fn is_path_name(name: &str) -> bool {
@@ -114,7 +123,8 @@ fn is_path_name(name: &str) -> bool {
 /// Resolve, read, parse and range-check a profile.
 pub fn load_profile(name: &str) -> Result<Profile, ProfileError> {
     let path = resolve_profile_path(name)?;
-    let text = std::fs::read_to_string(&path).map_err(|error| ProfileError::Io { path: path.clone(), error })?;
+    let text =
+        std::fs::read_to_string(&path).map_err(|error| ProfileError::Io { path: path.clone(), error })?;
     parse_profile(&text, &path)
 }
 
@@ -138,19 +148,20 @@ pub fn parse_profile(text: &str, path: &Path) -> Result<Profile, ProfileError> {
 fn parse_error(path: &Path, text: &str, doc: Option<&DeTable<'_>>, e: &toml::de::Error) -> ProfileError {
     // toml's message may run over lines ("expected ..."); keep one line.
     let message = e.message().trim().lines().map(str::trim).collect::<Vec<_>>().join("; ");
-    // No span means the document as a whole (a missing top-level key).
-    let mut offset = e.span().map_or(0, |s| s.start);
+    // An empty span (toml gives 0..0) or none means the document as a whole:
+    // a missing top-level key, which no entry's path describes.
+    let mut span = e.span().unwrap_or(0..0);
     let mut field = None;
-    if let Some(doc) = doc {
-        field = locate::path_at(doc, offset);
+    if let (Some(doc), false) = (doc, span.is_empty()) {
+        field = locate::path_at(doc, span.clone());
         if let Some(table) = &field {
-            if let Some(span) = refine(doc, table, &message) {
-                offset = span.start;
-                field = locate::path_at(doc, offset);
+            if let Some(found) = refine(doc, table, &message) {
+                span = found;
+                field = locate::path_at(doc, span.clone());
             }
         }
     }
-    let (line, column) = locate::line_col(text, offset);
+    let (line, column) = locate::line_col(text, span.start);
     let message = match field {
         Some(f) => format!("{f}: {message}"),
         None => message,
@@ -166,7 +177,9 @@ fn refine(doc: &DeTable<'_>, table: &str, message: &str) -> Option<std::ops::Ran
         return locate::key_span(doc, table, key);
     }
     for prefix in ["invalid type: ", "invalid value: "] {
-        if let Some((unexpected, _expected)) = message.strip_prefix(prefix).and_then(|m| m.rsplit_once(", expected")) {
+        if let Some((unexpected, _expected)) =
+            message.strip_prefix(prefix).and_then(|m| m.rsplit_once(", expected"))
+        {
             return locate::entry_described_as(doc, table, unexpected);
         }
     }
@@ -195,7 +208,10 @@ fn missing_files(profile: &Profile, path: &Path) -> Vec<RangeProblem> {
             out.push(RangeProblem {
                 field: format!("experiment[{i}].excitation.path"),
                 value: format!("{file:?}"),
-                allowed: format!("an existing file, relative to the profile's directory (looked for {})", full.display()),
+                allowed: format!(
+                    "an existing file, relative to the profile's directory (looked for {})",
+                    full.display()
+                ),
                 position: None,
             });
         }
@@ -213,7 +229,11 @@ fn not_found_message(name: &str, searched: &[PathBuf], available: &[String]) -> 
     if available.is_empty() {
         s.push_str("; no profiles are available there");
     } else {
-        let _ = write!(s, "; available profiles: {} (give one of these names, or a path to a .toml file)", available.join(", "));
+        let _ = write!(
+            s,
+            "; available profiles: {} (give one of these names, or a path to a .toml file)",
+            available.join(", ")
+        );
     }
     s
 }

@@ -10,8 +10,9 @@
 //!   `[y1, y2]`, `[y3, y4]` inside `[0, L]`; the sensor and actuator pairs are
 //!   bonded on the same two faces, so their spans cannot overlap);
 //! - the controller and the chain: section 3.1 (DRV2700 stage limited to
-//!   350 V) and the MCP3008 datasheet ([`chain`]);
-//! - the robot: Table 1 (range of motion, maximum joint velocity), see [`plan`].
+//!   350 V) and the MCP3008 datasheet (`validate/chain.rs`);
+//! - the robot: Table 1 (range of motion, maximum joint velocity), see
+//!   `validate/plan.rs`.
 
 use std::fmt;
 
@@ -19,6 +20,9 @@ use super::schema::{Calibration, Link, ModelOptions, Patch, PatchRole, Profile, 
 
 mod chain;
 mod plan;
+
+pub use chain::{mcp3008_max_sample_rate_hz, ACTUATOR_LIMIT_MAX_V, DSPACE_SAMPLE_MAX_HZ, MCP3008_SPI_MAX_HZ};
+pub use plan::{JOINT_MAX_VELOCITY_DEG_S, JOINT_ROM_DEG};
 
 /// One value outside its allowed range.
 #[derive(Debug, Clone, PartialEq)]
@@ -110,7 +114,12 @@ pub(crate) struct Checker {
 }
 
 impl Checker {
-    pub fn problem(&mut self, field: impl Into<String>, value: impl Into<String>, allowed: impl Into<String>) {
+    pub fn problem(
+        &mut self,
+        field: impl Into<String>,
+        value: impl Into<String>,
+        allowed: impl Into<String>,
+    ) {
         self.problems.push(RangeProblem {
             field: field.into(),
             value: value.into(),
@@ -211,7 +220,12 @@ fn link(c: &mut Checker, l: &Link) {
     }
     let unit_interval = Interval { lo: End::Closed(0.0), hi: End::Open(1.0), unit: "" };
     for (i, &z) in l.damping_ratios.iter().enumerate() {
-        c.within(format!("link.damping_ratios[{i}]"), z, unit_interval, "a viscous damping ratio, under-damped");
+        c.within(
+            format!("link.damping_ratios[{i}]"),
+            z,
+            unit_interval,
+            "a viscous damping ratio, under-damped",
+        );
     }
 }
 
@@ -253,7 +267,10 @@ fn patches(c: &mut Checker, patches: &[Patch], link: &Link) {
             c.problem(
                 f("active_length_m"),
                 num(p.active_length_m),
-                format!("≤ the overall length end_m − start_m = {} m (the electrodes lie inside the patch)", approx(span)),
+                format!(
+                    "≤ the overall length end_m − start_m = {} m (the electrodes lie inside the patch)",
+                    approx(span)
+                ),
             );
         }
         if p.width_m > 0.0 && p.active_width_m > p.width_m {

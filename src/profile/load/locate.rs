@@ -94,40 +94,41 @@ fn table_at<'d, 'i>(doc: &'d DeTable<'i>, path: &str) -> Option<&'d DeTable<'i>>
     table
 }
 
-/// The field path of the most specific key or value whose span holds
-/// `offset` (`controller.kp`, `patch[1]`), or `None` outside every entry.
-/// A `[table]`'s span is its header only, so the whole tree is searched and
-/// the smallest span wins.
-pub fn path_at(doc: &DeTable<'_>, offset: usize) -> Option<String> {
+/// The field path of the most specific key or value whose span holds all of
+/// `target` (`controller.kp`, `patch[1]`), or `None` when no entry does (an
+/// error about the whole document). A `[table]`'s span is its header only, so
+/// the whole tree is searched and the smallest span wins.
+pub fn path_at(doc: &DeTable<'_>, target: Range<usize>) -> Option<String> {
     let mut best: Option<(usize, String)> = None;
-    visit_table(doc, "", offset, &mut best);
+    visit_table(doc, "", &target, &mut best);
     best.map(|(_, path)| path)
 }
 
-fn consider(span: Range<usize>, path: &str, offset: usize, best: &mut Option<(usize, String)>) {
-    let hit = span.contains(&offset) || (span.is_empty() && span.start == offset);
+fn consider(span: Range<usize>, path: &str, target: &Range<usize>, best: &mut Option<(usize, String)>) {
+    let hit = span.start <= target.start && target.end <= span.end;
     if hit && best.as_ref().map_or(true, |(len, _)| span.len() < *len) {
         *best = Some((span.len(), path.to_string()));
     }
 }
 
-fn visit_table(t: &DeTable<'_>, prefix: &str, offset: usize, best: &mut Option<(usize, String)>) {
+fn visit_table(t: &DeTable<'_>, prefix: &str, target: &Range<usize>, best: &mut Option<(usize, String)>) {
     for (key, value) in t.iter() {
-        let path = if prefix.is_empty() { key.get_ref().to_string() } else { format!("{prefix}.{}", key.get_ref()) };
-        consider(key.span(), &path, offset, best);
-        consider(value.span(), &path, offset, best);
-        visit_value(value.get_ref(), &path, offset, best);
+        let path =
+            if prefix.is_empty() { key.get_ref().to_string() } else { format!("{prefix}.{}", key.get_ref()) };
+        consider(key.span(), &path, target, best);
+        consider(value.span(), &path, target, best);
+        visit_value(value.get_ref(), &path, target, best);
     }
 }
 
-fn visit_value(v: &DeValue<'_>, path: &str, offset: usize, best: &mut Option<(usize, String)>) {
+fn visit_value(v: &DeValue<'_>, path: &str, target: &Range<usize>, best: &mut Option<(usize, String)>) {
     match v {
-        DeValue::Table(t) => visit_table(t, path, offset, best),
+        DeValue::Table(t) => visit_table(t, path, target, best),
         DeValue::Array(items) => {
             for (i, item) in items.iter().enumerate() {
                 let path = format!("{path}[{i}]");
-                consider(item.span(), &path, offset, best);
-                visit_value(item.get_ref(), &path, offset, best);
+                consider(item.span(), &path, target, best);
+                visit_value(item.get_ref(), &path, target, best);
             }
         }
         _ => {}
@@ -171,7 +172,8 @@ fn describe(v: &DeValue<'_>) -> Option<String> {
 mod tests {
     use super::*;
 
-    const DOC: &str = "name = \"x\"\n[link]\nlength_m = 0.2\n\n[[patch]]\nstart_m = 1.0\n[[patch]]\nstart_m = 2.0\n";
+    const DOC: &str =
+        "name = \"x\"\n[link]\nlength_m = 0.2\n\n[[patch]]\nstart_m = 1.0\n[[patch]]\nstart_m = 2.0\n";
 
     #[test]
     fn line_and_column_are_one_based_in_characters() {
@@ -191,17 +193,22 @@ mod tests {
         assert_eq!(&DOC[span], "0.2");
         // Missing leaf: falls back to the table that would hold it.
         let missing = value_span(doc.get_ref(), "link.width_m").expect("parent present");
-        assert_eq!(line_col(DOC, missing.start).0, line_col(DOC, value_span(doc.get_ref(), "link").expect("link").start).0);
+        assert_eq!(
+            line_col(DOC, missing.start).0,
+            line_col(DOC, value_span(doc.get_ref(), "link").expect("link").start).0
+        );
         assert!(value_span(doc.get_ref(), "robot.model").is_none());
     }
 
     #[test]
-    fn offsets_map_back_to_field_paths() {
+    fn spans_map_back_to_field_paths() {
         let doc = DeTable::parse(DOC).expect("test document parses");
         let at = DOC.rfind("2.0").expect("in DOC");
-        assert_eq!(path_at(doc.get_ref(), at).as_deref(), Some("patch[1].start_m"));
+        assert_eq!(path_at(doc.get_ref(), at..at + 3).as_deref(), Some("patch[1].start_m"));
         let at = DOC.find("length_m").expect("in DOC");
-        assert_eq!(path_at(doc.get_ref(), at).as_deref(), Some("link.length_m"));
+        assert_eq!(path_at(doc.get_ref(), at..at + 8).as_deref(), Some("link.length_m"));
+        // A span over the whole document is about no entry in particular.
+        assert_eq!(path_at(doc.get_ref(), 0..DOC.len()), None);
         let key = key_span(doc.get_ref(), "patch[0]", "start_m").expect("key present");
         assert_eq!(line_col(DOC, key.start), (6, 1));
     }

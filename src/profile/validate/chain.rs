@@ -30,6 +30,12 @@ pub const DSPACE_SAMPLE_MAX_HZ: f64 = 100e3;
 /// Relative shortfall of the chain's reach below the actuator limit that is accepted.
 const REACH_TOLERANCE: f64 = 1e-3;
 
+/// The fastest control loop the MCP3008 chain can sample at `spi_clock_hz`:
+/// two 24-clock reads per sample, and never above 200 ksps over two channels.
+pub fn mcp3008_max_sample_rate_hz(spi_clock_hz: f64) -> f64 {
+    (spi_clock_hz / MCP3008_CLOCKS_PER_SAMPLE).min(MCP3008_SAMPLE_CAP_HZ)
+}
+
 pub(super) fn controller_and_chain(c: &mut Checker, ctl: &Controller, chain: &Chain) {
     c.non_negative("controller.kp", ctl.kp, "V/V");
     c.within(
@@ -81,7 +87,7 @@ fn rpi(c: &mut Checker, ctl: &Controller, r: &RpiChain) {
     if fs > 0.0 && fs.is_finite() {
         let clock_ok = r.spi_clock_hz > 0.0 && r.spi_clock_hz.is_finite();
         let by_clock = if clock_ok { r.spi_clock_hz / MCP3008_CLOCKS_PER_SAMPLE } else { f64::INFINITY };
-        let max = by_clock.min(MCP3008_SAMPLE_CAP_HZ);
+        let max = if clock_ok { mcp3008_max_sample_rate_hz(r.spi_clock_hz) } else { MCP3008_SAMPLE_CAP_HZ };
         if fs > max {
             let why = if by_clock <= MCP3008_SAMPLE_CAP_HZ {
                 format!(

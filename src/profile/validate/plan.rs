@@ -109,12 +109,12 @@ fn settling_parts(c: &mut Checker, i: usize, e: &Experiment) {
             "given for a settling experiment: criterion = { on = \"relative_tip\", band_m = 0.00035 } \
              or { on = \"sensor_voltage\", band_v = ... }",
         ),
-        (Some(_), false) => c.problem(
-            f("criterion"),
-            "given",
-            "absent: only kind = \"settling\" uses a settling criterion",
-        ),
-        (Some(SettlingCriterion::RelativeTip { band_m }), true) => c.positive(f("criterion.band_m"), *band_m, "m"),
+        (Some(_), false) => {
+            c.problem(f("criterion"), "given", "absent: only kind = \"settling\" uses a settling criterion")
+        }
+        (Some(SettlingCriterion::RelativeTip { band_m }), true) => {
+            c.positive(f("criterion.band_m"), *band_m, "m")
+        }
         (Some(SettlingCriterion::SensorVoltage { band_v }), true) => {
             c.positive(f("criterion.band_v"), *band_v, "V");
         }
@@ -124,7 +124,11 @@ fn settling_parts(c: &mut Checker, i: usize, e: &Experiment) {
         if settling {
             c.count(f("stop_phases"), n as u64, 1, None, "");
         } else {
-            c.problem(f("stop_phases"), n.to_string(), "absent: only kind = \"settling\" stops the excitation");
+            c.problem(
+                f("stop_phases"),
+                n.to_string(),
+                "absent: only kind = \"settling\" stops the excitation",
+            );
         }
     }
 }

@@ -2,7 +2,6 @@
 //! just outside, against numbers worked out here from the datasheets and the
 //! paper, not taken from the code under test.
 
-use super::chain::{ACTUATOR_LIMIT_MAX_V, MCP3008_SPI_MAX_HZ};
 use super::*;
 use crate::profile::schema::{Chain, DspaceChain, Excitation, Experiment, ExperimentKind, Robot};
 
@@ -71,6 +70,14 @@ fn mcp3008_sample_rate_is_spi_clock_over_48() {
 }
 
 #[test]
+fn mcp3008_rate_formula() {
+    // 1.35 MHz / 48 = 28 125 Hz; 3.6 MHz / 48 = 75 kHz; 6 MHz / 48 = 125 kHz, capped at 100 kHz.
+    assert_eq!(mcp3008_max_sample_rate_hz(1.35e6), 28_125.0);
+    assert_eq!(mcp3008_max_sample_rate_hz(3.6e6), 75_000.0);
+    assert_eq!(mcp3008_max_sample_rate_hz(6e6), 100_000.0);
+}
+
+#[test]
 fn a_too_fast_spi_clock_is_refused_and_the_rate_capped_at_100_khz() {
     let mut p = shipped();
     rpi(&mut p).spi_clock_hz = MCP3008_SPI_MAX_HZ;
@@ -81,7 +88,10 @@ fn a_too_fast_spi_clock_is_refused_and_the_rate_capped_at_100_khz() {
     rpi(&mut p).spi_clock_hz = 10e6;
     p.controller.sample_rate_hz = 100_001.0;
     let problems = validate(&p);
-    assert_eq!(problems.iter().map(|x| x.field.as_str()).collect::<Vec<_>>(), ["chain.spi_clock_hz", "controller.sample_rate_hz"]);
+    assert_eq!(
+        problems.iter().map(|x| x.field.as_str()).collect::<Vec<_>>(),
+        ["chain.spi_clock_hz", "controller.sample_rate_hz"]
+    );
     assert!(problems[1].allowed.starts_with("in (0, 100000] Hz: the MCP3008 converts at most 200 ksps"));
 }
 
@@ -198,7 +208,9 @@ fn one_sensor_and_one_actuator() {
 #[test]
 fn model_counts() {
     let mut p = shipped();
-    for (modes, elements, ok) in [(1, 4, true), (6, 2000, true), (0, 60, false), (7, 60, false), (3, 3, false), (3, 2001, false)] {
+    for (modes, elements, ok) in
+        [(1, 4, true), (6, 2000, true), (0, 60, false), (7, 60, false), (3, 3, false), (3, 2001, false)]
+    {
         p.model.modes = modes;
         p.model.elements = elements;
         assert_eq!(validate(&p).is_empty(), ok, "modes {modes}, elements {elements}");
@@ -237,13 +249,16 @@ fn joint_move_within_velocity_and_range() {
     let mut p = shipped();
     p.robot = Some(robot());
     // Joint 6 mounted at 90°, ROM ±120°: a turn of +30° ends at the limit, +30.5° past it.
-    p.experiments = vec![experiment(Excitation::JointMove { joint: 6, angle_deg: 30.0, velocity_deg_s: 180.0 })];
+    p.experiments =
+        vec![experiment(Excitation::JointMove { joint: 6, angle_deg: 30.0, velocity_deg_s: 180.0 })];
     assert!(validate(&p).is_empty(), "{:?}", validate(&p));
-    p.experiments = vec![experiment(Excitation::JointMove { joint: 6, angle_deg: 30.5, velocity_deg_s: 180.5 })];
+    p.experiments =
+        vec![experiment(Excitation::JointMove { joint: 6, angle_deg: 30.5, velocity_deg_s: 180.5 })];
     assert_eq!(fields(&p), ["experiment[0].excitation.velocity_deg_s", "experiment[0].excitation.angle_deg"]);
     // Without a robot table a joint move cannot run.
     p.robot = None;
-    p.experiments = vec![experiment(Excitation::JointMove { joint: 1, angle_deg: 10.0, velocity_deg_s: 98.0 })];
+    p.experiments =
+        vec![experiment(Excitation::JointMove { joint: 1, angle_deg: 10.0, velocity_deg_s: 98.0 })];
     assert_eq!(fields(&p), ["experiment[0].excitation.kind"]);
 }
 

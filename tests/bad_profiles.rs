@@ -1,0 +1,149 @@
+//! Every file in `tests/bad_profiles/` is `profiles/bench_shaker.toml` with
+//! one fault (plus, for experiment and robot checks, a small plan or robot
+//! table), headed by `# expect: <substring>` lines. Each is run through the
+//! built binary as `model --profile FILE` and as
+//! `--headless --profile FILE --out TMP/out`: both must exit with status 2,
+//! name the file and every expected substring on stderr, and create nothing.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const BIN: &str = env!("CARGO_BIN_EXE_avc-tui");
+
+fn corpus_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests").join("bad_profiles")
+}
+
+fn corpus() -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(corpus_dir())
+        .expect("tests/bad_profiles exists")
+        .map(|e| e.expect("readable entry").path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    files
+}
+
+/// The `# expect:` lines of the comment block that opens the file.
+fn expectations(text: &str) -> Vec<String> {
+    text.lines()
+        .take_while(|l| l.starts_with('#'))
+        .filter_map(|l| l.strip_prefix("# expect:"))
+        .map(|e| e.trim_start().to_string())
+        .collect()
+}
+
+fn run(args: &[&str], env: Option<(&str, &Path)>) -> Output {
+    let mut cmd = Command::new(BIN);
+    cmd.args(args).env_remove("AVC_PROFILES");
+    if let Some((k, v)) = env {
+        cmd.env(k, v);
+    }
+    cmd.output().expect("the avc-tui binary runs")
+}
+
+/// What is wrong with one run, or `None`.
+fn check(file: &Path, mode: &str, out: &Output, expects: &[String]) -> Option<String> {
+    let name = file.file_name().expect("file name").to_string_lossy();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let mut wrong = Vec::new();
+    if out.status.code() != Some(2) {
+        wrong.push(format!("exit status {:?}, expected 2", out.status.code()));
+    }
+    if !stderr.contains(name.as_ref()) {
+        wrong.push("stderr does not name the file".to_string());
+    }
+    for e in expects {
+        if !stderr.contains(e.as_str()) {
+            wrong.push(format!("stderr lacks {e:?}"));
+        }
+    }
+    (!wrong.is_empty()).then(|| format!("{name} ({mode}): {}\n  stderr was:\n{stderr}", wrong.join("; ")))
+}
+
+#[test]
+fn every_bad_profile_is_refused_with_its_message_and_leaves_nothing() {
+    let files = corpus();
+    assert!(files.len() >= 16, "the corpus has only {} files", files.len());
+    let mut failures = Vec::new();
+    for file in &files {
+        let text = std::fs::read_to_string(file).expect("corpus file readable");
+        let expects = expectations(&text);
+        if expects.is_empty() {
+            failures.push(format!("{}: no `# expect:` lines at the top", file.display()));
+            continue;
+        }
+        let path = file.to_str().expect("utf-8 path");
+        let out = run(&["model", "--profile", path], None);
+        failures.extend(check(file, "model", &out, &expects));
+
+        let tmp = tempfile::tempdir().expect("temp dir");
+        let out_dir = tmp.path().join("out");
+        let out_arg = out_dir.to_str().expect("utf-8 temp path");
+        let out = run(&["--headless", "--profile", path, "--out", out_arg], None);
+        failures.extend(check(file, "headless", &out, &expects));
+        if out_dir.exists() {
+            failures.push(format!("{} (headless): created {}", file.display(), out_dir.display()));
+        }
+    }
+    assert!(failures.is_empty(), "{} failures:\n\n{}", failures.len(), failures.join("\n\n"));
+}
+
+#[test]
+fn corpus_covers_every_required_class() {
+    let names: Vec<String> =
+        corpus().iter().map(|p| p.file_stem().expect("stem").to_string_lossy().into_owned()).collect();
+    let required = [
+        "syntax_unclosed_table",
+        "unknown_key",
+        "wrong_type",
+        "missing_key",
+        "negative_dimension",
+        "patch_outside_link",
+        "overlapping_patches",
+        "active_longer_than_overall",
+        "negative_kp",
+        "negative_damping",
+        "actuator_limit_above_350",
+        "sample_rate_mcp3008",
+        "spi_clock_too_fast",
+        "modes_out_of_range",
+        "bad_experiment_kp",
+        "unknown_chain_kind",
+        "many_problems",
+    ];
+    let missing: Vec<&str> = required.iter().copied().filter(|r| !names.iter().any(|n| n == r)).collect();
+    assert!(missing.is_empty(), "tests/bad_profiles lacks {missing:?}");
+}
+
+#[test]
+fn unknown_name_lists_directories_and_available_profiles() {
+    let extra = tempfile::tempdir().expect("temp dir");
+    std::fs::write(extra.path().join("extra_bench.toml"), "").expect("write");
+    let out = run(&["model", "--profile", "no_such_profile"], Some(("AVC_PROFILES", extra.path())));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    let shipped_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("profiles");
+    for needle in [
+        "profile \"no_such_profile\" not found: looked for no_such_profile.toml in ".to_string(),
+        extra.path().display().to_string(),
+        shipped_dir.display().to_string(),
+        "available profiles: bench_shaker, extra_bench".to_string(),
+    ] {
+        assert!(stderr.contains(&needle), "stderr lacks {needle:?}:\n{stderr}");
+    }
+}
+
+#[test]
+fn names_are_found_through_avc_profiles_first() {
+    // A bad profile reachable only through $AVC_PROFILES: the refusal names
+    // the file found there, which shows the name was resolved in that directory.
+    let extra = tempfile::tempdir().expect("temp dir");
+    let bad = std::fs::read_to_string(corpus_dir().join("negative_kp.toml")).expect("corpus file");
+    let target = extra.path().join("only_here.toml");
+    std::fs::write(&target, bad).expect("write");
+    let out = run(&["model", "--profile", "only_here"], Some(("AVC_PROFILES", extra.path())));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains(&format!("{}:59:6: controller.kp = -120", target.display())), "{stderr}");
+}
