@@ -91,11 +91,12 @@ fn every_shipped_profile_loads_by_path_and_by_name() {
 fn bench_shaker_reads_as_written() {
     let p = load_profile("bench_shaker").expect("bench_shaker is good");
     assert_eq!(p.link.length_m, 0.272);
-    assert_eq!(p.patches[1].start_m, 0.025);
-    assert_eq!(p.model.modes, 3);
-    assert!(
-        matches!(p.sensor_circuit, SensorCircuit::Physical { resistance_ohm, .. } if resistance_ohm == 15.0e6)
-    );
+    assert_eq!(p.patches[1].start_m, 0.0);
+    assert_eq!(p.model.modes, 1);
+    assert!(matches!(
+        p.sensor_circuit,
+        SensorCircuit::Identified { corner_hz, volts_per_tip_metre } if corner_hz == 2.763 && volts_per_tip_metre == 1508.0
+    ));
     assert!(matches!(&p.chain, Chain::Rpi(r) if r.spi_clock_hz == 1.35e6 && r.pwm_steps == 1000));
 }
 
@@ -112,11 +113,12 @@ fn corpus_additions_are_good_without_their_fault() {
     let dspace = format!("{}{DSPACE_CHAIN}", &SHIPPED[..chain_at]);
     parse_profile(&dspace, &path).expect("dSPACE chain is good");
 
-    let identified = SHIPPED.replace(
-        "kind = \"physical\"\nresistance_ohm = 15.0e6     # Fig 4: 10 MΩ rectifier resistor + divider seen by the patch\n\
-         capacitance_f = 7.89e-9     # Table 2",
-        "kind = \"identified\"\ncorner_hz = 3.0\nvolts_per_tip_metre = 1100.0",
+    let circuit_at = SHIPPED.find("[sensor_circuit]").expect("shipped profile has [sensor_circuit]");
+    let circuit_end = circuit_at + SHIPPED[circuit_at..].find("\n[").expect("a table follows");
+    let physical = format!(
+        "{}[sensor_circuit]\nkind = \"physical\"\nresistance_ohm = 15.0e6\ncapacitance_f = 7.89e-9\n{}",
+        &SHIPPED[..circuit_at],
+        &SHIPPED[circuit_end..]
     );
-    assert_ne!(identified, SHIPPED, "the sensor circuit text was found");
-    parse_profile(&identified, &path).expect("identified circuit is good");
+    parse_profile(&physical, &path).expect("physical circuit is good");
 }
