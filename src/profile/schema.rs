@@ -264,6 +264,32 @@ pub struct Experiment {
     /// Write the time series of this experiment as CSV (decimated to this rate, Hz).
     #[serde(default)]
     pub csv_rate_hz: Option<f64>,
+    /// What a sustained experiment's percentage decrease is taken on
+    /// (default: the relative tip displacement).
+    #[serde(default)]
+    pub measure: Option<MeasureOn>,
+    /// Published values to set beside the results (plots and README tables).
+    #[serde(default)]
+    pub reference: Option<Reference>,
+}
+
+/// The signal a sustained experiment measures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MeasureOn {
+    /// `|tip − base|` (the laser displacement sensors).
+    RelativeTip,
+    /// The sensor voltage as the controller reads it.
+    SensorVoltage,
+}
+
+/// Published results of the same experiment, as `[Kp, value]` pairs in the
+/// experiment's own unit (s for settling, % for sustained).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Reference {
+    pub label: String,
+    pub points: Vec<[f64; 2]>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
