@@ -1,0 +1,418 @@
+//! The link's base excitation from a robot motion: a [`BaseMotion`] whose
+//! acceleration is the flange's acceleration along the link's bending
+//! direction (model notes §6, section 3.3).
+//!
+//! Pipeline: the motion becomes a joint trajectory sampled at
+//! [`BASE_SAMPLE_RATE_HZ`] (analytic for a joint move, warm-started IK for a
+//! Cartesian path, a spline through the rows for a recording); it is checked
+//! against Table 1; the forward kinematics give the flange position `p_k` and
+//! the bending axis `n_k = R(q_k) b` (b in the flange frame) at every sample;
+//!
+//! ```text
+//! a_k = n_k · (p_{k+1} − 2 p_k + p_{k−1}) / h²      (one-sided, 2nd order, at the ends)
+//! ```
+//!
+//! Projection on the **moving** axis: the beam model is written in the link's
+//! own frame, and what bends it is the clamp's acceleration across the link,
+//! whichever way the flange currently faces. For a joint-1 move the flange
+//! turns with the arm; projecting on the initial axis would let the
+//! centripetal acceleration leak in and the tangential one fade as the arm
+//! turns away from its start. For the circle (orientation held) the two are
+//! the same. Rotational terms (angular acceleration times the distance along
+//! the link, Coriolis) are neglected, as in the paper: the model takes a
+//! uniform base acceleration.
+//!
+//! Velocity and displacement are the running integrals of that acceleration
+//! (from rest at the mount, or from the initial velocity along `n₀` for a
+//! recording), with the acceleration linear between samples: then
+//! displacement, velocity and acceleration are mutually consistent at every
+//! `t`, which the simulated bench relies on (`tip = base + w_rel`). For the
+//! circle this integral equals the plain projection `n · (p − p₀)`.
+//! After the motion ends the base holds its last displacement at rest.
+//! Memory: three `f64` per sample (24 kB per second of motion); the joint
+//! trajectory itself is dropped once the samples are built.
+
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use super::dh::flange_pose;
+use super::joints_csv::read_joints_csv;
+use super::limits::{check_range, max_rate_rad_s, JointRateReport, MAX_JOINT_VELOCITY_DEG_S, RATE_SLACK};
+use super::motion::{CirclePath, SweepSchedule, Trapezoid};
+use super::mount::RobotMount;
+use super::trajectory::{track_path, JointTrajectory};
+use super::{RobotError, JOINTS};
+use crate::bench::{BaseMotion, BaseState};
+use crate::profile;
+
+/// Rate of the precomputed joint trajectory and base samples, Hz.
+pub const BASE_SAMPLE_RATE_HZ: f64 = 1000.0;
+
+/// Samples held after a joint move so its deceleration is differenced centrally.
+const HOLD_SAMPLES: usize = 5;
+
+/// What a [`RobotMotion`] was built from.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum MotionInfo {
+    JointMove {
+        /// 1-based.
+        joint: usize,
+        angle_deg: f64,
+        velocity_deg_s: f64,
+        /// Peak speed actually reached (less than the command on a triangular profile).
+        peak_velocity_deg_s: f64,
+        acceleration_deg_s2: f64,
+        accel_time_s: f64,
+        move_duration_s: f64,
+        triangular: bool,
+        /// Distance of the flange from the moving joint's axis, m.
+        lever_arm_m: f64,
+    },
+    Circle {
+        frequency_hz: f64,
+        radius_m: f64,
+        centripetal_m_s2: f64,
+    },
+    CircleSweep {
+        schedule: SweepSchedule,
+    },
+    JointCsv {
+        path: PathBuf,
+        rows: usize,
+    },
+}
+
+/// A robot motion as the link's base excitation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotMotion {
+    dt: f64,
+    accel: Vec<f64>,
+    vel: Vec<f64>,
+    disp: Vec<f64>,
+    rates: JointRateReport,
+    info: MotionInfo,
+}
+
+impl RobotMotion {
+    /// Base samples from a checked joint trajectory (module docs).
+    pub fn from_trajectory(
+        traj: &JointTrajectory,
+        mount: &RobotMount,
+        rates: JointRateReport,
+        info: MotionInfo,
+    ) -> Result<Self, RobotError> {
+        let n = traj.joints.len();
+        if n < 4 {
+            return Err(RobotError::invalid(
+                "robot motion",
+                format!("needs at least 4 samples at {} Hz, got {n}", traj.sample_rate_hz),
+            ));
+        }
+        let h = traj.dt();
+        let b = mount.bending_axis_flange.into_inner();
+        let mut p = Vec::with_capacity(n);
+        let mut axis = Vec::with_capacity(n);
+        for q in &traj.joints {
+            let pose = flange_pose(q);
+            p.push(pose.translation.vector);
+            axis.push(pose.rotation * b);
+        }
+        let mut accel = Vec::with_capacity(n);
+        for k in 0..n {
+            let d2 = match k {
+                0 => 2.0 * p[0] - 5.0 * p[1] + 4.0 * p[2] - p[3],
+                _ if k == n - 1 => 2.0 * p[k] - 5.0 * p[k - 1] + 4.0 * p[k - 2] - p[k - 3],
+                _ => p[k + 1] - 2.0 * p[k] + p[k - 1],
+            };
+            accel.push(axis[k].dot(&d2) / (h * h));
+        }
+        let v0 = axis[0].dot(&(-3.0 * p[0] + 4.0 * p[1] - p[2])) / (2.0 * h);
+        let mut vel = Vec::with_capacity(n);
+        let mut disp = Vec::with_capacity(n);
+        vel.push(v0);
+        disp.push(0.0);
+        for k in 0..n - 1 {
+            let (a0, a1) = (accel[k], accel[k + 1]);
+            let (v, d) = (vel[k], disp[k]);
+            vel.push(v + 0.5 * h * (a0 + a1));
+            disp.push(d + v * h + h * h * (2.0 * a0 + a1) / 6.0);
+        }
+        Ok(Self { dt: h, accel, vel, disp, rates, info })
+    }
+
+    /// Peak joint rates against Table 1 (all below 100 % or it was refused).
+    pub fn joint_rates(&self) -> &JointRateReport {
+        &self.rates
+    }
+
+    pub fn info(&self) -> &MotionInfo {
+        &self.info
+    }
+
+    pub fn sample_rate_hz(&self) -> f64 {
+        1.0 / self.dt
+    }
+
+    /// The stepped circles, for a sweep or a single circle's one step.
+    pub fn schedule(&self) -> Option<&SweepSchedule> {
+        match &self.info {
+            MotionInfo::CircleSweep { schedule } => Some(schedule),
+            _ => None,
+        }
+    }
+
+    /// The circle frequency active at `t` (sweeps and single circles).
+    pub fn frequency_at(&self, t: f64) -> Option<f64> {
+        match &self.info {
+            MotionInfo::CircleSweep { schedule } => schedule.frequency_at(t),
+            MotionInfo::Circle { frequency_hz, .. } if (0.0..self.span_s()).contains(&t) => {
+                Some(*frequency_hz)
+            }
+            _ => None,
+        }
+    }
+
+    fn span_s(&self) -> f64 {
+        (self.accel.len() - 1) as f64 * self.dt
+    }
+
+    /// One line for logs and the UI.
+    pub fn describe(&self) -> String {
+        let (j, pct) = self.rates.worst();
+        let what = match &self.info {
+            MotionInfo::JointMove { joint, angle_deg, peak_velocity_deg_s, .. } => {
+                format!("joint {joint} moves {angle_deg}° at {peak_velocity_deg_s:.1}°/s")
+            }
+            MotionInfo::Circle { frequency_hz, radius_m, .. } => {
+                format!("circle {frequency_hz} Hz, radius {:.3} mm", radius_m * 1e3)
+            }
+            MotionInfo::CircleSweep { schedule } => {
+                format!("{} circles stepped in frequency", schedule.steps.len())
+            }
+            MotionInfo::JointCsv { path, rows } => {
+                format!("recorded joints {} ({rows} rows)", path.display())
+            }
+        };
+        format!("robot: {what}; peak joint rate {pct:.1} % of limit (joint {j})")
+    }
+}
+
+impl BaseMotion for RobotMotion {
+    fn state(&self, t: f64) -> BaseState {
+        if t.is_nan() || t <= 0.0 {
+            return BaseState::default();
+        }
+        let last = self.accel.len() - 1;
+        let x = t / self.dt;
+        if x >= last as f64 {
+            return BaseState { displacement_m: self.disp[last], velocity_m_s: 0.0, acceleration_m_s2: 0.0 };
+        }
+        let k = x.floor() as usize;
+        let tau = t - k as f64 * self.dt;
+        let (a0, a1) = (self.accel[k], self.accel[k + 1]);
+        let slope = (a1 - a0) / self.dt;
+        BaseState {
+            displacement_m: self.disp[k]
+                + self.vel[k] * tau
+                + 0.5 * a0 * tau * tau
+                + slope * tau * tau * tau / 6.0,
+            velocity_m_s: self.vel[k] + a0 * tau + 0.5 * slope * tau * tau,
+            acceleration_m_s2: a0 + slope * tau,
+        }
+    }
+
+    fn duration_s(&self) -> Option<f64> {
+        Some(self.span_s())
+    }
+}
+
+/// Joint `joint` (1-based) turns `angle_deg` from the mount pose at
+/// `velocity_deg_s`, trapezoidal with the profile's joint acceleration
+/// (section 3.3: joint 1, 10° at 98°/s). Refused if the speed reached exceeds
+/// the joint's MJV or the end pose leaves its ROM.
+pub fn joint_move_motion(
+    robot: &profile::Robot,
+    joint: usize,
+    angle_deg: f64,
+    velocity_deg_s: f64,
+) -> Result<RobotMotion, RobotError> {
+    let mount = RobotMount::from_profile(robot)?;
+    if !(1..=JOINTS).contains(&joint) {
+        return Err(RobotError::invalid("joint move", format!("joint must be 1..=7, got {joint}")));
+    }
+    let i = joint - 1;
+    let profile =
+        Trapezoid::new(angle_deg.to_radians(), velocity_deg_s.to_radians(), mount.joint_acceleration_rad_s2)?;
+    let peak_deg_s = profile.peak_velocity.to_degrees();
+    if peak_deg_s > MAX_JOINT_VELOCITY_DEG_S[i] * (1.0 + RATE_SLACK) {
+        return Err(RobotError::JointRateExceeded {
+            joint,
+            value_deg_s: peak_deg_s,
+            limit_deg_s: MAX_JOINT_VELOCITY_DEG_S[i],
+            time_s: profile.accel_time_s,
+        });
+    }
+    let move_s = profile.duration_s();
+    let mut end = mount.joints;
+    end[i] += profile.distance;
+    check_range(&end, Some(move_s))?;
+    let n = (move_s * BASE_SAMPLE_RATE_HZ).ceil() as usize + 1 + HOLD_SAMPLES;
+    let joints = (0..n)
+        .map(|k| {
+            let mut q = mount.joints;
+            q[i] += profile.position(k as f64 / BASE_SAMPLE_RATE_HZ);
+            q
+        })
+        .collect();
+    let traj = JointTrajectory { sample_rate_hz: BASE_SAMPLE_RATE_HZ, joints };
+    let mut peak = [0.0; JOINTS];
+    let mut at = [0.0; JOINTS];
+    peak[i] = peak_deg_s;
+    at[i] = profile.accel_time_s;
+    let rates = JointRateReport::new(peak, at);
+    debug_assert!(profile.peak_velocity <= max_rate_rad_s(i) * (1.0 + RATE_SLACK));
+    let frames = super::dh::frames(&mount.joints);
+    let axis = frames[i].rotation * nalgebra::Vector3::z();
+    let r = frames[JOINTS].translation.vector - frames[i].translation.vector;
+    let lever_arm_m = (r - axis * axis.dot(&r)).norm();
+    let info = MotionInfo::JointMove {
+        joint,
+        angle_deg,
+        velocity_deg_s,
+        peak_velocity_deg_s: peak_deg_s,
+        acceleration_deg_s2: mount.joint_acceleration_rad_s2.to_degrees(),
+        accel_time_s: profile.accel_time_s,
+        move_duration_s: move_s,
+        triangular: profile.is_triangular(),
+        lever_arm_m,
+    };
+    RobotMotion::from_trajectory(&traj, &mount, rates, info)
+}
+
+fn circle_path_motion(
+    mount: &RobotMount,
+    schedule: SweepSchedule,
+    info: MotionInfo,
+) -> Result<RobotMotion, RobotError> {
+    let path = CirclePath { mount: flange_pose(&mount.joints), schedule };
+    let traj = track_path(&path, &mount.joints, BASE_SAMPLE_RATE_HZ)?;
+    let rates = traj.check_limits()?;
+    RobotMotion::from_trajectory(&traj, mount, rates, info)
+}
+
+/// The flange circles in the world x–z plane at `frequency_hz` for
+/// `duration_s`, radius `r_ref (f_ref/f)²` (section 3.3), starting from rest at
+/// the mount (fade-in over two periods, [`super::motion`]). Refused when a
+/// joint would leave its ROM or exceed its MJV; the peak rates are in
+/// [`RobotMotion::joint_rates`].
+pub fn circle_motion(
+    robot: &profile::Robot,
+    frequency_hz: f64,
+    radius_m_at_ref: f64,
+    ref_frequency_hz: f64,
+    duration_s: f64,
+) -> Result<RobotMotion, RobotError> {
+    let mount = RobotMount::from_profile(robot)?;
+    let schedule = SweepSchedule::single(frequency_hz, radius_m_at_ref, ref_frequency_hz, duration_s)?;
+    let step = schedule.steps[0];
+    let info = MotionInfo::Circle {
+        frequency_hz,
+        radius_m: step.radius_m,
+        centripetal_m_s2: step.centripetal_m_s2(),
+    };
+    circle_path_motion(&mount, schedule, info)
+}
+
+/// Circles stepped over `steps` frequencies from `start_hz` to `stop_hz`, each
+/// `dwell_s` long, cross-faded into each other ([`super::motion`]); the
+/// schedule is in [`RobotMotion::schedule`].
+#[allow(clippy::too_many_arguments)]
+pub fn circle_sweep_motion(
+    robot: &profile::Robot,
+    start_hz: f64,
+    stop_hz: f64,
+    steps: usize,
+    dwell_s: f64,
+    settle_s: f64,
+    radius_m_at_ref: f64,
+    ref_frequency_hz: f64,
+) -> Result<RobotMotion, RobotError> {
+    let mount = RobotMount::from_profile(robot)?;
+    let schedule = SweepSchedule::linear(
+        start_hz,
+        stop_hz,
+        steps,
+        dwell_s,
+        settle_s,
+        radius_m_at_ref,
+        ref_frequency_hz,
+    )?;
+    circle_path_motion(&mount, schedule.clone(), MotionInfo::CircleSweep { schedule })
+}
+
+/// Recorded joint angles (section 3.4) as the base excitation, with the
+/// profile's bending axis. The rows are checked on reading
+/// ([`super::joints_csv`]); the motion starts at the first row's time.
+pub fn joint_csv_motion(robot: &profile::Robot, path: &Path) -> Result<RobotMotion, RobotError> {
+    let mount = RobotMount::from_profile(robot)?;
+    let samples = read_joints_csv(path)?;
+    let traj = samples.resample(BASE_SAMPLE_RATE_HZ);
+    let rates = traj.rate_report();
+    let info = MotionInfo::JointCsv { path: path.to_path_buf(), rows: samples.joints.len() };
+    RobotMotion::from_trajectory(&traj, &mount, rates, info)
+}
+
+/// The robot kinds of [`profile::Excitation`] as a [`RobotMotion`]; `None` for
+/// the shaker kinds. `duration_s` is the length of a single circle; a sweep
+/// lasts `steps · dwell_s`, a joint move and a recording their own length.
+/// A JointCsv path is relative to `base_dir` (the profile's directory).
+pub fn robot_motion_from_profile(
+    exc: &profile::Excitation,
+    robot: &profile::Robot,
+    duration_s: f64,
+    base_dir: &Path,
+) -> Result<Option<RobotMotion>, RobotError> {
+    use profile::Excitation as E;
+    let motion = match exc {
+        E::JointMove { joint, angle_deg, velocity_deg_s } => {
+            joint_move_motion(robot, *joint, *angle_deg, *velocity_deg_s)?
+        }
+        E::RobotCircle { frequency_hz, radius_m_at_ref, ref_frequency_hz } => {
+            circle_motion(robot, *frequency_hz, *radius_m_at_ref, *ref_frequency_hz, duration_s)?
+        }
+        E::RobotCircleSweep {
+            start_hz,
+            stop_hz,
+            steps,
+            dwell_s,
+            settle_s,
+            radius_m_at_ref,
+            ref_frequency_hz,
+        } => circle_sweep_motion(
+            robot,
+            *start_hz,
+            *stop_hz,
+            *steps,
+            *dwell_s,
+            *settle_s,
+            *radius_m_at_ref,
+            *ref_frequency_hz,
+        )?,
+        E::JointCsv { path } => joint_csv_motion(robot, &base_dir.join(path))?,
+        E::Sine { .. } | E::SteppedSine { .. } | E::Chirp { .. } | E::Csv { .. } => return Ok(None),
+    };
+    Ok(Some(motion))
+}
+
+/// [`robot_motion_from_profile`] boxed for [`crate::bench::Bench::set_base_motion`].
+pub fn from_profile(
+    exc: &profile::Excitation,
+    robot: &profile::Robot,
+    duration_s: f64,
+    base_dir: &Path,
+) -> Result<Option<Box<dyn BaseMotion>>, RobotError> {
+    Ok(robot_motion_from_profile(exc, robot, duration_s, base_dir)?
+        .map(|m| Box::new(m) as Box<dyn BaseMotion>))
+}
