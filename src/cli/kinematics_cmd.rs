@@ -1,10 +1,301 @@
-//! `avc-tui kinematics`: forward kinematics of the KUKA iiwa 7 R800.
+//! `avc-tui kinematics`: the KUKA iiwa 7 R800 model from the command line —
+//! forward kinematics of a joint vector, the flange path of a recorded joints
+//! CSV (section 3.4), the joint-rate check of the excitation circles (section
+//! 3.3) and the validation helix as a joints CSV.
+//!
+//! Bad joint angles, files or motion parameters exit with status 2
+//! ([`super::UsageError`]); a circle the robot cannot perform exits with 1
+//! after the table has been printed.
 
-use clap::Args;
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use clap::{Args, Subcommand};
+use serde::Serialize;
+
+use avc_tui::profile::load_profile;
+use avc_tui::robot::joints_csv::{read_joints_csv, write_joints_csv, write_path_csv};
+use avc_tui::robot::motion::HelixPath;
+use avc_tui::robot::trajectory::track_path;
+use avc_tui::robot::{
+    circle_motion, flange_pose, joints_from_deg, limits, rpy_from_rotation, RobotError, RobotMount, JOINTS,
+};
+
+use super::UsageError;
 
 #[derive(Debug, Args)]
-pub struct KinematicsArgs {}
+pub struct KinematicsArgs {
+    #[command(subcommand)]
+    pub command: KinematicsCommand,
+}
 
-pub fn run(_args: &KinematicsArgs) -> anyhow::Result<()> {
-    anyhow::bail!("kinematics is not wired yet")
+#[derive(Debug, Subcommand)]
+pub enum KinematicsCommand {
+    /// Flange position and orientation for seven joint angles (Eq 20–21).
+    Fk(FkArgs),
+    /// Flange path of a recorded joints CSV (time_s + 7 angles in degrees).
+    Path(PathArgs),
+    /// Radius and peak joint rates of the constant-acceleration circles.
+    Circle(CircleArgs),
+    /// Joint angles along the validation helix (section 3.4), as a joints CSV.
+    Helix(HelixArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct FkArgs {
+    /// The seven joint angles in degrees, joint 1 first.
+    #[arg(long, num_args = 7, value_names = ["Q1", "Q2", "Q3", "Q4", "Q5", "Q6", "Q7"], allow_negative_numbers = true, required = true)]
+    pub deg: Vec<f64>,
+    /// Print `{"position", "rotation", "rpy_deg"}` as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct PathArgs {
+    /// Joints CSV as exported from the KUKA Sunrise Workbench.
+    #[arg(long)]
+    pub joints: PathBuf,
+    /// Write the path here (CSV: time_s,x_m,y_m,z_m,roll_deg,pitch_deg,yaw_deg); stdout if absent.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct CircleArgs {
+    /// Profile whose `[robot]` table gives the mount (default: the built-in mount pose).
+    #[arg(long, short)]
+    pub profile: Option<String>,
+    /// Circle frequencies, Hz.
+    #[arg(long, num_args = 1.., default_values_t = [1.5, 3.59, 6.75])]
+    pub frequency: Vec<f64>,
+    /// Radius at the reference frequency, m.
+    #[arg(long, default_value_t = 0.0015)]
+    pub radius_at_ref: f64,
+    /// Reference frequency, Hz.
+    #[arg(long, default_value_t = 3.59)]
+    pub ref_frequency: f64,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct HelixArgs {
+    /// Output joints CSV.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Profile whose `[robot]` table gives the start pose (default: the built-in mount pose).
+    #[arg(long, short)]
+    pub profile: Option<String>,
+    /// Helix radius, m.
+    #[arg(long, default_value_t = 0.05)]
+    pub radius: f64,
+    /// Rise per turn, m.
+    #[arg(long, default_value_t = 0.02)]
+    pub rise_per_turn: f64,
+    #[arg(long, default_value_t = 2.0)]
+    pub turns: f64,
+    /// Duration, s.
+    #[arg(long, default_value_t = 20.0)]
+    pub duration: f64,
+    /// Rows per second in the CSV.
+    #[arg(long, default_value_t = 50.0)]
+    pub rate: f64,
+}
+
+pub fn run(args: &KinematicsArgs) -> anyhow::Result<()> {
+    match &args.command {
+        KinematicsCommand::Fk(a) => fk(a),
+        KinematicsCommand::Path(a) => path(a),
+        KinematicsCommand::Circle(a) => circle(a),
+        KinematicsCommand::Helix(a) => helix(a),
+    }
+}
+
+fn usage(e: RobotError) -> anyhow::Error {
+    UsageError(e.to_string()).into()
+}
+
+#[derive(Serialize)]
+struct FkJson {
+    position: [f64; 3],
+    rotation: [[f64; 3]; 3],
+    rpy_deg: [f64; 3],
+}
+
+fn fk(args: &FkArgs) -> anyhow::Result<()> {
+    let mut deg = [0.0; JOINTS];
+    deg.copy_from_slice(&args.deg);
+    let q = joints_from_deg(&deg);
+    limits::check_range(&q, None).map_err(usage)?;
+    let pose = flange_pose(&q);
+    let p = pose.translation.vector;
+    let r = pose.rotation.matrix();
+    let rpy = rpy_from_rotation(r);
+    let rows: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| r[(i, j)]));
+    if args.json {
+        let out = FkJson { position: [p.x, p.y, p.z], rotation: rows, rpy_deg: rpy.to_deg() };
+        println!("{}", serde_json::to_string_pretty(&out)?);
+        return Ok(());
+    }
+    let [roll, pitch, yaw] = rpy.to_deg().map(tidy);
+    let rows = rows.map(|r| r.map(tidy));
+    println!("flange position (m): x = {:.6}  y = {:.6}  z = {:.6}", tidy(p.x), tidy(p.y), tidy(p.z));
+    println!("orientation (deg), R = Rz(yaw)·Ry(pitch)·Rx(roll) (KUKA A = yaw, B = pitch, C = roll):");
+    println!("  roll = {roll:.6}  pitch = {pitch:.6}  yaw = {yaw:.6}");
+    if rpy.is_gimbal_locked() {
+        println!("  (pitch at ±90°: only yaw ∓ roll is defined; roll set to 0)");
+    }
+    println!("rotation matrix:");
+    for row in rows {
+        println!("  [{:>10.6} {:>10.6} {:>10.6}]", row[0], row[1], row[2]);
+    }
+    Ok(())
+}
+
+/// Rounding residue (|v| < 1e-12) printed as 0 rather than "-0.000000".
+fn tidy(v: f64) -> f64 {
+    if v.abs() < 1e-12 {
+        0.0
+    } else {
+        v
+    }
+}
+
+fn path(args: &PathArgs) -> anyhow::Result<()> {
+    let samples = read_joints_csv(&args.joints).map_err(usage)?;
+    let points = samples.end_effector_path();
+    match &args.out {
+        Some(out) => {
+            write_path_csv(out, &points)?;
+            let (first, last) = (points[0], points[points.len() - 1]);
+            println!(
+                "{} rows, t = {} … {} s; flange from ({:.4}, {:.4}, {:.4}) to ({:.4}, {:.4}, {:.4}) m; written to {}",
+                points.len(),
+                first.time_s,
+                last.time_s,
+                first.position_m[0],
+                first.position_m[1],
+                first.position_m[2],
+                last.position_m[0],
+                last.position_m[1],
+                last.position_m[2],
+                out.display()
+            );
+        }
+        None => {
+            println!("time_s,x_m,y_m,z_m,roll_deg,pitch_deg,yaw_deg");
+            for p in &points {
+                let [x, y, z] = p.position_m;
+                let [r, pi, ya] = p.rpy_deg;
+                println!("{},{x},{y},{z},{r},{pi},{ya}", p.time_s);
+            }
+        }
+    }
+    Ok(())
+}
+
+fn mount_of(profile: Option<&str>) -> anyhow::Result<RobotMount> {
+    let Some(name) = profile else {
+        return Ok(RobotMount::default());
+    };
+    let p = load_profile(name)?;
+    let robot = p.robot.ok_or_else(|| UsageError(format!("profile \"{name}\" has no [robot] table")))?;
+    RobotMount::from_profile(&robot).map_err(usage)
+}
+
+#[derive(Serialize)]
+struct CircleRow {
+    frequency_hz: f64,
+    radius_m: f64,
+    centripetal_m_s2: f64,
+    feasible: bool,
+    peak_rate_percent: Option<[f64; JOINTS]>,
+    refusal: Option<String>,
+}
+
+fn circle(args: &CircleArgs) -> anyhow::Result<()> {
+    let mount = mount_of(args.profile.as_deref())?;
+    let robot = mount.to_profile();
+    let mut rows = Vec::new();
+    for &f in &args.frequency {
+        // Two periods of fade-in and three at full radius cover the peak rates.
+        let radius = avc_tui::robot::circle_radius_m(f, args.radius_at_ref, args.ref_frequency);
+        let centripetal = (std::f64::consts::TAU * f).powi(2) * radius;
+        match circle_motion(&robot, f, args.radius_at_ref, args.ref_frequency, 5.0 / f) {
+            Ok(m) => rows.push(CircleRow {
+                frequency_hz: f,
+                radius_m: radius,
+                centripetal_m_s2: centripetal,
+                feasible: true,
+                peak_rate_percent: Some(m.joint_rates().percent_of_limit),
+                refusal: None,
+            }),
+            Err(e @ RobotError::InvalidParameter { .. }) => return Err(usage(e)),
+            Err(e) => rows.push(CircleRow {
+                frequency_hz: f,
+                radius_m: radius,
+                centripetal_m_s2: centripetal,
+                feasible: false,
+                peak_rate_percent: None,
+                refusal: Some(e.to_string()),
+            }),
+        }
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+    } else {
+        println!(
+            "circle in the world x–z plane, r(f) = {} m · ({} Hz / f)²",
+            args.radius_at_ref, args.ref_frequency
+        );
+        println!("peak joint rate as % of the Table 1 maximum:");
+        println!("  f (Hz)  r (mm)  a (m/s²)     J1     J2     J3     J4     J5     J6     J7");
+        for r in &rows {
+            print!("  {:>6.3}  {:>6.3}  {:>8.4}", r.frequency_hz, r.radius_m * 1e3, r.centripetal_m_s2);
+            match (&r.peak_rate_percent, &r.refusal) {
+                (Some(p), _) => {
+                    for v in p {
+                        print!("  {v:>5.1}");
+                    }
+                    println!();
+                }
+                (None, Some(msg)) => println!("  REFUSED: {msg}"),
+                (None, None) => println!(),
+            }
+        }
+    }
+    if let Some(bad) = rows.iter().find(|r| !r.feasible) {
+        anyhow::bail!("the robot cannot perform the circle at {} Hz", bad.frequency_hz);
+    }
+    Ok(())
+}
+
+fn helix(args: &HelixArgs) -> anyhow::Result<()> {
+    let mount = mount_of(args.profile.as_deref())?;
+    let path = HelixPath::new(
+        flange_pose(&mount.joints),
+        args.radius,
+        args.rise_per_turn,
+        args.turns,
+        args.duration,
+    )
+    .map_err(usage)?;
+    let traj = track_path(&path, &mount.joints, args.rate).map_err(usage)?;
+    let report = traj.check_limits().map_err(usage)?;
+    let times: Vec<f64> = (0..traj.joints.len()).map(|k| k as f64 / args.rate).collect();
+    write_joints_csv(&args.out, &times, &traj.joints).with_context(|| "writing the helix joints")?;
+    let (j, pct) = report.worst();
+    println!(
+        "{} rows over {} s written to {}; peak joint rate {pct:.1} % of limit (joint {j})",
+        times.len(),
+        args.duration,
+        display(&args.out)
+    );
+    Ok(())
+}
+
+fn display(p: &Path) -> String {
+    p.display().to_string()
 }
