@@ -14,7 +14,7 @@ use clap::{Args, Subcommand};
 use serde::Serialize;
 
 use avc_tui::profile::load_profile;
-use avc_tui::robot::joints_csv::{read_joints_csv, write_joints_csv, write_path_csv};
+use avc_tui::robot::joints_csv::{read_joints_csv, write_joints_csv, write_path_csv, PATH_CSV_HEADER};
 use avc_tui::robot::motion::HelixPath;
 use avc_tui::robot::trajectory::track_path;
 use avc_tui::robot::{
@@ -185,11 +185,9 @@ fn path(args: &PathArgs) -> anyhow::Result<()> {
             );
         }
         None => {
-            println!("time_s,x_m,y_m,z_m,roll_deg,pitch_deg,yaw_deg");
+            println!("{PATH_CSV_HEADER}");
             for p in &points {
-                let [x, y, z] = p.position_m;
-                let [r, pi, ya] = p.rpy_deg;
-                println!("{},{x},{y},{z},{r},{pi},{ya}", p.time_s);
+                println!("{}", p.csv_row());
             }
         }
     }

@@ -207,6 +207,32 @@ impl JointSamples {
     }
 }
 
+/// A number for CSV: the shortest text that parses back to the same `f64`,
+/// in exponent form when tiny (plain `{}` would print 1e-23 with 23 zeros).
+pub fn csv_number(v: f64) -> String {
+    if v != 0.0 && v.abs() < 1e-4 {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
+fn csv_row(values: &[f64]) -> String {
+    values.iter().map(|&v| csv_number(v)).collect::<Vec<_>>().join(",")
+}
+
+impl PathPoint {
+    /// The row `time_s,x_m,y_m,z_m,roll_deg,pitch_deg,yaw_deg`.
+    pub fn csv_row(&self) -> String {
+        let [x, y, z] = self.position_m;
+        let [r, p, w] = self.rpy_deg;
+        csv_row(&[self.time_s, x, y, z, r, p, w])
+    }
+}
+
+/// Header of [`PathPoint::csv_row`].
+pub const PATH_CSV_HEADER: &str = "time_s,x_m,y_m,z_m,roll_deg,pitch_deg,yaw_deg";
+
 /// Write joint angles (deg) in the format [`read_joints_csv`] reads.
 pub fn write_joints_csv(path: &Path, times_s: &[f64], joints: &[Joints]) -> Result<(), RobotError> {
     let io = |source| RobotError::Io { path: path.to_path_buf(), source };
@@ -214,7 +240,7 @@ pub fn write_joints_csv(path: &Path, times_s: &[f64], joints: &[Joints]) -> Resu
     writeln!(out, "time_s,a1_deg,a2_deg,a3_deg,a4_deg,a5_deg,a6_deg,a7_deg").map_err(io)?;
     for (t, q) in times_s.iter().zip(joints) {
         let d = joints_to_deg(q);
-        writeln!(out, "{t},{},{},{},{},{},{},{}", d[0], d[1], d[2], d[3], d[4], d[5], d[6]).map_err(io)?;
+        writeln!(out, "{},{}", csv_number(*t), csv_row(&d)).map_err(io)?;
     }
     out.flush().map_err(io)
 }
@@ -223,11 +249,9 @@ pub fn write_joints_csv(path: &Path, times_s: &[f64], joints: &[Joints]) -> Resu
 pub fn write_path_csv(path: &Path, points: &[PathPoint]) -> Result<(), RobotError> {
     let io = |source| RobotError::Io { path: path.to_path_buf(), source };
     let mut out = std::io::BufWriter::new(std::fs::File::create(path).map_err(io)?);
-    writeln!(out, "time_s,x_m,y_m,z_m,roll_deg,pitch_deg,yaw_deg").map_err(io)?;
+    writeln!(out, "{PATH_CSV_HEADER}").map_err(io)?;
     for p in points {
-        let [x, y, z] = p.position_m;
-        let [r, pi, ya] = p.rpy_deg;
-        writeln!(out, "{},{x},{y},{z},{r},{pi},{ya}", p.time_s).map_err(io)?;
+        writeln!(out, "{}", p.csv_row()).map_err(io)?;
     }
     out.flush().map_err(io)
 }
@@ -251,6 +275,10 @@ mod tests {
         // Zero joints: the flange path starts at (0, 0, 1.266).
         let p = a.end_effector_path();
         assert!((p[0].position_m[2] - 1.266).abs() < 1e-12);
+        // Tiny numbers are written in exponent form and read back exactly.
+        assert_eq!(csv_number(-4.5729504297015263e-23), "-4.5729504297015263e-23");
+        assert_eq!(csv_number(0.34), "0.34");
+        assert_eq!(csv_number(-4.5729504297015263e-23).parse::<f64>().ok(), Some(-4.5729504297015263e-23));
     }
 
     #[test]

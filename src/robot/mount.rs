@@ -2,7 +2,7 @@
 //! in the flange frame, and the acceleration of joint moves (`[robot]` in a
 //! profile, [`crate::profile::Robot`]).
 //!
-//! The default mounting pose, `[90, 45, 0, -90, 0, -45, 0]` deg, follows from
+//! The default mounting pose, `[90, 45, 0, -90, 0, -45, -90]` deg, follows from
 //! the paper's set-up (section 3.3, Fig 1, Fig 11):
 //! - the circle is in the world x–z plane and its x motion must bend the link
 //!   while z runs along the link's width (section 3.3). So the link's thickness
@@ -24,10 +24,16 @@
 //!   0.23 (condition number 8.2) against 0.17 (10.9) for 30/−90/−30 and 0.11
 //!   for 30/−60/0; only poses pressed against the joint-4 limit do better. No
 //!   joint is within 30° of its Table 1 range (checked by a test).
-//! - joints 3, 5 and 7 at 0° keep the arm planar, so the flange frame maps
-//!   simply to the world: flange z → world +y, flange y → world −x,
-//!   flange x → world −z. The default bending axis is therefore flange −y,
-//!   i.e. world +x: positive base displacement is along +x.
+//! - joints 3 and 5 at 0° keep the arm planar. Joint 7 at −90° turns the
+//!   flange about the tool axis so that its frame is the link's frame: flange x
+//!   → world +x (the link's thickness, the bending axis), flange y → world −z
+//!   (its width), flange z → world +y (its length). The default bending axis is
+//!   therefore flange +x, and positive base displacement is along world +x.
+//!   Joint 7 does not change the Jacobian (the flange origin is on its axis),
+//!   but it keeps the flange clear of the RPY gimbal lock: with joint 7 at 0°
+//!   the flange x axis would point straight down (pitch = 90°), and roll and
+//!   yaw of a recorded path would follow the noise. Here the flange is at
+//!   roll −90°, pitch 0°, yaw 0°.
 
 use nalgebra::{Unit, Vector3};
 
@@ -35,10 +41,10 @@ use super::{joints_from_deg, limits, Joints, RobotError, JOINTS};
 use crate::profile;
 
 /// Default mounting pose, deg (module docs).
-pub const DEFAULT_MOUNT_JOINTS_DEG: [f64; JOINTS] = [90.0, 45.0, 0.0, -90.0, 0.0, -45.0, 0.0];
+pub const DEFAULT_MOUNT_JOINTS_DEG: [f64; JOINTS] = [90.0, 45.0, 0.0, -90.0, 0.0, -45.0, -90.0];
 
 /// Default bending axis in the flange frame (world +x at the default pose).
-pub const DEFAULT_BENDING_AXIS_FLANGE: [f64; 3] = [0.0, -1.0, 0.0];
+pub const DEFAULT_BENDING_AXIS_FLANGE: [f64; 3] = [1.0, 0.0, 0.0];
 
 /// Smallest singular value of the 6×7 Jacobian at the default pose, rounded
 /// down (m/rad for the linear rows; checked by a test).
@@ -157,7 +163,11 @@ mod tests {
         assert!((p - Vector3::new(0.0, out, 0.34)).norm() < 1e-12, "{p}");
         let r = pose.rotation;
         assert!((r * Vector3::z() - Vector3::y()).norm() < 1e-12, "tool axis along +y");
+        assert!((r * Vector3::x() - Vector3::x()).norm() < 1e-12, "flange x along +x");
+        assert!((r * Vector3::y() + Vector3::z()).norm() < 1e-12, "flange y along -z");
         assert!((m.bending_axis_world(&m.joints) - Vector3::x()).norm() < 1e-12, "bending along +x");
+        let rpy = crate::robot::rpy_from_rotation(r.matrix()).to_deg();
+        assert!((rpy[0] + 90.0).abs() < 1e-9 && rpy[1].abs() < 1e-9 && rpy[2].abs() < 1e-9, "{rpy:?}");
     }
 
     #[test]

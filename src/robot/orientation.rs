@@ -28,6 +28,10 @@
 //! the first column and roll from `Rz(−yaw)·R`, so that the returned angles
 //! rebuild the matrix to rounding error even close to the singularity (where
 //! yaw and roll separately are ill-conditioned, their combination is not).
+//! Any Euler convention has this: within a few times the data's noise of
+//! |pitch| = 90°, roll and yaw individually follow the noise while `yaw ∓ roll`
+//! stays put. Choose frames (the mount's joint 7, [`super::mount`]) that keep
+//! the poses of interest away from it.
 
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use serde::Serialize;
