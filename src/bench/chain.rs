@@ -1,1 +1,617 @@
-//! TODO(skeleton)
+//! The signal chains between the PZT patches and the controller, as pure
+//! conversions (model notes §4, paper section 3.1 and Fig 4). The simulated
+//! bench runs them on the model's true sensor voltage; the Raspberry Pi
+//! backend will call the very same [`RpiConversion`] functions on real ADC
+//! codes and PWM registers, so simulation and hardware cannot drift apart.
+//!
+//! Raspberry Pi chain, per face:
+//!
+//! ```text
+//! sensor v ─► 1N4148 half-wave rectifier: max(v − drop, 0)
+//!          ─► divider (two 10 MΩ): × ratio
+//!          ─► MCP3008: code = floor(V·1024/Vref), 0..=1023
+//!          ─► software: v̂ = code·Vref/1024/ratio + drop   (v̂ = 0 for code 0)
+//! command V ─► PWM duty = V/(full_scale·gain), rounded to 1/pwm_steps,
+//!              never above the output limit
+//!          ─► RC filter ─► DRV2700 × gain ─► actuator, 0..=350 V
+//! ```
+//!
+//! Nothing below the diode drop passes, so a reading is either 0 or at least
+//! `drop + Vref/1024/ratio` (0.6098 V with the bench's parts): the dead zone
+//! and the quantisation step that make the loop a relay at high gain.
+//!
+//! dSPACE MicroLabBox: a bipolar ±range ADC of `adc_bits` (mid-tread: 0 V reads
+//! 0), no diode, no divider; the analogue output `0..=output_max_v` (not
+//! quantised: the profile gives no DAC resolution) times the driver gain.
+//!
+//! Ideal: identity in and out (the bench still clamps to `0..=limit`, which a
+//! command from the controller never exceeds, and the one-sample delay stays).
+//!
+//! Noise: optional Gaussian noise at the sensor terminals, independent per
+//! channel, from a seeded SplitMix64 generator with the Box–Muller transform.
+//! Channel 0 sees `+v`, channel 1 `−v` (the sensors on opposite faces).
+
+use crate::bench::{ActuatorCommand, BenchError, SensorReading};
+use crate::profile;
+
+/// Highest voltage the DRV2700 drivers deliver to an actuator (paper section 3.1).
+pub const DRIVER_MAX_V: f64 = 350.0;
+
+/// MCP3008 resolution: 10 bits.
+pub const MCP3008_CODES: u16 = 1024;
+
+/// SPI clock cycles of one MCP3008 single-ended conversion (the 3-byte frame).
+pub const MCP3008_CLOCKS_PER_READ: f64 = 24.0;
+
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum ChainError {
+    #[error("chain.{field} = {value}: {reason}")]
+    InvalidParameter { field: &'static str, value: f64, reason: &'static str },
+    #[error(
+        "two MCP3008 conversions take {read_us:.1} µs at chain.spi_clock_hz = {spi_clock_hz}, \
+         longer than the control period {period_us:.1} µs: lower controller.sample_rate_hz \
+         or raise chain.spi_clock_hz"
+    )]
+    TooSlowForRate { read_us: f64, period_us: f64, spi_clock_hz: f64 },
+}
+
+impl From<ChainError> for BenchError {
+    fn from(e: ChainError) -> Self {
+        BenchError::Device { device: "signal chain".into(), message: e.to_string() }
+    }
+}
+
+fn check(field: &'static str, value: f64, ok: bool, reason: &'static str) -> Result<(), ChainError> {
+    if ok && value.is_finite() {
+        Ok(())
+    } else {
+        Err(ChainError::InvalidParameter { field, value, reason })
+    }
+}
+
+/// NaN goes to 0, everything else into `[0, hi]`.
+fn clamp_unipolar(v: f64, hi: f64) -> f64 {
+    if v.is_nan() {
+        0.0
+    } else {
+        v.clamp(0.0, hi)
+    }
+}
+
+/// The Raspberry Pi conversions of one face (both faces are identical).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RpiConversion {
+    diode_drop_v: f64,
+    divider_ratio: f64,
+    adc_vref_v: f64,
+    spi_clock_hz: f64,
+    pwm_full_scale_v: f64,
+    pwm_steps: u32,
+    driver_gain: f64,
+    /// Largest duty count whose output stays within the output limit.
+    max_count: u32,
+    /// Actuator volts per duty count.
+    volts_per_count: f64,
+    /// ADC codes per rectified-and-divided volt, `1024/Vref`.
+    codes_per_volt: f64,
+    /// Sensor volts per code after undoing the divider, `Vref/1024/ratio`.
+    volts_per_code: f64,
+}
+
+impl RpiConversion {
+    pub fn new(c: &profile::RpiChain) -> Result<Self, ChainError> {
+        check("diode_drop_v", c.diode_drop_v, c.diode_drop_v >= 0.0, "must be ≥ 0 (1N4148: about 0.6)")?;
+        check("divider_ratio", c.divider_ratio, c.divider_ratio > 0.0 && c.divider_ratio <= 1.0, "must be in (0, 1]")?;
+        check("adc_vref_v", c.adc_vref_v, c.adc_vref_v > 0.0, "must be > 0 (MCP3008 on 5 V: 5.0)")?;
+        check("spi_clock_hz", c.spi_clock_hz, c.spi_clock_hz > 0.0, "must be > 0 (≤ 1.35e6 at 2.7 V)")?;
+        check("pwm_full_scale_v", c.pwm_full_scale_v, c.pwm_full_scale_v > 0.0, "must be > 0 (Pi GPIO: 3.3)")?;
+        check("pwm_steps", f64::from(c.pwm_steps), c.pwm_steps >= 1, "must be ≥ 1")?;
+        check("driver_gain_v_per_v", c.driver_gain_v_per_v, c.driver_gain_v_per_v > 0.0, "must be > 0")?;
+        let steps = f64::from(c.pwm_steps);
+        let volts_per_count = c.pwm_full_scale_v * c.driver_gain_v_per_v / steps;
+        let codes = f64::from(MCP3008_CODES);
+        let mut conv = Self {
+            diode_drop_v: c.diode_drop_v,
+            divider_ratio: c.divider_ratio,
+            adc_vref_v: c.adc_vref_v,
+            spi_clock_hz: c.spi_clock_hz,
+            pwm_full_scale_v: c.pwm_full_scale_v,
+            pwm_steps: c.pwm_steps,
+            driver_gain: c.driver_gain_v_per_v,
+            max_count: c.pwm_steps,
+            volts_per_count,
+            codes_per_volt: codes / c.adc_vref_v,
+            volts_per_code: c.adc_vref_v / codes / c.divider_ratio,
+        };
+        conv.set_output_limit(DRIVER_MAX_V);
+        Ok(conv)
+    }
+
+    /// Lower the output so that no duty count exceeds `limit_v` (≤ 350 V).
+    fn set_output_limit(&mut self, limit_v: f64) {
+        let limit = clamp_unipolar(limit_v, DRIVER_MAX_V);
+        // The small tolerance keeps a limit that is exactly a PWM level reachable
+        // despite rounding in `volts_per_count`.
+        let counts = (limit / self.volts_per_count * (1.0 + 1e-12)).floor();
+        self.max_count = (counts.max(0.0) as u32).min(self.pwm_steps);
+    }
+
+    /// Half-wave rectifier: nothing passes below the diode drop. NaN → 0.
+    pub fn rectify(&self, sensor_v: f64) -> f64 {
+        (sensor_v - self.diode_drop_v).max(0.0)
+    }
+
+    /// The MCP3008 code for a true sensor voltage: rectifier, divider, 10-bit ADC.
+    #[inline]
+    pub fn code_for(&self, sensor_v: f64) -> u16 {
+        let adc_in = self.rectify(sensor_v) * self.divider_ratio;
+        // `as` saturates (and maps NaN to 0), then the ADC's own ceiling applies.
+        ((adc_in * self.codes_per_volt).floor() as u16).min(MCP3008_CODES - 1)
+    }
+
+    /// The software's estimate of the sensor voltage from a code: divider undone,
+    /// diode drop added back when the code is non-zero.
+    #[inline]
+    pub fn reconstruct(&self, code: u16) -> f64 {
+        if code == 0 {
+            0.0
+        } else {
+            f64::from(code.min(MCP3008_CODES - 1)) * self.volts_per_code + self.diode_drop_v
+        }
+    }
+
+    /// The smallest non-zero reading, V: `drop + Vref/1024/ratio`.
+    pub fn smallest_reading_v(&self) -> f64 {
+        self.reconstruct(1)
+    }
+
+    /// PWM duty count (0..=pwm_steps) for requested actuator volts: nearest
+    /// level, never above the output limit. NaN and negatives → 0.
+    #[inline]
+    pub fn duty_count_for(&self, actuator_v: f64) -> u32 {
+        let counts = (actuator_v / self.volts_per_count).round();
+        if counts.is_nan() {
+            0
+        } else {
+            (counts.max(0.0) as u32).min(self.max_count)
+        }
+    }
+
+    /// PWM duty (0..=1) for requested actuator volts, quantised to `1/pwm_steps`.
+    pub fn duty_for(&self, actuator_v: f64) -> f64 {
+        f64::from(self.duty_count_for(actuator_v)) / f64::from(self.pwm_steps)
+    }
+
+    /// Actuator volts produced by a duty: `duty·full_scale·gain`, within `0..=350`.
+    pub fn volts_for_duty(&self, duty: f64) -> f64 {
+        clamp_unipolar(duty * self.pwm_full_scale_v * self.driver_gain, DRIVER_MAX_V)
+    }
+
+    /// Requested actuator volts to the volts the actuator actually gets.
+    #[inline]
+    pub fn apply(&self, actuator_v: f64) -> f64 {
+        (f64::from(self.duty_count_for(actuator_v)) * self.volts_per_count).min(DRIVER_MAX_V)
+    }
+
+    /// Time for one read of both channels, s (24 SPI clocks each).
+    pub fn read_time_s(&self) -> f64 {
+        2.0 * MCP3008_CLOCKS_PER_READ / self.spi_clock_hz
+    }
+
+    pub fn pwm_steps(&self) -> u32 {
+        self.pwm_steps
+    }
+
+    /// Highest actuator voltage this chain can produce, V.
+    pub fn output_max_v(&self) -> f64 {
+        f64::from(self.max_count) * self.volts_per_count
+    }
+}
+
+/// The dSPACE conversions of one channel.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DspaceConversion {
+    input_range_v: f64,
+    lsb_v: f64,
+    min_code: f64,
+    max_code: f64,
+    output_max_v: f64,
+    driver_gain: f64,
+    limit_v: f64,
+}
+
+impl DspaceConversion {
+    pub fn new(c: &profile::DspaceChain) -> Result<Self, ChainError> {
+        check("input_range_v", c.input_range_v, c.input_range_v > 0.0, "must be > 0 (MicroLabBox: 10)")?;
+        check("adc_bits", f64::from(c.adc_bits), (1..=24).contains(&c.adc_bits), "must be in 1..=24")?;
+        check("output_max_v", c.output_max_v, c.output_max_v > 0.0, "must be > 0 (MicroLabBox: 10)")?;
+        check("driver_gain_v_per_v", c.driver_gain_v_per_v, c.driver_gain_v_per_v > 0.0, "must be > 0")?;
+        let half = f64::from(1u32 << (c.adc_bits - 1));
+        Ok(Self {
+            input_range_v: c.input_range_v,
+            lsb_v: c.input_range_v / half,
+            min_code: -half,
+            max_code: half - 1.0,
+            output_max_v: c.output_max_v,
+            driver_gain: c.driver_gain_v_per_v,
+            limit_v: (c.output_max_v * c.driver_gain_v_per_v).min(DRIVER_MAX_V),
+        })
+    }
+
+    fn set_output_limit(&mut self, limit_v: f64) {
+        self.limit_v = clamp_unipolar(limit_v, self.limit_v);
+    }
+
+    /// Signed ADC code of a voltage (mid-tread, saturating at ±range). NaN → 0.
+    #[inline]
+    pub fn code_for(&self, v: f64) -> i32 {
+        let code = (v / self.lsb_v).round();
+        if code.is_nan() {
+            0
+        } else {
+            code.clamp(self.min_code, self.max_code) as i32
+        }
+    }
+
+    #[inline]
+    pub fn reconstruct(&self, code: i32) -> f64 {
+        f64::from(code) * self.lsb_v
+    }
+
+    /// DAC volts for requested actuator volts, `0..=output_max_v`.
+    pub fn dac_for(&self, actuator_v: f64) -> f64 {
+        clamp_unipolar(actuator_v.min(self.limit_v) / self.driver_gain, self.output_max_v)
+    }
+
+    #[inline]
+    pub fn apply(&self, actuator_v: f64) -> f64 {
+        clamp_unipolar(self.dac_for(actuator_v) * self.driver_gain, self.limit_v)
+    }
+
+    pub fn input_range_v(&self) -> f64 {
+        self.input_range_v
+    }
+
+    pub fn lsb_v(&self) -> f64 {
+        self.lsb_v
+    }
+}
+
+/// SplitMix64 (Steele, Lea, Flood 2014): tiny, seedable, good enough for noise.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SplitMix64 {
+    state: u64,
+}
+
+impl SplitMix64 {
+    pub fn new(seed: u64) -> Self {
+        Self { state: seed }
+    }
+
+    pub fn next_u64(&mut self) -> u64 {
+        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in `[0, 1)` with 53 random bits.
+    pub fn next_f64(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    }
+
+    /// A pair of independent standard normal numbers (Box–Muller).
+    pub fn next_normal_pair(&mut self) -> (f64, f64) {
+        // 1 − u is in (0, 1], so the logarithm is finite.
+        let r = (-2.0 * (1.0 - self.next_f64()).ln()).sqrt();
+        let (s, c) = (std::f64::consts::TAU * self.next_f64()).sin_cos();
+        (r * c, r * s)
+    }
+}
+
+/// Gaussian noise at the sensor terminals.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorNoise {
+    rms_v: f64,
+    seed: u64,
+    rng: SplitMix64,
+}
+
+impl SensorNoise {
+    pub fn new(n: &profile::Noise) -> Result<Self, ChainError> {
+        check("noise.rms_v", n.rms_v, n.rms_v >= 0.0, "must be ≥ 0")?;
+        Ok(Self { rms_v: n.rms_v, seed: n.seed, rng: SplitMix64::new(n.seed) })
+    }
+
+    /// One noise sample per channel, V.
+    pub fn sample(&mut self) -> [f64; 2] {
+        let (a, b) = self.rng.next_normal_pair();
+        [a * self.rms_v, b * self.rms_v]
+    }
+
+    pub fn reseed(&mut self) {
+        self.rng = SplitMix64::new(self.seed);
+    }
+}
+
+/// Which conversions a chain applies.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Conversion {
+    Rpi(RpiConversion),
+    Dspace(DspaceConversion),
+    /// Identity, clamped to `0..=limit_v` on the way out.
+    Ideal { limit_v: f64 },
+}
+
+/// A complete two-channel chain: noise, input conversion, output conversion.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SignalChain {
+    conversion: Conversion,
+    noise: Option<SensorNoise>,
+}
+
+impl SignalChain {
+    /// The chain of a profile, limited only by the drivers (350 V).
+    pub fn new(chain: &profile::Chain) -> Result<Self, ChainError> {
+        let (conversion, noise) = match chain {
+            profile::Chain::Rpi(c) => (Conversion::Rpi(RpiConversion::new(c)?), &c.noise),
+            profile::Chain::Dspace(c) => (Conversion::Dspace(DspaceConversion::new(c)?), &c.noise),
+            profile::Chain::Ideal(c) => (Conversion::Ideal { limit_v: DRIVER_MAX_V }, &c.noise),
+        };
+        let noise = noise.as_ref().map(SensorNoise::new).transpose()?;
+        Ok(Self { conversion, noise })
+    }
+
+    /// The chain of a profile with its output also held to the controller's
+    /// `actuator_limit_v` (a second clamp behind the controller's own).
+    pub fn for_profile(chain: &profile::Chain, controller: &profile::Controller) -> Result<Self, ChainError> {
+        Self::new(chain)?.with_output_limit(controller.actuator_limit_v)
+    }
+
+    /// Lower the highest actuator voltage the chain lets through. It can never
+    /// be raised above what the chain and the drivers can give.
+    pub fn with_output_limit(mut self, limit_v: f64) -> Result<Self, ChainError> {
+        check("actuator_limit_v", limit_v, limit_v >= 0.0, "must be ≥ 0 and finite")?;
+        match &mut self.conversion {
+            Conversion::Rpi(c) => c.set_output_limit(limit_v),
+            Conversion::Dspace(c) => c.set_output_limit(limit_v),
+            Conversion::Ideal { limit_v: l } => *l = clamp_unipolar(limit_v, *l),
+        }
+        Ok(self)
+    }
+
+    /// Check that the chain can be read within one period at `sample_rate_hz`.
+    pub fn check_rate(&self, sample_rate_hz: f64) -> Result<(), ChainError> {
+        if let Conversion::Rpi(c) = &self.conversion {
+            let period = 1.0 / sample_rate_hz;
+            if c.read_time_s() >= period {
+                return Err(ChainError::TooSlowForRate {
+                    read_us: c.read_time_s() * 1e6,
+                    period_us: period * 1e6,
+                    spi_clock_hz: c.spi_clock_hz,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// What the controller reads when sensor channel 0 is at `v` (channel 1 at `−v`).
+    #[inline]
+    pub fn sense(&mut self, v: f64) -> SensorReading {
+        let mut terminals = [v, -v];
+        if let Some(noise) = &mut self.noise {
+            let n = noise.sample();
+            terminals[0] += n[0];
+            terminals[1] += n[1];
+        }
+        let volts = match &self.conversion {
+            Conversion::Rpi(c) => terminals.map(|t| c.reconstruct(c.code_for(t))),
+            Conversion::Dspace(c) => terminals.map(|t| c.reconstruct(c.code_for(t))),
+            Conversion::Ideal { .. } => terminals,
+        };
+        SensorReading { volts }
+    }
+
+    /// The volts each actuator actually gets for a command; always within
+    /// `0..=output_limit_v()` whatever the input (NaN → 0).
+    #[inline]
+    pub fn actuate(&self, command: ActuatorCommand) -> [f64; 2] {
+        match &self.conversion {
+            Conversion::Rpi(c) => command.volts.map(|v| c.apply(v)),
+            Conversion::Dspace(c) => command.volts.map(|v| c.apply(v)),
+            Conversion::Ideal { limit_v } => command.volts.map(|v| clamp_unipolar(v, *limit_v)),
+        }
+    }
+
+    /// Highest voltage an actuator can receive through this chain, V.
+    pub fn output_limit_v(&self) -> f64 {
+        match &self.conversion {
+            Conversion::Rpi(c) => c.output_max_v(),
+            Conversion::Dspace(c) => c.limit_v,
+            Conversion::Ideal { limit_v } => *limit_v,
+        }
+    }
+
+    pub fn conversion(&self) -> &Conversion {
+        &self.conversion
+    }
+
+    /// "rpi", "dspace" or "ideal".
+    pub fn kind_name(&self) -> &'static str {
+        match self.conversion {
+            Conversion::Rpi(_) => "rpi",
+            Conversion::Dspace(_) => "dspace",
+            Conversion::Ideal { .. } => "ideal",
+        }
+    }
+
+    /// Restart the noise sequence from its seed (for repeatable runs).
+    pub fn reset(&mut self) {
+        if let Some(n) = &mut self.noise {
+            n.reseed();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn bench_rpi() -> profile::RpiChain {
+        profile::RpiChain {
+            diode_drop_v: 0.6,
+            divider_ratio: 0.5,
+            adc_vref_v: 5.0,
+            spi_clock_hz: 1.35e6,
+            pwm_full_scale_v: 3.3,
+            pwm_steps: 1000,
+            driver_gain_v_per_v: 106.06,
+            noise: None,
+        }
+    }
+
+    #[test]
+    fn rpi_input_hand_numbers() {
+        let c = RpiConversion::new(&bench_rpi()).unwrap();
+        // 3.0 V → rectified 2.4 → divided 1.2 → floor(1.2·1024/5) = floor(245.76) = 245.
+        assert_eq!(c.code_for(3.0), 245);
+        // 245·5/1024 = 1.1962890625; ÷0.5 = 2.392578125; +0.6 = 2.992578125 V.
+        assert!((c.reconstruct(245) - 2.992578125).abs() < 1e-12);
+        // Anything at or below the drop reads 0, and so does the sensor's negative half.
+        for v in [0.0, 0.3, 0.6, -3.0, f64::NAN, f64::NEG_INFINITY] {
+            assert_eq!(c.code_for(v), 0, "v = {v}");
+        }
+        assert_eq!(c.reconstruct(0), 0.0);
+        // Code 1 needs 5/1024 = 4.8828125 mV at the ADC: 9.765625 mV above the drop.
+        assert_eq!(c.code_for(0.6 + 0.009765625 - 1e-9), 0);
+        assert_eq!(c.code_for(0.6 + 0.009765625 + 1e-9), 1);
+        // Smallest reading: 5/1024/0.5 + 0.6 = 0.609765625 V.
+        assert!((c.smallest_reading_v() - 0.609765625).abs() < 1e-12);
+        // Saturation: 5 V at the ADC needs 10.6 V at the sensor; above it the code stays 1023.
+        assert_eq!(c.code_for(20.0), 1023);
+        assert_eq!(c.code_for(f64::INFINITY), 1023);
+        // 1023·5/1024/0.5 + 0.6 = 10.5902343750 V.
+        assert!((c.reconstruct(1023) - 10.590234375).abs() < 1e-12);
+    }
+
+    #[test]
+    fn rpi_output_hand_numbers() {
+        let c = RpiConversion::new(&bench_rpi()).unwrap();
+        // Full scale 3.3·106.06 = 349.998 V over 1000 steps: 0.349998 V per count.
+        // 100 V → 285.716 counts → 286 → duty 0.286 → 0.286·349.998 = 100.099428 V.
+        assert_eq!(c.duty_count_for(100.0), 286);
+        assert!((c.duty_for(100.0) - 0.286).abs() < 1e-15);
+        assert!((c.apply(100.0) - 100.099428).abs() < 1e-9);
+        assert!((c.volts_for_duty(0.286) - 100.099428).abs() < 1e-9);
+        // Beyond full scale the duty saturates at 1: 349.998 V.
+        assert_eq!(c.duty_count_for(1e6), 1000);
+        assert!((c.apply(400.0) - 349.998).abs() < 1e-9);
+        for v in [-5.0, f64::NAN, f64::NEG_INFINITY] {
+            assert_eq!(c.apply(v), 0.0);
+        }
+        assert_eq!(c.apply(f64::INFINITY), c.output_max_v());
+        // MCP3008 at 1.35 MHz: 2·24/1.35e6 = 35.56 µs per pair of reads.
+        assert!((c.read_time_s() - 35.555_555_6e-6).abs() < 1e-12);
+    }
+
+    #[test]
+    fn rpi_output_limit_never_exceeded() {
+        let rpi = profile::Chain::Rpi(bench_rpi());
+        let chain = SignalChain::new(&rpi).unwrap().with_output_limit(100.0).unwrap();
+        // 100/0.349998 = 285.71 counts: the highest level under 100 V is 285 → 99.74943 V.
+        assert!((chain.output_limit_v() - 285.0 * 0.349998).abs() < 1e-9);
+        let out = chain.actuate(ActuatorCommand { volts: [100.0, 1e9] });
+        assert!(out.iter().all(|&v| v <= 100.0));
+        assert!((out[0] - 99.74943).abs() < 1e-9);
+    }
+
+    #[test]
+    fn dspace_hand_numbers() {
+        let d = profile::DspaceChain {
+            input_range_v: 10.0,
+            adc_bits: 16,
+            output_max_v: 10.0,
+            driver_gain_v_per_v: 35.0,
+            noise: None,
+        };
+        let c = DspaceConversion::new(&d).unwrap();
+        // LSB = 10/32768 = 0.00030517578125 V; 1.0 V → round(3276.8) = 3277 → 1.000061035 V.
+        assert_eq!(c.code_for(1.0), 3277);
+        assert!((c.reconstruct(3277) - 1.000_061_035_156_25).abs() < 1e-15);
+        assert_eq!(c.code_for(-1.0), -3277);
+        assert_eq!(c.code_for(0.0), 0);
+        assert_eq!(c.code_for(50.0), 32767);
+        assert_eq!(c.code_for(-50.0), -32768);
+        assert_eq!(c.code_for(f64::NAN), 0);
+        // Output: 10 V DAC × 35 = 350 V; 100 V needs 100/35 = 2.857 V at the DAC.
+        assert!((c.dac_for(100.0) - 100.0 / 35.0).abs() < 1e-15);
+        assert!((c.apply(100.0) - 100.0).abs() < 1e-12);
+        assert_eq!(c.apply(1e4), 350.0);
+        assert_eq!(c.apply(-1.0), 0.0);
+    }
+
+    #[test]
+    fn channels_see_opposite_polarity() {
+        let mut rpi = SignalChain::new(&profile::Chain::Rpi(bench_rpi())).unwrap();
+        let r = rpi.sense(3.0);
+        assert!((r.volts[0] - 2.992578125).abs() < 1e-12);
+        assert_eq!(r.volts[1], 0.0);
+        let r = rpi.sense(-3.0);
+        assert_eq!(r.volts[0], 0.0);
+        assert!((r.volts[1] - 2.992578125).abs() < 1e-12);
+        let mut ideal = SignalChain::new(&profile::Chain::Ideal(profile::IdealChain { noise: None })).unwrap();
+        assert_eq!(ideal.sense(-1.25).volts, [-1.25, 1.25]);
+        assert_eq!(ideal.actuate(ActuatorCommand { volts: [12.5, 0.0] }), [12.5, 0.0]);
+    }
+
+    #[test]
+    fn noise_is_gaussian_and_repeatable() {
+        let noise = Some(profile::Noise { rms_v: 0.02, seed: 7 });
+        let mut chain = SignalChain::new(&profile::Chain::Ideal(profile::IdealChain { noise })).unwrap();
+        let n = 200_000;
+        let (mut sum, mut sum2, mut cross, mut beyond_2sigma) = (0.0, 0.0, 0.0, 0usize);
+        let first = chain.sense(0.0);
+        for _ in 0..n {
+            let r = chain.sense(0.0);
+            sum += r.volts[0];
+            sum2 += r.volts[0] * r.volts[0];
+            cross += r.volts[0] * r.volts[1];
+            beyond_2sigma += usize::from(r.volts[0].abs() > 0.04);
+        }
+        let mean = sum / n as f64;
+        let rms = (sum2 / n as f64).sqrt();
+        // Standard error of the mean: 0.02/√2e5 = 4.5e-5; of the rms about 0.16 %.
+        assert!(mean.abs() < 2.5e-4, "mean {mean}");
+        assert!((rms / 0.02 - 1.0).abs() < 0.01, "rms {rms}");
+        // Independent channels: correlation coefficient near 0.
+        assert!((cross / n as f64 / (0.02 * 0.02)).abs() < 0.01);
+        // Normal: P(|z| > 2) = 4.550 %.
+        let frac = beyond_2sigma as f64 / n as f64;
+        assert!((frac - 0.0455).abs() < 0.002, "tail fraction {frac}");
+        chain.reset();
+        assert_eq!(chain.sense(0.0), first);
+    }
+
+    #[test]
+    fn splitmix_reference_values() {
+        // First outputs for seed 0 of the reference implementation (Vigna's splitmix64.c).
+        let mut r = SplitMix64::new(0);
+        assert_eq!(r.next_u64(), 0xE220_A839_7B1D_CDAF);
+        assert_eq!(r.next_u64(), 0x6E78_9E6A_A1B9_65F4);
+    }
+
+    #[test]
+    fn bad_parameters_are_named() {
+        let mut c = bench_rpi();
+        c.divider_ratio = 0.0;
+        let err = RpiConversion::new(&c).unwrap_err();
+        assert!(err.to_string().contains("divider_ratio"), "{err}");
+        let mut c = bench_rpi();
+        c.spi_clock_hz = 1e4;
+        let chain = SignalChain::new(&profile::Chain::Rpi(c)).unwrap();
+        let err = chain.check_rate(1000.0).unwrap_err();
+        assert!(err.to_string().contains("spi_clock_hz"), "{err}");
+        assert!(chain.clone().with_output_limit(f64::NAN).is_err());
+    }
+}

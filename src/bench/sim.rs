@@ -1,1 +1,346 @@
-//! TODO(skeleton)
+//! The simulated bench: the modal plant of model notes §3 behind the signal
+//! chain of [`super::chain`], stepped with the exact zero-order hold
+//! ([`state_space::zoh`]) at the control period.
+//!
+//! Each [`Bench::read`] (the sample instant `t_k`):
+//!
+//! 1. advances the plant from `t_{k−1}` to `t_k` with the actuator volts held
+//!    over that period and the base acceleration evaluated at the middle of
+//!    the period (`t_{k−1} + T/2`: second-order accurate for a smooth motion);
+//! 2. latches the command written since the previous read, to apply over
+//!    `[t_k, t_{k+1})` (the one-sample delay of model notes §3);
+//! 3. samples the sensor voltage through the chain.
+//!
+//! The plant input is `u = applied[0] − applied[1]`: channel `i` drives the
+//! actuator opposite sensor `i`, so with `u = Kp v` (Eq 17) the wiring is the
+//! stabilising one of `model/mod.rs`.
+//!
+//! Base motion. The relative coordinates see only the base acceleration, so a
+//! jump in base *velocity* (a motion that starts from rest with a velocity,
+//! like `sin`, or `set_base_motion(None)`, which stops the base dead) is an
+//! impulse of acceleration. The bench applies it exactly at the switch:
+//! `Ṗₙ ← Ṗₙ − Γₙ Δv_b`. The base displacement stays continuous: a new motion
+//! starts from wherever the base is (its displacement is taken relative to its
+//! own value at its start). A motion with a [`BaseMotion::duration_s`] is
+//! stopped the same way at the first sample instant at or after its end.
+//! Inside a motion the base must be smooth; the excitation module's motions are.
+//!
+//! The per-tick path works on flat arrays and allocates nothing.
+
+use super::chain::SignalChain;
+use super::{ActuatorCommand, BaseMotion, BaseState, Bench, BenchError, PlantTruth, SensorReading};
+use crate::model::state_space::{self, ContinuousPlant, INPUT_BASE_ACCEL, INPUT_U};
+use crate::model::ModalModel;
+use crate::profile;
+
+const DEVICE: &str = "simulated bench";
+
+fn invalid(message: String) -> BenchError {
+    BenchError::Device { device: DEVICE.into(), message }
+}
+
+struct ActiveMotion {
+    motion: Box<dyn BaseMotion>,
+    /// Sample index at which the motion's own time is 0.
+    start_tick: u64,
+    /// Added to the motion's displacement so the base is continuous at the start.
+    offset_m: f64,
+    /// First sample index at or after the motion's end.
+    end_tick: Option<u64>,
+}
+
+/// The simulated twin of the bench.
+pub struct SimBench {
+    dim: usize,
+    /// Row-major `dim × dim` transition matrix Φ.
+    phi: Vec<f64>,
+    gamma_u: Vec<f64>,
+    gamma_a: Vec<f64>,
+    c_tip: Vec<f64>,
+    /// Γₙ per mode, for the velocity-jump impulses.
+    participation: Vec<f64>,
+    x: Vec<f64>,
+    scratch: Vec<f64>,
+    period_s: f64,
+    /// Index of the current sample instant: the plant is at `t = tick · T`.
+    tick: u64,
+    chain: SignalChain,
+    /// Volts applied over `[t_k, t_{k+1})`.
+    applied: [f64; 2],
+    /// Volts applied over the period that ended at `t_k` (for the truth).
+    last_applied: [f64; 2],
+    /// Volts written since the last read, latched at the next one.
+    pending: [f64; 2],
+    motion: Option<ActiveMotion>,
+    /// Base displacement while no motion is active, m.
+    held_base_m: f64,
+    modes: usize,
+}
+
+impl SimBench {
+    /// A simulated bench for `model` behind `chain`, stepped at `sample_rate_hz`.
+    /// The actuators are limited only by the drivers (350 V); see
+    /// [`SimBench::with_chain`] to pass a chain with a lower limit.
+    pub fn new(model: &ModalModel, chain: &profile::Chain, sample_rate_hz: f64) -> Result<Self, BenchError> {
+        Self::with_chain(model, SignalChain::new(chain)?, sample_rate_hz)
+    }
+
+    /// The simulated bench of a profile: its chain, held to the controller's
+    /// `actuator_limit_v` as well, at the controller's `sample_rate_hz`.
+    pub fn from_profile(model: &ModalModel, profile: &profile::Profile) -> Result<Self, BenchError> {
+        let chain = SignalChain::for_profile(&profile.chain, &profile.controller)?;
+        Self::with_chain(model, chain, profile.controller.sample_rate_hz)
+    }
+
+    pub fn with_chain(model: &ModalModel, chain: SignalChain, sample_rate_hz: f64) -> Result<Self, BenchError> {
+        if !(sample_rate_hz.is_finite() && sample_rate_hz > 0.0) {
+            return Err(invalid(format!("sample rate {sample_rate_hz} Hz: must be a positive number")));
+        }
+        if model.modes.is_empty() {
+            return Err(invalid("the modal model has no modes: build it with at least one".into()));
+        }
+        check_model(model)?;
+        chain.check_rate(sample_rate_hz)?;
+        let period_s = 1.0 / sample_rate_hz;
+        let plant = ContinuousPlant::from_model(model);
+        let d = state_space::zoh(&plant, period_s);
+        let dim = plant.state_dim();
+        let mut phi = Vec::with_capacity(dim * dim);
+        for r in 0..dim {
+            phi.extend((0..dim).map(|c| d.phi[(r, c)]));
+        }
+        if phi.iter().any(|v| !v.is_finite()) {
+            return Err(invalid(format!("the discretised plant at {sample_rate_hz} Hz is not finite")));
+        }
+        Ok(Self {
+            dim,
+            phi,
+            gamma_u: d.gamma.column(INPUT_U).iter().copied().collect(),
+            gamma_a: d.gamma.column(INPUT_BASE_ACCEL).iter().copied().collect(),
+            c_tip: plant.c_tip.iter().copied().collect(),
+            participation: model.modes.iter().map(|m| m.participation).collect(),
+            x: vec![0.0; dim],
+            scratch: vec![0.0; dim],
+            period_s,
+            tick: 0,
+            chain,
+            applied: [0.0; 2],
+            last_applied: [0.0; 2],
+            pending: [0.0; 2],
+            motion: None,
+            held_base_m: 0.0,
+            modes: model.modes.len(),
+        })
+    }
+
+    pub fn period_s(&self) -> f64 {
+        self.period_s
+    }
+
+    /// Time of the current sample instant, s.
+    pub fn time_s(&self) -> f64 {
+        self.tick as f64 * self.period_s
+    }
+
+    pub fn chain(&self) -> &SignalChain {
+        &self.chain
+    }
+
+    /// The plant state `[P₁, Ṗ₁, …, P_N, Ṗ_N, v]`.
+    pub fn state(&self) -> &[f64] {
+        &self.x
+    }
+
+    /// Set mode `mode`'s coordinate (m·√kg) and its rate (m·√kg/s), e.g. for a
+    /// free decay. The relative tip moves by `φₙ(L)·p`.
+    pub fn set_modal_state(&mut self, mode: usize, p: f64, p_dot: f64) -> Result<(), BenchError> {
+        if mode >= self.modes {
+            return Err(invalid(format!("mode {mode} does not exist: the model has {} mode(s)", self.modes)));
+        }
+        if !(p.is_finite() && p_dot.is_finite()) {
+            return Err(invalid(format!("modal state ({p}, {p_dot}) must be finite")));
+        }
+        self.x[2 * mode] = p;
+        self.x[2 * mode + 1] = p_dot;
+        Ok(())
+    }
+
+    /// Set the sensor voltage state (channel 0), V.
+    pub fn set_sensor_voltage(&mut self, v: f64) -> Result<(), BenchError> {
+        if !v.is_finite() {
+            return Err(invalid(format!("sensor voltage {v} must be finite")));
+        }
+        self.x[self.dim - 1] = v;
+        Ok(())
+    }
+
+    /// Back to rest at `t = 0`: zero state, no motion, base at 0, actuators at
+    /// 0 V, noise restarted from its seed.
+    pub fn reset(&mut self) {
+        self.x.fill(0.0);
+        self.tick = 0;
+        self.applied = [0.0; 2];
+        self.last_applied = [0.0; 2];
+        self.pending = [0.0; 2];
+        self.motion = None;
+        self.held_base_m = 0.0;
+        self.chain.reset();
+    }
+
+    /// Base state at sample index `tick` (absolute displacement).
+    fn base_at_tick(&self, tick: u64) -> BaseState {
+        match &self.motion {
+            Some(m) => {
+                let mut s = m.motion.state((tick - m.start_tick) as f64 * self.period_s);
+                s.displacement_m += m.offset_m;
+                s
+            }
+            None => BaseState { displacement_m: self.held_base_m, ..BaseState::default() },
+        }
+    }
+
+    /// Switch the base at the current sample instant, applying the impulse of
+    /// the velocity jump to the modal velocities.
+    fn switch_motion(&mut self, next: Option<Box<dyn BaseMotion>>) -> Result<(), BenchError> {
+        let now = self.base_at_tick(self.tick);
+        let (v_new, motion) = match next {
+            Some(motion) => {
+                let s0 = motion.state(0.0);
+                check_base_state(&s0)?;
+                let end_tick = match motion.duration_s() {
+                    Some(d) if d.is_finite() && d >= 0.0 => {
+                        Some(self.tick + (d / self.period_s * (1.0 - 1e-12)).ceil() as u64)
+                    }
+                    Some(d) => return Err(invalid(format!("base motion duration {d} s must be ≥ 0"))),
+                    None => None,
+                };
+                let offset_m = now.displacement_m - s0.displacement_m;
+                (s0.velocity_m_s, Some(ActiveMotion { motion, start_tick: self.tick, offset_m, end_tick }))
+            }
+            None => (0.0, None),
+        };
+        let dv = v_new - now.velocity_m_s;
+        for (n, gamma) in self.participation.iter().enumerate() {
+            // P̈ = −Γ a_b with a_b = Δv δ(t): Ṗ jumps by −Γ Δv.
+            self.x[2 * n + 1] -= gamma * dv;
+        }
+        self.held_base_m = now.displacement_m;
+        self.motion = motion;
+        Ok(())
+    }
+
+    fn step(&mut self) {
+        if let Some(end) = self.motion.as_ref().and_then(|m| m.end_tick) {
+            if self.tick >= end {
+                // Cannot fail: stopping validates nothing new.
+                let _ = self.switch_motion(None);
+            }
+        }
+        let a_b = match &self.motion {
+            Some(m) => {
+                let tau = ((self.tick - m.start_tick) as f64 + 0.5) * self.period_s;
+                let a = m.motion.state(tau).acceleration_m_s2;
+                // A motion that returns NaN must not poison the plant.
+                if a.is_finite() {
+                    a
+                } else {
+                    0.0
+                }
+            }
+            None => 0.0,
+        };
+        let u = self.applied[0] - self.applied[1];
+        let dim = self.dim;
+        for (r, out) in self.scratch.iter_mut().enumerate() {
+            let row = &self.phi[r * dim..(r + 1) * dim];
+            let mut acc = self.gamma_u[r] * u + self.gamma_a[r] * a_b;
+            for (p, x) in row.iter().zip(&self.x) {
+                acc += p * x;
+            }
+            *out = acc;
+        }
+        std::mem::swap(&mut self.x, &mut self.scratch);
+        self.tick += 1;
+        self.last_applied = self.applied;
+    }
+
+    fn relative_tip_m(&self) -> f64 {
+        self.c_tip.iter().zip(&self.x).map(|(c, x)| c * x).sum()
+    }
+}
+
+fn check_model(model: &ModalModel) -> Result<(), BenchError> {
+    for (n, m) in model.modes.iter().enumerate() {
+        let fields = [
+            m.frequency_hz,
+            m.damping_ratio,
+            m.tip_shape,
+            m.participation,
+            m.actuator_coupling,
+            m.sensor_sensitivity,
+        ];
+        if fields.iter().any(|v| !v.is_finite()) || m.frequency_hz <= 0.0 || m.damping_ratio < 0.0 {
+            return Err(invalid(format!("mode {n} is not a valid mode: {m:?}")));
+        }
+    }
+    let wc = model.sensor_corner_rad_s;
+    if !(wc.is_finite() && wc >= 0.0) {
+        return Err(invalid(format!("sensor corner {wc} rad/s must be ≥ 0")));
+    }
+    Ok(())
+}
+
+fn check_base_state(s: &BaseState) -> Result<(), BenchError> {
+    if s.displacement_m.is_finite() && s.velocity_m_s.is_finite() && s.acceleration_m_s2.is_finite() {
+        Ok(())
+    } else {
+        Err(invalid(format!("base motion starts at a non-finite state {s:?}")))
+    }
+}
+
+impl Bench for SimBench {
+    #[inline]
+    fn read(&mut self) -> Result<SensorReading, BenchError> {
+        self.step();
+        self.applied = self.pending;
+        Ok(self.chain.sense(self.x[self.dim - 1]))
+    }
+
+    #[inline]
+    fn write(&mut self, command: ActuatorCommand) -> Result<(), BenchError> {
+        self.pending = self.chain.actuate(command);
+        Ok(())
+    }
+
+    fn make_safe(&mut self) -> Result<(), BenchError> {
+        self.pending = [0.0; 2];
+        self.applied = [0.0; 2];
+        Ok(())
+    }
+
+    fn set_base_motion(&mut self, motion: Option<Box<dyn BaseMotion>>) -> Result<(), BenchError> {
+        self.switch_motion(motion)
+    }
+
+    #[inline]
+    fn truth(&self) -> Option<PlantTruth> {
+        let base = self.base_at_tick(self.tick);
+        Some(PlantTruth {
+            time_s: self.time_s(),
+            base_m: base.displacement_m,
+            tip_m: base.displacement_m + self.relative_tip_m(),
+            base_accel_m_s2: base.acceleration_m_s2,
+            sensor_v: self.x[self.dim - 1],
+            applied_v: self.last_applied,
+        })
+    }
+
+    fn describe(&self) -> String {
+        format!(
+            "simulated bench ({} mode(s), {} chain, {:.0} Hz)",
+            self.modes,
+            self.chain.kind_name(),
+            1.0 / self.period_s
+        )
+    }
+}

@@ -1,0 +1,217 @@
+//! A recorded base displacement: CSV with the header `time_s,displacement_m`
+//! and one `time,displacement` row per line (blank lines and `#` comments
+//! skipped), times strictly increasing. The motion's time 0 is the first row.
+//!
+//! Interpolated with a natural cubic spline (second derivative 0 at both
+//! ends), so displacement, velocity and acceleration come from one C²
+//! function. After the last row the base holds the last displacement at rest
+//! (the simulated bench applies the velocity jump there as an impulse).
+
+use std::cell::Cell;
+use std::path::{Path, PathBuf};
+
+use crate::bench::{BaseMotion, BaseState};
+
+use super::ExcitationError;
+
+const HEADER: [&str; 2] = ["time_s", "displacement_m"];
+
+#[derive(Debug, Clone)]
+pub struct CsvMotion {
+    /// Knot times relative to the first row, s.
+    t: Vec<f64>,
+    y: Vec<f64>,
+    /// Spline second derivatives at the knots.
+    m: Vec<f64>,
+    /// Last interval used: consecutive calls walk forward in time.
+    hint: Cell<usize>,
+}
+
+impl CsvMotion {
+    pub fn from_file(path: &Path) -> Result<Self, ExcitationError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| ExcitationError::Io { path: path.to_path_buf(), source })?;
+        Self::parse(&text, path)
+    }
+
+    /// Parse CSV text; `path` only names the source in errors.
+    pub fn parse(text: &str, path: &Path) -> Result<Self, ExcitationError> {
+        let err = |line: usize, message: String| ExcitationError::Csv { path: PathBuf::from(path), line, message };
+        let mut lines = text
+            .lines()
+            .enumerate()
+            .map(|(i, l)| (i + 1, l.trim()))
+            .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
+        let (hline, header) = lines.next().ok_or_else(|| err(1, "empty file: expected the header time_s,displacement_m".into()))?;
+        let names: Vec<&str> = header.split(',').map(str::trim).collect();
+        if names != HEADER {
+            return Err(err(hline, format!("header is \"{header}\", expected \"time_s,displacement_m\"")));
+        }
+        let (mut t, mut y) = (Vec::new(), Vec::new());
+        for (line, row) in lines {
+            let fields: Vec<&str> = row.split(',').map(str::trim).collect();
+            if fields.len() != 2 {
+                return Err(err(line, format!("expected 2 fields (time_s,displacement_m), found {}: \"{row}\"", fields.len())));
+            }
+            let num = |s: &str, what: &str| -> Result<f64, ExcitationError> {
+                match s.parse::<f64>() {
+                    Ok(v) if v.is_finite() => Ok(v),
+                    _ => Err(err(line, format!("{what} \"{s}\" is not a finite number"))),
+                }
+            };
+            let (ti, yi) = (num(fields[0], "time_s")?, num(fields[1], "displacement_m")?);
+            if let Some(&prev) = t.last() {
+                if ti <= prev {
+                    return Err(err(line, format!("time_s {ti} does not increase (previous row: {prev})")));
+                }
+            }
+            t.push(ti);
+            y.push(yi);
+        }
+        if t.len() < 2 {
+            return Err(err(hline, format!("needs at least 2 data rows, found {}", t.len())));
+        }
+        let t0 = t[0];
+        t.iter_mut().for_each(|ti| *ti -= t0);
+        let m = natural_spline_second_derivatives(&t, &y);
+        Ok(Self { t, y, m, hint: Cell::new(0) })
+    }
+
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+
+    fn interval(&self, t: f64) -> usize {
+        let last = self.t.len() - 2;
+        let h = self.hint.get().min(last);
+        let i = if self.t[h] <= t && t < self.t[h + 1] {
+            h
+        } else if h < last && self.t[h + 1] <= t && t < self.t[h + 2] {
+            h + 1
+        } else {
+            self.t.partition_point(|&ti| ti <= t).saturating_sub(1).min(last)
+        };
+        self.hint.set(i);
+        i
+    }
+}
+
+/// Tridiagonal solve (Thomas) of the natural-spline equations
+/// `h₋ M₋ + 2(h₋ + h) M + h M₊ = 6 (Δy/h − Δy₋/h₋)`, `M₀ = M_{n−1} = 0`.
+fn natural_spline_second_derivatives(t: &[f64], y: &[f64]) -> Vec<f64> {
+    let n = t.len();
+    let mut m = vec![0.0; n];
+    if n < 3 {
+        return m;
+    }
+    let mut c_prime = vec![0.0; n];
+    let mut d_prime = vec![0.0; n];
+    for i in 1..n - 1 {
+        let (h0, h1) = (t[i] - t[i - 1], t[i + 1] - t[i]);
+        let rhs = 6.0 * ((y[i + 1] - y[i]) / h1 - (y[i] - y[i - 1]) / h0);
+        let (a, b, c) = (h0, 2.0 * (h0 + h1), h1);
+        let denom = b - a * c_prime[i - 1];
+        c_prime[i] = c / denom;
+        d_prime[i] = (rhs - a * d_prime[i - 1]) / denom;
+    }
+    for i in (1..n - 1).rev() {
+        m[i] = d_prime[i] - c_prime[i] * m[i + 1];
+    }
+    m
+}
+
+impl BaseMotion for CsvMotion {
+    fn state(&self, t: f64) -> BaseState {
+        let end = self.t[self.t.len() - 1];
+        if t >= end {
+            return BaseState { displacement_m: self.y[self.y.len() - 1], ..BaseState::default() };
+        }
+        let t = t.max(0.0);
+        let i = self.interval(t);
+        let h = self.t[i + 1] - self.t[i];
+        let a = (self.t[i + 1] - t) / h;
+        let b = 1.0 - a;
+        let (y0, y1, m0, m1) = (self.y[i], self.y[i + 1], self.m[i], self.m[i + 1]);
+        BaseState {
+            displacement_m: a * y0 + b * y1 + ((a * a * a - a) * m0 + (b * b * b - b) * m1) * h * h / 6.0,
+            velocity_m_s: (y1 - y0) / h - (3.0 * a * a - 1.0) / 6.0 * h * m0 + (3.0 * b * b - 1.0) / 6.0 * h * m1,
+            acceleration_m_s2: a * m0 + b * m1,
+        }
+    }
+
+    fn duration_s(&self) -> Option<f64> {
+        Some(self.t[self.t.len() - 1])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::excitation::test_util::assert_consistent;
+    use std::fmt::Write;
+
+    fn parse(text: &str) -> Result<CsvMotion, ExcitationError> {
+        CsvMotion::parse(text, Path::new("base.csv"))
+    }
+
+    #[test]
+    fn three_point_natural_spline_by_hand() {
+        // Knots (0,0), (1,1), (2,0): 4 M₁ = 6(−1 − 1) → M₁ = −3.
+        // At t = 0.5: A = B = 1/2, d = 1/2 + (1/8 − 1/2)(−3)/6 = 0.6875;
+        // v = 1 + (3/4 − 1)/6·(−3) = 1.125; a = M₁/2 = −1.5.
+        let m = parse("time_s,displacement_m\n0,0\n1,1\n2,0\n").unwrap();
+        let s = m.state(0.5);
+        assert!((s.displacement_m - 0.6875).abs() < 1e-15);
+        assert!((s.velocity_m_s - 1.125).abs() < 1e-15);
+        assert!((s.acceleration_m_s2 + 1.5).abs() < 1e-15);
+        assert_eq!(m.state(1.0).displacement_m, 1.0);
+        assert_eq!(m.duration_s(), Some(2.0));
+        assert_eq!(m.state(5.0), BaseState { displacement_m: 0.0, ..BaseState::default() });
+    }
+
+    #[test]
+    fn spline_follows_a_sampled_sine() {
+        let (f, a) = (3.0, 0.002);
+        let w = std::f64::consts::TAU * f;
+        let mut text = String::from("# a recorded sine\ntime_s, displacement_m\n");
+        for k in 0..=2000 {
+            let t = 10.0 + k as f64 * 1e-3;
+            writeln!(text, "{t},{}", a * (w * (t - 10.0)).sin()).unwrap();
+        }
+        let m = parse(&text).unwrap();
+        assert_eq!(m.len(), 2001);
+        for t in [0.3004, 0.77, 1.2345, 1.5] {
+            let s = m.state(t);
+            // Interior error of a cubic spline with h = 1 ms: O(h⁴ ω⁴) in d, O(h² ω²) in a.
+            assert!((s.displacement_m - a * (w * t).sin()).abs() < 1e-8 * a, "d at {t}");
+            assert!((s.velocity_m_s - a * w * (w * t).cos()).abs() < 1e-5 * a * w, "v at {t}");
+            assert!((s.acceleration_m_s2 + a * w * w * (w * t).sin()).abs() < 1e-3 * a * w * w, "a at {t}");
+            assert_consistent(&m, t, 1e-5, a * w, a * w * w, 1e-4);
+        }
+        // Queries out of order still find the right interval.
+        assert!((m.state(0.1).displacement_m - a * (w * 0.1).sin()).abs() < 1e-8 * a);
+    }
+
+    #[test]
+    fn bad_rows_name_the_line() {
+        let cases = [
+            ("time,disp\n0,0\n1,1\n", 1, "header"),
+            ("time_s,displacement_m\n0,0\n\n1,x\n", 4, "displacement_m \"x\""),
+            ("time_s,displacement_m\n0,0\n1,1\n1,2\n", 4, "does not increase"),
+            ("time_s,displacement_m\n0,0\n1,1,5\n", 3, "expected 2 fields"),
+            ("time_s,displacement_m\n0,0\n", 1, "at least 2 data rows"),
+            ("time_s,displacement_m\n0,0\nNaN,1\n", 3, "not a finite number"),
+        ];
+        for (text, line, what) in cases {
+            let err = parse(text).err().unwrap();
+            let msg = err.to_string();
+            assert!(msg.starts_with(&format!("base.csv:{line}:")), "{msg}");
+            assert!(msg.contains(what), "{msg}");
+        }
+    }
+}

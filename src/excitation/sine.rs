@@ -1,0 +1,184 @@
+//! The shaker's sine, `A sin(2π f t)`, and its stop.
+//!
+//! Stop semantics ([`Sine::stopping_at`]): up to `stop_s` the base follows the
+//! sine exactly. Over `[stop_s, stop_s + ramp_s]` it follows the unique quartic
+//! that matches the sine's displacement, velocity and acceleration at `stop_s`
+//! and reaches zero velocity and zero acceleration at `stop_s + ramp_s`: the
+//! shaker table is brought to rest with continuous acceleration (only the
+//! jerk jumps at `stop_s`). From `stop_s + ramp_s` on the base holds still at
+//! the quartic's end point (within about `A·ω·ramp_s/2` of where it stopped).
+//! With `ramp_s` much shorter than the link's period this is the "drive cut,
+//! table stops" case: the link is kicked by the table's deceleration, so the
+//! outcome depends on the stop phase (model notes §4: average over phases).
+//! The ramp should span at least ten control periods so the bench resolves
+//! it; for a dead stop with no ramp at all, stop the motion on the bench
+//! (`set_base_motion(None)`), which applies the exact velocity-jump impulse.
+
+use crate::bench::{BaseMotion, BaseState};
+
+use super::{check, ExcitationError};
+
+/// A ramp of 50 ms: about a fifth of the first mode's period at 3.59 Hz; its
+/// peak deceleration is about twice the sine's peak acceleration there.
+pub const DEFAULT_STOP_RAMP_S: f64 = 0.05;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct StopRamp {
+    at_s: f64,
+    ramp_s: f64,
+    d0: f64,
+    v0: f64,
+    a0: f64,
+    c3: f64,
+    c4: f64,
+    rest_m: f64,
+}
+
+impl StopRamp {
+    fn new(at_s: f64, ramp_s: f64, s: BaseState) -> Self {
+        let (d0, v0, a0, tau) = (s.displacement_m, s.velocity_m_s, s.acceleration_m_s2, ramp_s);
+        // v(τ) = v0 + a0 τ + 3c3 τ² + 4c4 τ³ = 0 and a(τ) = a0 + 6c3 τ + 12c4 τ² = 0.
+        let c4 = (v0 + a0 * tau / 2.0) / (2.0 * tau.powi(3));
+        let c3 = -(a0 + 12.0 * c4 * tau * tau) / (6.0 * tau);
+        let rest_m = d0 + v0 * tau + a0 * tau * tau / 2.0 + c3 * tau.powi(3) + c4 * tau.powi(4);
+        Self { at_s, ramp_s, d0, v0, a0, c3, c4, rest_m }
+    }
+
+    fn state(&self, t: f64) -> BaseState {
+        let s = (t - self.at_s).min(self.ramp_s);
+        if s >= self.ramp_s {
+            return BaseState { displacement_m: self.rest_m, ..BaseState::default() };
+        }
+        let (c3, c4) = (self.c3, self.c4);
+        BaseState {
+            displacement_m: self.d0 + s * (self.v0 + s * (self.a0 / 2.0 + s * (c3 + s * c4))),
+            velocity_m_s: self.v0 + s * (self.a0 + s * (3.0 * c3 + s * 4.0 * c4)),
+            acceleration_m_s2: self.a0 + s * (6.0 * c3 + s * 12.0 * c4),
+        }
+    }
+}
+
+/// `A sin(2π f t)`, forever or until its stop.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sine {
+    frequency_hz: f64,
+    amplitude_m: f64,
+    omega: f64,
+    stop: Option<StopRamp>,
+}
+
+impl Sine {
+    pub fn new(frequency_hz: f64, amplitude_m: f64) -> Result<Self, ExcitationError> {
+        check("frequency_hz", frequency_hz, frequency_hz > 0.0, "must be > 0")?;
+        check("amplitude_m", amplitude_m, true, "must be finite")?;
+        Ok(Self { frequency_hz, amplitude_m, omega: std::f64::consts::TAU * frequency_hz, stop: None })
+    }
+
+    /// The same sine, brought to rest over `[stop_s, stop_s + ramp_s]` (see the
+    /// module doc). `ramp_s` must be > 0; [`DEFAULT_STOP_RAMP_S`] is a sensible one.
+    pub fn stopping_at(self, stop_s: f64, ramp_s: f64) -> Result<Self, ExcitationError> {
+        check("stop_s", stop_s, stop_s >= 0.0, "must be ≥ 0")?;
+        check("ramp_s", ramp_s, ramp_s > 0.0, "must be > 0 (stop the motion on the bench for a dead stop)")?;
+        let at = self.sine_state(stop_s);
+        Ok(Self { stop: Some(StopRamp::new(stop_s, ramp_s, at)), ..self })
+    }
+
+    fn sine_state(&self, t: f64) -> BaseState {
+        let (s, c) = (self.omega * t).sin_cos();
+        let a = self.amplitude_m;
+        BaseState {
+            displacement_m: a * s,
+            velocity_m_s: a * self.omega * c,
+            acceleration_m_s2: -a * self.omega * self.omega * s,
+        }
+    }
+
+    pub fn frequency_hz(&self) -> f64 {
+        self.frequency_hz
+    }
+
+    pub fn amplitude_m(&self) -> f64 {
+        self.amplitude_m
+    }
+
+    /// When the drive stops (start of the ramp), s.
+    pub fn stop_s(&self) -> Option<f64> {
+        self.stop.map(|s| s.at_s)
+    }
+
+    /// Where the base comes to rest after the stop, m.
+    pub fn rest_position_m(&self) -> Option<f64> {
+        self.stop.map(|s| s.rest_m)
+    }
+}
+
+impl BaseMotion for Sine {
+    #[inline]
+    fn state(&self, t: f64) -> BaseState {
+        match &self.stop {
+            Some(stop) if t >= stop.at_s => stop.state(t),
+            _ => self.sine_state(t),
+        }
+    }
+
+    fn duration_s(&self) -> Option<f64> {
+        self.stop.map(|s| s.at_s + s.ramp_s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::excitation::test_util::assert_consistent;
+
+    #[test]
+    fn sine_derivatives_are_consistent() {
+        let s = Sine::new(3.59, 0.002).unwrap();
+        let w = s.omega;
+        for t in [0.0, 0.1, 0.37, 2.0] {
+            assert_consistent(&s, t, 1e-5, 0.002 * w, 0.002 * w * w, 1e-6);
+        }
+        // Hand value: 2π·0.359 = 2.2556635252774715 rad.
+        assert!((s.state(0.1).displacement_m - 0.002 * (2.255_663_525_277_471_5_f64).sin()).abs() < 1e-15);
+    }
+
+    #[test]
+    fn stop_ramp_reaches_rest_smoothly() {
+        let f = 3.59;
+        let s = Sine::new(f, 0.002).unwrap().stopping_at(1.0, 0.05).unwrap();
+        let w = s.omega;
+        let before = s.sine_state(1.0);
+        // Continuous displacement, velocity and acceleration at the stop.
+        let at = s.state(1.0);
+        assert!((at.displacement_m - before.displacement_m).abs() < 1e-15);
+        assert!((at.velocity_m_s - before.velocity_m_s).abs() < 1e-15);
+        assert!((at.acceleration_m_s2 - before.acceleration_m_s2).abs() < 1e-12);
+        // At rest at the end of the ramp: the polynomial's own v and a vanish there.
+        let end = s.stop.unwrap().state(1.05 - 1e-12);
+        assert!(end.velocity_m_s.abs() < 1e-9 && end.acceleration_m_s2.abs() < 1e-6, "{end:?}");
+        let after = s.state(1.2);
+        assert_eq!(after.velocity_m_s, 0.0);
+        assert!((after.displacement_m - s.rest_position_m().unwrap()).abs() < 1e-15);
+        assert_eq!(s.duration_s(), Some(1.05));
+        for t in [1.01, 1.025, 1.04] {
+            assert_consistent(&s, t, 1e-6, 0.002 * w, 0.002 * w * w, 1e-5);
+        }
+    }
+
+    #[test]
+    fn stop_ramp_hand_case() {
+        // Stop at t = 0 (d0 = 0, v0 = Aω, a0 = 0) with τ: c4 = v0/(2τ³), c3 = −v0/τ²,
+        // rest = v0 τ − v0 τ + v0 τ/2 = v0 τ/2.
+        let s = Sine::new(1.0, 0.01).unwrap().stopping_at(0.0, 0.1).unwrap();
+        let v0 = 0.01 * std::f64::consts::TAU;
+        assert!((s.rest_position_m().unwrap() - v0 * 0.1 / 2.0).abs() < 1e-15);
+        // Halfway: d = v0 s − v0 s³/τ² + v0 s⁴/(2τ³) at s = τ/2: v0 τ (1/2 − 1/8 + 1/32) = 0.40625 v0 τ.
+        assert!((s.state(0.05).displacement_m - 0.40625 * v0 * 0.1).abs() < 1e-15);
+    }
+
+    #[test]
+    fn invalid_stop_is_rejected() {
+        assert!(Sine::new(1.0, 0.01).unwrap().stopping_at(1.0, 0.0).is_err());
+        assert!(Sine::new(0.0, 0.01).is_err());
+    }
+}

@@ -1,0 +1,258 @@
+//! Stepped sine for measured FRFs (paper Figs 8, 9: 1.5–6.75 Hz).
+//!
+//! `steps` frequencies spaced linearly from `start_hz` to `stop_hz`, each held
+//! for `dwell_s`; the first `settle_s` of each dwell is for the transient and
+//! is to be discarded by the measurement ([`SteppedSine::step_at`] says which
+//! part `t` is in). Amplitude: constant displacement `Y`, or constant
+//! acceleration `a` with `Y_i = a/ω_i²`.
+//!
+//! The phase is continuous across steps. So that the base stays smooth
+//! (continuous displacement, velocity and acceleration, which the simulated
+//! bench needs), frequency and amplitude move from the previous step's values
+//! to the new ones with a cubic smoothstep `S(s) = 3s² − 2s³` over the first
+//! `blend_s = min(settle_s/2, 1 s)` of each dwell, inside the discarded part.
+//! With `settle_s = 0` there is no blend and the velocity jumps at each step.
+//! After the last dwell the base holds its final displacement at rest (the
+//! simulated bench stops it there with the velocity-jump impulse).
+
+use crate::bench::{BaseMotion, BaseState};
+
+use super::{check, ExcitationError};
+
+const MAX_BLEND_S: f64 = 1.0;
+
+/// How the amplitude is held across the frequencies.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SteppedAmplitude {
+    /// Base displacement amplitude, m.
+    Displacement(f64),
+    /// Base acceleration amplitude, m/s².
+    Acceleration(f64),
+}
+
+/// Where `t` falls in the schedule.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepInfo {
+    /// 0-based step index.
+    pub index: usize,
+    pub frequency_hz: f64,
+    /// Displacement amplitude of this step, m.
+    pub amplitude_m: f64,
+    /// Dwell start and end, s (motion time).
+    pub start_s: f64,
+    pub end_s: f64,
+    /// `t` is in the first `settle_s` of the dwell (discard it).
+    pub settling: bool,
+}
+
+#[derive(Debug, Clone)]
+pub struct SteppedSine {
+    frequencies_hz: Vec<f64>,
+    omegas: Vec<f64>,
+    amplitudes_m: Vec<f64>,
+    /// Phase at the start of each dwell, rad.
+    phase_start: Vec<f64>,
+    dwell_s: f64,
+    settle_s: f64,
+    blend_s: f64,
+    final_m: f64,
+}
+
+/// Smoothstep and its first two derivatives with respect to `s`.
+fn smoothstep(s: f64) -> (f64, f64, f64) {
+    (s * s * (3.0 - 2.0 * s), 6.0 * s * (1.0 - s), 6.0 - 12.0 * s)
+}
+
+impl SteppedSine {
+    pub fn new(
+        start_hz: f64,
+        stop_hz: f64,
+        steps: usize,
+        dwell_s: f64,
+        settle_s: f64,
+        amplitude: SteppedAmplitude,
+    ) -> Result<Self, ExcitationError> {
+        check("start_hz", start_hz, start_hz > 0.0, "must be > 0")?;
+        check("stop_hz", stop_hz, stop_hz > 0.0, "must be > 0")?;
+        check("steps", steps as f64, steps >= 1, "must be ≥ 1")?;
+        check("dwell_s", dwell_s, dwell_s > 0.0, "must be > 0")?;
+        check("settle_s", settle_s, (0.0..dwell_s).contains(&settle_s), "must be ≥ 0 and shorter than dwell_s")?;
+        let frequencies_hz: Vec<f64> = if steps == 1 {
+            vec![start_hz]
+        } else {
+            let df = (stop_hz - start_hz) / (steps - 1) as f64;
+            (0..steps).map(|i| start_hz + df * i as f64).collect()
+        };
+        let omegas: Vec<f64> = frequencies_hz.iter().map(|f| std::f64::consts::TAU * f).collect();
+        let amplitudes_m: Vec<f64> = match amplitude {
+            SteppedAmplitude::Displacement(y) => {
+                check("amplitude_m", y, true, "must be finite")?;
+                vec![y; steps]
+            }
+            SteppedAmplitude::Acceleration(a) => {
+                check("constant_acceleration_m_s2", a, true, "must be finite")?;
+                omegas.iter().map(|w| a / (w * w)).collect()
+            }
+        };
+        let blend_s = (settle_s / 2.0).min(MAX_BLEND_S);
+        let mut phase_start = Vec::with_capacity(steps);
+        let mut phase = 0.0;
+        for i in 0..steps {
+            phase_start.push(phase);
+            let w_prev = if i == 0 { omegas[0] } else { omegas[i - 1] };
+            // ∫ over the blend of w_prev + Δω S(s) is b (w_prev + w_i)/2 (∫S = 1/2).
+            phase += blend_s * (w_prev + omegas[i]) / 2.0 + omegas[i] * (dwell_s - blend_s);
+        }
+        let mut me = Self {
+            frequencies_hz,
+            omegas,
+            amplitudes_m,
+            phase_start,
+            dwell_s,
+            settle_s,
+            blend_s,
+            final_m: 0.0,
+        };
+        me.final_m = me.running_state(steps - 1, dwell_s).displacement_m;
+        Ok(me)
+    }
+
+    /// State `tau` seconds into dwell `i` (0 ≤ tau ≤ dwell).
+    fn running_state(&self, i: usize, tau: f64) -> BaseState {
+        let (w, y) = (self.omegas[i], self.amplitudes_m[i]);
+        let (w_prev, y_prev) = if i == 0 { (w, y) } else { (self.omegas[i - 1], self.amplitudes_m[i - 1]) };
+        let b = self.blend_s;
+        // θ, θ' = ω, θ'' and Y, Y', Y''.
+        let (theta, om, om_dot, amp, amp_dot, amp_ddot) = if tau < b {
+            let s = tau / b;
+            let (sm, sm1, sm2) = smoothstep(s);
+            let (dw, dy) = (w - w_prev, y - y_prev);
+            let theta = self.phase_start[i] + w_prev * tau + dw * b * (s.powi(3) - s.powi(4) / 2.0);
+            (theta, w_prev + dw * sm, dw * sm1 / b, y_prev + dy * sm, dy * sm1 / b, dy * sm2 / (b * b))
+        } else {
+            let theta = self.phase_start[i] + b * (w_prev + w) / 2.0 + w * (tau - b);
+            (theta, w, 0.0, y, 0.0, 0.0)
+        };
+        let (sn, cs) = theta.sin_cos();
+        BaseState {
+            displacement_m: amp * sn,
+            velocity_m_s: amp_dot * sn + amp * om * cs,
+            acceleration_m_s2: amp_ddot * sn + 2.0 * amp_dot * om * cs + amp * om_dot * cs
+                - amp * om * om * sn,
+        }
+    }
+
+    /// The step active at `t`, or `None` before 0 and from the end on.
+    pub fn step_at(&self, t: f64) -> Option<StepInfo> {
+        if !(t >= 0.0) {
+            return None;
+        }
+        let index = (t / self.dwell_s).floor() as usize;
+        if index >= self.frequencies_hz.len() {
+            return None;
+        }
+        let start_s = index as f64 * self.dwell_s;
+        Some(StepInfo {
+            index,
+            frequency_hz: self.frequencies_hz[index],
+            amplitude_m: self.amplitudes_m[index],
+            start_s,
+            end_s: start_s + self.dwell_s,
+            settling: t - start_s < self.settle_s,
+        })
+    }
+
+    pub fn frequencies_hz(&self) -> &[f64] {
+        &self.frequencies_hz
+    }
+
+    /// Displacement amplitude per step, m.
+    pub fn amplitudes_m(&self) -> &[f64] {
+        &self.amplitudes_m
+    }
+
+    pub fn steps(&self) -> usize {
+        self.frequencies_hz.len()
+    }
+
+    pub fn dwell_s(&self) -> f64 {
+        self.dwell_s
+    }
+
+    pub fn settle_s(&self) -> f64 {
+        self.settle_s
+    }
+
+    pub fn blend_s(&self) -> f64 {
+        self.blend_s
+    }
+}
+
+impl BaseMotion for SteppedSine {
+    fn state(&self, t: f64) -> BaseState {
+        let t = t.max(0.0);
+        let index = (t / self.dwell_s).floor() as usize;
+        if index >= self.steps() {
+            return BaseState { displacement_m: self.final_m, ..BaseState::default() };
+        }
+        self.running_state(index, t - index as f64 * self.dwell_s)
+    }
+
+    fn duration_s(&self) -> Option<f64> {
+        Some(self.steps() as f64 * self.dwell_s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::excitation::test_util::assert_consistent;
+
+    #[test]
+    fn schedule_hand_numbers() {
+        // 1.5..6.75 Hz in 8 steps: Δf = 5.25/7 = 0.75 Hz.
+        let s = SteppedSine::new(1.5, 6.75, 8, 10.0, 4.0, SteppedAmplitude::Displacement(0.001)).unwrap();
+        assert_eq!(s.steps(), 8);
+        assert!((s.frequencies_hz()[3] - 3.75).abs() < 1e-12);
+        let st = s.step_at(35.0).unwrap();
+        assert_eq!(st.index, 3);
+        assert!(!st.settling);
+        assert!((st.frequency_hz - 3.75).abs() < 1e-12);
+        assert!(s.step_at(33.0).unwrap().settling);
+        assert!(s.step_at(80.0).is_none());
+        assert_eq!(s.duration_s(), Some(80.0));
+        assert_eq!(s.blend_s(), 1.0);
+    }
+
+    #[test]
+    fn constant_acceleration_amplitudes() {
+        let a = 0.0015 * (std::f64::consts::TAU * 3.59_f64).powi(2);
+        let s = SteppedSine::new(1.5, 6.75, 8, 10.0, 4.0, SteppedAmplitude::Acceleration(a)).unwrap();
+        // At 3.75 Hz: Y = a/(2π·3.75)² = 0.0015·(3.59/3.75)² = 0.0015·0.916485 m.
+        assert!((s.amplitudes_m()[3] - 0.0015 * (3.59_f64 / 3.75).powi(2)).abs() < 1e-15);
+        // After the blend the acceleration amplitude is a: at the displacement peak a = −a_amp.
+        let st = s.step_at(35.0).unwrap();
+        let peak = (0..20_000)
+            .map(|k| s.state(35.0 + k as f64 * 1e-4).acceleration_m_s2.abs())
+            .fold(0.0, f64::max);
+        assert!((peak / a - 1.0).abs() < 1e-6, "{peak} vs {a} in step {}", st.index);
+    }
+
+    #[test]
+    fn smooth_across_steps() {
+        let s = SteppedSine::new(2.0, 5.0, 4, 3.0, 1.0, SteppedAmplitude::Acceleration(1.0)).unwrap();
+        let w = std::f64::consts::TAU * 5.0;
+        let y = 1.0 / (std::f64::consts::TAU * 2.0_f64).powi(2);
+        for t in [0.5, 2.999, 3.0001, 3.2, 3.4999, 6.1, 7.0, 9.3] {
+            assert_consistent(&s, t, 1e-6, y * w, 1.0, 1e-5);
+        }
+        // Continuity at a step boundary, to first order in the gap.
+        let (l, r) = (s.state(3.0 - 1e-9), s.state(3.0 + 1e-9));
+        assert!((l.displacement_m - r.displacement_m).abs() < 1e-9);
+        assert!((l.velocity_m_s - r.velocity_m_s).abs() < 1e-7);
+        assert!((l.acceleration_m_s2 - r.acceleration_m_s2).abs() < 1e-6);
+        // After the end: at rest where it stopped.
+        assert_eq!(s.state(20.0).velocity_m_s, 0.0);
+        assert_eq!(s.state(20.0).displacement_m, s.state(12.0).displacement_m);
+    }
+}
