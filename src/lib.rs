@@ -21,6 +21,7 @@
 pub mod bench;
 pub mod control;
 pub mod excitation;
+pub mod experiment;
 pub mod headless;
 pub mod measure;
 pub mod model;

@@ -101,10 +101,20 @@ pub struct RpiConversion {
 impl RpiConversion {
     pub fn new(c: &profile::RpiChain) -> Result<Self, ChainError> {
         check("diode_drop_v", c.diode_drop_v, c.diode_drop_v >= 0.0, "must be ≥ 0 (1N4148: about 0.6)")?;
-        check("divider_ratio", c.divider_ratio, c.divider_ratio > 0.0 && c.divider_ratio <= 1.0, "must be in (0, 1]")?;
+        check(
+            "divider_ratio",
+            c.divider_ratio,
+            c.divider_ratio > 0.0 && c.divider_ratio <= 1.0,
+            "must be in (0, 1]",
+        )?;
         check("adc_vref_v", c.adc_vref_v, c.adc_vref_v > 0.0, "must be > 0 (MCP3008 on 5 V: 5.0)")?;
         check("spi_clock_hz", c.spi_clock_hz, c.spi_clock_hz > 0.0, "must be > 0 (≤ 1.35e6 at 2.7 V)")?;
-        check("pwm_full_scale_v", c.pwm_full_scale_v, c.pwm_full_scale_v > 0.0, "must be > 0 (Pi GPIO: 3.3)")?;
+        check(
+            "pwm_full_scale_v",
+            c.pwm_full_scale_v,
+            c.pwm_full_scale_v > 0.0,
+            "must be > 0 (Pi GPIO: 3.3)",
+        )?;
         check("pwm_steps", f64::from(c.pwm_steps), c.pwm_steps >= 1, "must be ≥ 1")?;
         check("driver_gain_v_per_v", c.driver_gain_v_per_v, c.driver_gain_v_per_v > 0.0, "must be > 0")?;
         let steps = f64::from(c.pwm_steps);
@@ -341,7 +351,9 @@ pub enum Conversion {
     Rpi(RpiConversion),
     Dspace(DspaceConversion),
     /// Identity, clamped to `0..=limit_v` on the way out.
-    Ideal { limit_v: f64 },
+    Ideal {
+        limit_v: f64,
+    },
 }
 
 /// A complete two-channel chain: noise, input conversion, output conversion.
@@ -560,7 +572,8 @@ mod tests {
         let r = rpi.sense(-3.0);
         assert_eq!(r.volts[0], 0.0);
         assert!((r.volts[1] - 2.992578125).abs() < 1e-12);
-        let mut ideal = SignalChain::new(&profile::Chain::Ideal(profile::IdealChain { noise: None })).unwrap();
+        let mut ideal =
+            SignalChain::new(&profile::Chain::Ideal(profile::IdealChain { noise: None })).unwrap();
         assert_eq!(ideal.sense(-1.25).volts, [-1.25, 1.25]);
         assert_eq!(ideal.actuate(ActuatorCommand { volts: [12.5, 0.0] }), [12.5, 0.0]);
     }

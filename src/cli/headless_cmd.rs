@@ -1,13 +1,166 @@
-//! `avc-tui --headless`: run a profile's experiment plan.
+//! `avc-tui --headless`: run a profile's experiment plan on the simulated
+//! bench, write the results directory and print a summary table (or the
+//! summary JSON with `--json`).
 
-use avc_tui::profile::load_profile;
+use std::path::PathBuf;
 
-use super::{RunArgs, UsageError};
+use avc_tui::headless::{run_plan, HeadlessOptions, ResultRow, Summary};
+use avc_tui::profile::{load_profile, resolve_profile_path, ExperimentKind};
+use avc_tui::report::Table;
+
+use super::{print_out, RunArgs, UsageError};
 
 pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let Some(name) = &args.profile else {
-        return Err(UsageError("--headless needs --profile NAME".into()).into());
+        return Err(UsageError("--headless needs --profile NAME (see profiles/)".into()).into());
     };
-    let _profile = load_profile(name)?;
-    anyhow::bail!("the headless runner is not wired yet")
+    if args.jobs == Some(0) {
+        return Err(UsageError("--jobs must be at least 1".into()).into());
+    }
+    let profile = load_profile(name)?;
+    let path = resolve_profile_path(name)?;
+    let out_dir = args.out.clone().unwrap_or_else(|| PathBuf::from("out").join(&profile.name));
+    let jobs = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let options = HeadlessOptions { out_dir: out_dir.clone(), jobs, progress: true };
+    let summary = run_plan(&profile, &path, &options)?;
+    if args.json {
+        print_out(&(serde_json::to_string_pretty(&summary)? + "\n"))
+    } else {
+        print_out(&render(&summary, &out_dir))
+    }
+}
+
+fn num(v: Option<f64>, digits: usize) -> String {
+    v.map_or_else(|| "-".into(), |x| format!("{x:.digits$}"))
+}
+
+fn reference_at(summary: &Summary, row: &ResultRow) -> String {
+    summary
+        .references
+        .iter()
+        .find(|r| r.experiment == row.experiment)
+        .and_then(|r| r.points.iter().find(|p| p[0] == row.kp))
+        .map_or_else(String::new, |p| format!("{}", p[1]))
+}
+
+fn render(summary: &Summary, out_dir: &std::path::Path) -> String {
+    use std::fmt::Write;
+    let m = &summary.model;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{}: first mode {:.3} Hz (Table 2 alone: {:.3} Hz), {} chain at {} Hz, {} modes",
+        summary.profile,
+        summary.natural_frequency_hz,
+        m.calibration.uncalibrated_first_mode_hz,
+        m.chain,
+        m.sample_rate_hz,
+        m.modes.len()
+    );
+    let mut experiments: Vec<&str> = Vec::new();
+    for r in &summary.results {
+        if !experiments.contains(&r.experiment.as_str()) {
+            experiments.push(&r.experiment);
+        }
+    }
+    for name in experiments {
+        let rows: Vec<&ResultRow> = summary.results.iter().filter(|r| r.experiment == name).collect();
+        let Some(first) = rows.first() else { continue };
+        let label = summary.references.iter().find(|r| r.experiment == name).map(|r| r.label.clone());
+        let _ = writeln!(s);
+        match first.kind {
+            ExperimentKind::Settling => {
+                let band = first.band.map_or(String::new(), |b| match first.unit {
+                    Some("m") => format!("|tip − base| < {} mm", b * 1e3),
+                    _ => format!("|sensor| < {b} V"),
+                });
+                let _ = writeln!(s, "{name}: settling time, {band}, mean over stop phases");
+                let mut t = Table::new([
+                    "Kp",
+                    "settling (s)",
+                    "std (s)",
+                    "min (s)",
+                    "max (s)",
+                    "unsettled",
+                    "peak V",
+                ]);
+                if let Some(l) = &label {
+                    t = Table::new([
+                        "Kp",
+                        "settling (s)",
+                        "std (s)",
+                        "min (s)",
+                        "max (s)",
+                        "unsettled",
+                        "peak V",
+                        l,
+                    ]);
+                }
+                for r in &rows {
+                    let sp = r.settling_spread_s.as_ref();
+                    t.row(vec![
+                        format!("{}", r.kp),
+                        num(r.settling_time_s, 2),
+                        num(sp.map(|x| x.std), 2),
+                        num(sp.map(|x| x.min), 2),
+                        num(sp.map(|x| x.max), 2),
+                        format!("{}/{}", r.unsettled_phases.unwrap_or(0), r.stop_phases.unwrap_or(0)),
+                        format!("{:.0}", r.peak_actuator_v),
+                        reference_at(summary, r),
+                    ]);
+                }
+                let _ = write!(s, "{t}");
+            }
+            ExperimentKind::Sustained | ExperimentKind::Response => {
+                let unit = first.unit.unwrap_or("m");
+                let _ =
+                    writeln!(s, "{name}: steady amplitude with the excitation on, decrease against Kp = 0");
+                let amp = if unit == "m" { "amplitude (mm)" } else { "amplitude (V)" };
+                let mut headers =
+                    vec!["Kp".to_string(), amp.to_string(), "decrease (%)".into(), "saturated".into()];
+                if let Some(l) = &label {
+                    headers.push(l.clone());
+                }
+                let mut t = Table::new(headers);
+                for r in &rows {
+                    let scale = if unit == "m" { 1e3 } else { 1.0 };
+                    t.row(vec![
+                        format!("{}", r.kp),
+                        num(r.amplitude.map(|a| a * scale), 3),
+                        num(r.percent_decrease, 1),
+                        format!("{:.0} %", 100.0 * r.saturated_fraction),
+                        reference_at(summary, r),
+                    ]);
+                }
+                let _ = write!(s, "{t}");
+            }
+            ExperimentKind::Sweep => {
+                let _ = writeln!(s, "{name}: measured FRF, peak of |tip/base| and half-power damping");
+                let mut t = Table::new(["Kp", "f_n (Hz)", "zeta", "peak |tip/base|", "points"]);
+                for r in &rows {
+                    let peak = r.frf.as_ref().map(|p| p.iter().map(|q| q.tip_over_base).fold(0.0, f64::max));
+                    t.row(vec![
+                        format!("{}", r.kp),
+                        num(r.natural_frequency_hz, 3),
+                        num(r.damping_ratio, 4),
+                        num(peak, 2),
+                        format!("{}", r.frf.as_ref().map_or(0, Vec::len)),
+                    ]);
+                }
+                let _ = write!(s, "{t}");
+            }
+        }
+    }
+    let run = &summary.run;
+    let _ = writeln!(
+        s,
+        "\n{} cases, {:.0} s simulated ({:.1} M control ticks) in {:.2} s on {} threads; results in {}",
+        run.cases,
+        run.simulated_s,
+        run.control_ticks as f64 / 1e6,
+        run.wall_s,
+        run.jobs,
+        out_dir.display()
+    );
+    s
 }

@@ -56,7 +56,7 @@ pub enum ResponseKind {
 }
 
 /// Result of the half-power method.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct HalfPower {
     /// Refined peak frequency, Hz (the `f_n` of `ζ = (f₂ − f₁)/(2 f_n)`).
     pub peak_hz: f64,

@@ -1,0 +1,367 @@
+//! The plan cut into independent cases, and the workers that run them.
+
+use std::path::Path;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+
+use super::{HeadlessError, HeadlessOptions};
+use crate::bench::sim::SimBench;
+use crate::bench::BaseMotion;
+use crate::control::{ControlLoop, Controller, Frame, Procedure, SimClock};
+use crate::excitation;
+use crate::experiment::settling::{stop_time, Settling, SettlingResult, SettlingSpec, SettlingStart};
+use crate::experiment::sustained::{Sustained, SustainedResult, SustainedSpec};
+use crate::experiment::sweep::{Sweep, SweepResult, SweepSpec};
+use crate::experiment::Signal;
+use crate::model::ModalModel;
+use crate::profile::{Excitation, Experiment, ExperimentKind, MeasureOn, Profile, SettlingCriterion};
+use crate::report::{Column, CsvWriter};
+
+/// Defaults for what an experiment leaves out, s.
+pub const DEFAULT_SETTLING_EXCITE_S: f64 = 40.0;
+pub const DEFAULT_SUSTAINED_EXCITE_S: f64 = 20.0;
+pub const DEFAULT_RECORD_S: f64 = 30.0;
+pub const DEFAULT_STOP_PHASES: usize = 8;
+/// Time series rate in the CSV files when the experiment does not say, Hz.
+pub const DEFAULT_CSV_RATE_HZ: f64 = 100.0;
+/// Rate of the traces kept in memory for the time plots, Hz.
+const TRACE_RATE_HZ: f64 = 50.0;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum CaseKind {
+    /// `phase_rad` is the base phase at the stop (`None` for a transient motion).
+    Settling {
+        phase_index: usize,
+        phase_rad: Option<f64>,
+    },
+    Sustained,
+    Sweep,
+}
+
+/// One independent run: an experiment at one gain (and one stop phase).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Case {
+    pub experiment: usize,
+    pub kp: f64,
+    pub kind: CaseKind,
+    /// The Kp = 0 run a sustained experiment needs as its reference, added
+    /// when the plan's gains do not include 0.
+    pub reference_only: bool,
+    /// Write this case's time series, at this rate (Hz).
+    pub csv_rate_hz: Option<f64>,
+}
+
+impl Case {
+    /// The file stem of this case's CSV.
+    pub fn csv_stem(&self, profile: &Profile) -> String {
+        format!("{}_kp{}", profile.experiments[self.experiment].name, self.kp)
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum CaseOutcome {
+    Settling(SettlingResult),
+    Sustained(SustainedResult),
+    Sweep(SweepResult),
+}
+
+/// What a case produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CaseRun {
+    pub outcome: CaseOutcome,
+    /// (time s, relative tip m, sensor reading channel 0 − channel 1 V) at
+    /// [`TRACE_RATE_HZ`], kept for the time plots of the first stop phase.
+    pub trace: Vec<[f64; 3]>,
+    pub ticks: u64,
+    pub simulated_s: f64,
+}
+
+pub fn plan_cases(profile: &Profile) -> Vec<Case> {
+    let mut cases = Vec::new();
+    for (i, e) in profile.experiments.iter().enumerate() {
+        let csv_rate = match e.kind {
+            ExperimentKind::Sweep => e.csv_rate_hz,
+            _ => Some(e.csv_rate_hz.unwrap_or(DEFAULT_CSV_RATE_HZ)),
+        };
+        let case = |kp: f64, kind: CaseKind, first: bool, reference_only: bool| Case {
+            experiment: i,
+            kp,
+            kind,
+            reference_only,
+            csv_rate_hz: if first { csv_rate } else { None },
+        };
+        match e.kind {
+            ExperimentKind::Settling => {
+                let phases = match e.excitation {
+                    Excitation::Sine { .. } => e.stop_phases.unwrap_or(DEFAULT_STOP_PHASES),
+                    _ => 1,
+                };
+                for &kp in &e.kp {
+                    for p in 0..phases {
+                        let phase_rad = matches!(e.excitation, Excitation::Sine { .. })
+                            .then(|| std::f64::consts::TAU * p as f64 / phases as f64);
+                        cases.push(case(kp, CaseKind::Settling { phase_index: p, phase_rad }, p == 0, false));
+                    }
+                }
+            }
+            ExperimentKind::Sustained | ExperimentKind::Response => {
+                if !e.kp.contains(&0.0) {
+                    cases.push(case(0.0, CaseKind::Sustained, false, true));
+                }
+                for &kp in &e.kp {
+                    cases.push(case(kp, CaseKind::Sustained, true, false));
+                }
+            }
+            ExperimentKind::Sweep => {
+                for &kp in &e.kp {
+                    cases.push(case(kp, CaseKind::Sweep, true, false));
+                }
+            }
+        }
+    }
+    cases
+}
+
+/// The base motion an experiment asks for, lasting at least `duration_s`.
+fn motion(
+    profile: &Profile,
+    e: &Experiment,
+    base_dir: &Path,
+    duration_s: f64,
+) -> Result<Box<dyn BaseMotion>, String> {
+    if let Some(m) = excitation::from_profile(&e.excitation, base_dir).map_err(|err| err.to_string())? {
+        return Ok(m);
+    }
+    let robot = profile.robot.as_ref().ok_or("this excitation needs the profile's [robot] table")?;
+    crate::robot::from_profile(&e.excitation, robot, duration_s, base_dir)
+        .map_err(|err| err.to_string())?
+        .ok_or_else(|| format!("no motion for the excitation {:?}", e.excitation))
+}
+
+fn signal_of_criterion(c: &SettlingCriterion) -> (Signal, f64) {
+    match *c {
+        SettlingCriterion::RelativeTip { band_m } => (Signal::RelativeTip, band_m),
+        SettlingCriterion::SensorVoltage { band_v } => (Signal::SensorVoltage, band_v),
+    }
+}
+
+/// Build the procedure of a case, and the loop time it needs.
+fn procedure(profile: &Profile, case: &Case, base_dir: &Path) -> Result<(Box<dyn Procedure>, f64), String> {
+    let e = &profile.experiments[case.experiment];
+    let limit_v = profile.controller.actuator_limit_v;
+    let record_s = e.record_s.unwrap_or(DEFAULT_RECORD_S);
+    match case.kind {
+        CaseKind::Settling { phase_rad, .. } => {
+            let criterion = e.criterion.as_ref().ok_or("a settling experiment needs a criterion")?;
+            let (signal, band) = signal_of_criterion(criterion);
+            let excite_s = e.excite_s.unwrap_or(DEFAULT_SETTLING_EXCITE_S);
+            let (start, until) = match (&e.excitation, phase_rad) {
+                (Excitation::Sine { frequency_hz, amplitude_m }, Some(phase)) => {
+                    let stop = stop_time(*frequency_hz, excite_s, phase);
+                    let start = SettlingStart::StopSine {
+                        frequency_hz: *frequency_hz,
+                        amplitude_m: *amplitude_m,
+                        excite_s,
+                        stop_phase_rad: phase,
+                    };
+                    (start, stop)
+                }
+                _ => {
+                    let m = motion(profile, e, base_dir, excite_s)?;
+                    let end = m.duration_s().ok_or("this excitation does not end by itself: use a sine")?;
+                    (SettlingStart::Transient { motion: m }, end)
+                }
+            };
+            let spec = SettlingSpec {
+                kp: case.kp,
+                signal,
+                band,
+                record_s,
+                min_inside_s: (0.25 * record_s).min(2.0),
+                limit_v,
+                start,
+            };
+            let p = Settling::new(spec).map_err(|err| err.to_string())?;
+            Ok((Box::new(p), until + record_s))
+        }
+        CaseKind::Sustained => {
+            let excite_s = e.excite_s.unwrap_or(DEFAULT_SUSTAINED_EXCITE_S);
+            let signal = match e.measure.unwrap_or(MeasureOn::RelativeTip) {
+                MeasureOn::RelativeTip => Signal::RelativeTip,
+                MeasureOn::SensorVoltage => Signal::SensorVoltage,
+            };
+            let total = excite_s + record_s;
+            let spec = SustainedSpec {
+                kp: case.kp,
+                signal,
+                motion: motion(profile, e, base_dir, total + 1.0)?,
+                excite_s,
+                record_s,
+                limit_v,
+            };
+            Ok((Box::new(Sustained::new(spec)), total))
+        }
+        CaseKind::Sweep => {
+            let (start_hz, stop_hz, steps, dwell_s, settle_s) = match e.excitation {
+                Excitation::SteppedSine { start_hz, stop_hz, steps, dwell_s, settle_s, .. }
+                | Excitation::RobotCircleSweep { start_hz, stop_hz, steps, dwell_s, settle_s, .. } => {
+                    (start_hz, stop_hz, steps, dwell_s, settle_s)
+                }
+                _ => return Err("a sweep needs a stepped_sine or robot_circle_sweep excitation".into()),
+            };
+            let frequencies_hz =
+                crate::model::frf::linear_grid(start_hz, stop_hz, steps).map_err(|e| e.to_string())?;
+            let total = steps as f64 * dwell_s;
+            let spec = SweepSpec {
+                kp: case.kp,
+                motion: motion(profile, e, base_dir, total + 1.0)?,
+                frequencies_hz,
+                dwell_s,
+                settle_s,
+                limit_v,
+            };
+            Ok((Box::new(Sweep::new(spec)), total))
+        }
+    }
+}
+
+const CSV_COLUMNS: [Column<'static>; 9] = [
+    Column::new("time", "s"),
+    Column::new("base", "m"),
+    Column::new("tip", "m"),
+    Column::new("relative_tip", "m"),
+    Column::new("sensor_true", "V"),
+    Column::new("sensor0_read", "V"),
+    Column::new("sensor1_read", "V"),
+    Column::new("actuator0_cmd", "V"),
+    Column::new("actuator1_cmd", "V"),
+];
+
+fn run_case(
+    profile: &Profile,
+    model: &ModalModel,
+    base_dir: &Path,
+    case: &Case,
+    csv_dir: &Path,
+) -> Result<CaseRun, String> {
+    let (mut procedure, duration_s) = procedure(profile, case, base_dir)?;
+    let bench = SimBench::from_profile(model, profile).map_err(|e| e.to_string())?;
+    let controller = Controller::from_profile(&profile.controller).map_err(|e| e.to_string())?;
+    let rate = profile.controller.sample_rate_hz;
+    let mut lp = ControlLoop::new(bench, SimClock::new(), controller, rate).map_err(|e| e.to_string())?;
+    lp.set_record_truth(true);
+
+    let keep_trace = match case.kind {
+        CaseKind::Settling { phase_index, .. } => phase_index == 0,
+        _ => !case.reference_only,
+    };
+    let trace_every = ((rate / TRACE_RATE_HZ).round() as u64).max(1);
+    let mut trace =
+        Vec::with_capacity(if keep_trace { (duration_s * TRACE_RATE_HZ) as usize + 2 } else { 0 });
+    let mut csv = match case.csv_rate_hz {
+        Some(r) => {
+            let path = csv_dir.join(format!("{}.csv", case.csv_stem(profile)));
+            let w = CsvWriter::create(&path, &CSV_COLUMNS).map_err(|e| format!("{}: {e}", path.display()))?;
+            Some((w, ((rate / r).round() as u64).max(1)))
+        }
+        None => None,
+    };
+    let mut csv_error: Option<std::io::Error> = None;
+    let mut sink = |f: &Frame| {
+        let Some(t) = f.truth else { return };
+        if keep_trace && f.tick % trace_every == 0 {
+            trace.push([f.time_s, t.tip_m - t.base_m, f.sensor_v[0] - f.sensor_v[1]]);
+        }
+        if let Some((w, every)) = csv.as_mut() {
+            if f.tick % *every == 0 && csv_error.is_none() {
+                let row = [
+                    f.time_s,
+                    t.base_m,
+                    t.tip_m,
+                    t.tip_m - t.base_m,
+                    t.sensor_v,
+                    f.sensor_v[0],
+                    f.sensor_v[1],
+                    f.actuator_v[0],
+                    f.actuator_v[1],
+                ];
+                if let Err(e) = w.write_row(&row) {
+                    csv_error = Some(e);
+                }
+            }
+        }
+    };
+    let value = lp.run_procedure(procedure.as_mut(), &mut sink).map_err(|e| e.to_string())?;
+    if let Some(e) = csv_error {
+        return Err(format!("writing the time series: {e}"));
+    }
+    if let Some((w, _)) = csv {
+        w.finish().map_err(|e| format!("writing the time series: {e}"))?;
+    }
+    let outcome = match case.kind {
+        CaseKind::Settling { .. } => serde_json::from_value(value).map(CaseOutcome::Settling),
+        CaseKind::Sustained => serde_json::from_value(value).map(CaseOutcome::Sustained),
+        CaseKind::Sweep => serde_json::from_value(value).map(CaseOutcome::Sweep),
+    }
+    .map_err(|e| format!("reading the procedure's result: {e}"))?;
+    Ok(CaseRun { outcome, trace, ticks: lp.ticks(), simulated_s: lp.time_s() })
+}
+
+/// Run every case on `options.jobs` workers; the first failure fails the run.
+pub(crate) fn run_cases(
+    profile: &Profile,
+    model: &ModalModel,
+    base_dir: &Path,
+    cases: &[Case],
+    options: &HeadlessOptions,
+    csv_dir: &Path,
+) -> Result<Vec<CaseRun>, HeadlessError> {
+    let next = AtomicUsize::new(0);
+    let done = AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<Result<CaseRun, String>>>> = Mutex::new(vec![None; cases.len()]);
+    let progress = super::output::Progress::new(options.progress, cases.len());
+    let workers = options.jobs.clamp(1, cases.len().max(1));
+    std::thread::scope(|s| {
+        for _ in 0..workers {
+            s.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                let Some(case) = cases.get(i) else { break };
+                let r = run_case(profile, model, base_dir, case, csv_dir);
+                let failed = r.is_err();
+                if let Ok(mut all) = results.lock() {
+                    all[i] = Some(r);
+                }
+                progress.update(done.fetch_add(1, Ordering::Relaxed) + 1);
+                if failed {
+                    // Stop handing out work: the run fails anyway.
+                    next.store(cases.len(), Ordering::Relaxed);
+                }
+            });
+        }
+    });
+    progress.finish();
+    let results = results.into_inner().unwrap_or_else(|poisoned| poisoned.into_inner());
+    let mut runs = Vec::with_capacity(cases.len());
+    for (case, r) in cases.iter().zip(results) {
+        match r {
+            Some(Ok(run)) => runs.push(run),
+            Some(Err(message)) => {
+                return Err(HeadlessError::Case {
+                    experiment: profile.experiments[case.experiment].name.clone(),
+                    kp: case.kp,
+                    message,
+                })
+            }
+            None => {}
+        }
+    }
+    if runs.len() != cases.len() {
+        // A failure above stopped the others; the loop has already returned it.
+        return Err(HeadlessError::Case {
+            experiment: "plan".into(),
+            kp: f64::NAN,
+            message: "not every case ran".into(),
+        });
+    }
+    Ok(runs)
+}
