@@ -44,7 +44,12 @@ pub enum ExcitationError {
     Csv { path: PathBuf, line: usize, message: String },
 }
 
-pub(crate) fn check(field: &'static str, value: f64, ok: bool, reason: &'static str) -> Result<(), ExcitationError> {
+pub(crate) fn check(
+    field: &'static str,
+    value: f64,
+    ok: bool,
+    reason: &'static str,
+) -> Result<(), ExcitationError> {
     if ok && value.is_finite() {
         Ok(())
     } else {
@@ -55,7 +60,10 @@ pub(crate) fn check(field: &'static str, value: f64, ok: bool, reason: &'static 
 /// The shaker motion of a profile's excitation; `None` for the robot kinds
 /// (joint moves, circles, joint CSV), which the robot module builds. A CSV
 /// path is taken relative to `base_dir` (the profile's directory) unless absolute.
-pub fn from_profile(exc: &Excitation, base_dir: &Path) -> Result<Option<Box<dyn BaseMotion>>, ExcitationError> {
+pub fn from_profile(
+    exc: &Excitation,
+    base_dir: &Path,
+) -> Result<Option<Box<dyn BaseMotion>>, ExcitationError> {
     let motion: Box<dyn BaseMotion> = match exc {
         Excitation::Sine { frequency_hz, amplitude_m } => Box::new(Sine::new(*frequency_hz, *amplitude_m)?),
         Excitation::SteppedSine {
@@ -97,7 +105,11 @@ pub(crate) mod test_util {
         let v_fd = (c.displacement_m - a.displacement_m) / (2.0 * h);
         let a_fd = (c.velocity_m_s - a.velocity_m_s) / (2.0 * h);
         assert!((v_fd - b.velocity_m_s).abs() <= tol * v_scale, "t={t}: v {} vs fd {v_fd}", b.velocity_m_s);
-        assert!((a_fd - b.acceleration_m_s2).abs() <= tol * a_scale, "t={t}: a {} vs fd {a_fd}", b.acceleration_m_s2);
+        assert!(
+            (a_fd - b.acceleration_m_s2).abs() <= tol * a_scale,
+            "t={t}: a {} vs fd {a_fd}",
+            b.acceleration_m_s2
+        );
     }
 }
 
@@ -107,7 +119,8 @@ mod tests {
 
     #[test]
     fn robot_kinds_are_left_to_the_robot_module() {
-        let exc = Excitation::RobotCircle { frequency_hz: 3.59, radius_m_at_ref: 0.0015, ref_frequency_hz: 3.59 };
+        let exc =
+            Excitation::RobotCircle { frequency_hz: 3.59, radius_m_at_ref: 0.0015, ref_frequency_hz: 3.59 };
         assert!(from_profile(&exc, Path::new(".")).unwrap().is_none());
     }
 

@@ -45,7 +45,7 @@ pub const MCP3008_CLOCKS_PER_READ: f64 = 24.0;
 
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum ChainError {
-    #[error("chain.{field} = {value}: {reason}")]
+    #[error("{field} = {value}: {reason}")]
     InvalidParameter { field: &'static str, value: f64, reason: &'static str },
     #[error(
         "two MCP3008 conversions take {read_us:.1} µs at chain.spi_clock_hz = {spi_clock_hz}, \
@@ -100,13 +100,33 @@ pub struct RpiConversion {
 
 impl RpiConversion {
     pub fn new(c: &profile::RpiChain) -> Result<Self, ChainError> {
-        check("diode_drop_v", c.diode_drop_v, c.diode_drop_v >= 0.0, "must be ≥ 0 (1N4148: about 0.6)")?;
-        check("divider_ratio", c.divider_ratio, c.divider_ratio > 0.0 && c.divider_ratio <= 1.0, "must be in (0, 1]")?;
-        check("adc_vref_v", c.adc_vref_v, c.adc_vref_v > 0.0, "must be > 0 (MCP3008 on 5 V: 5.0)")?;
-        check("spi_clock_hz", c.spi_clock_hz, c.spi_clock_hz > 0.0, "must be > 0 (≤ 1.35e6 at 2.7 V)")?;
-        check("pwm_full_scale_v", c.pwm_full_scale_v, c.pwm_full_scale_v > 0.0, "must be > 0 (Pi GPIO: 3.3)")?;
-        check("pwm_steps", f64::from(c.pwm_steps), c.pwm_steps >= 1, "must be ≥ 1")?;
-        check("driver_gain_v_per_v", c.driver_gain_v_per_v, c.driver_gain_v_per_v > 0.0, "must be > 0")?;
+        check(
+            "chain.diode_drop_v",
+            c.diode_drop_v,
+            c.diode_drop_v >= 0.0,
+            "must be ≥ 0 (1N4148: about 0.6)",
+        )?;
+        check(
+            "chain.divider_ratio",
+            c.divider_ratio,
+            c.divider_ratio > 0.0 && c.divider_ratio <= 1.0,
+            "must be in (0, 1]",
+        )?;
+        check("chain.adc_vref_v", c.adc_vref_v, c.adc_vref_v > 0.0, "must be > 0 (MCP3008 on 5 V: 5.0)")?;
+        check("chain.spi_clock_hz", c.spi_clock_hz, c.spi_clock_hz > 0.0, "must be > 0 (≤ 1.35e6 at 2.7 V)")?;
+        check(
+            "chain.pwm_full_scale_v",
+            c.pwm_full_scale_v,
+            c.pwm_full_scale_v > 0.0,
+            "must be > 0 (Pi GPIO: 3.3)",
+        )?;
+        check("chain.pwm_steps", f64::from(c.pwm_steps), c.pwm_steps >= 1, "must be ≥ 1")?;
+        check(
+            "chain.driver_gain_v_per_v",
+            c.driver_gain_v_per_v,
+            c.driver_gain_v_per_v > 0.0,
+            "must be > 0",
+        )?;
         let steps = f64::from(c.pwm_steps);
         let volts_per_count = c.pwm_full_scale_v * c.driver_gain_v_per_v / steps;
         let codes = f64::from(MCP3008_CODES);
@@ -222,10 +242,20 @@ pub struct DspaceConversion {
 
 impl DspaceConversion {
     pub fn new(c: &profile::DspaceChain) -> Result<Self, ChainError> {
-        check("input_range_v", c.input_range_v, c.input_range_v > 0.0, "must be > 0 (MicroLabBox: 10)")?;
-        check("adc_bits", f64::from(c.adc_bits), (1..=24).contains(&c.adc_bits), "must be in 1..=24")?;
-        check("output_max_v", c.output_max_v, c.output_max_v > 0.0, "must be > 0 (MicroLabBox: 10)")?;
-        check("driver_gain_v_per_v", c.driver_gain_v_per_v, c.driver_gain_v_per_v > 0.0, "must be > 0")?;
+        check(
+            "chain.input_range_v",
+            c.input_range_v,
+            c.input_range_v > 0.0,
+            "must be > 0 (MicroLabBox: 10)",
+        )?;
+        check("chain.adc_bits", f64::from(c.adc_bits), (1..=24).contains(&c.adc_bits), "must be in 1..=24")?;
+        check("chain.output_max_v", c.output_max_v, c.output_max_v > 0.0, "must be > 0 (MicroLabBox: 10)")?;
+        check(
+            "chain.driver_gain_v_per_v",
+            c.driver_gain_v_per_v,
+            c.driver_gain_v_per_v > 0.0,
+            "must be > 0",
+        )?;
         let half = f64::from(1u32 << (c.adc_bits - 1));
         Ok(Self {
             input_range_v: c.input_range_v,
@@ -320,7 +350,7 @@ pub struct SensorNoise {
 
 impl SensorNoise {
     pub fn new(n: &profile::Noise) -> Result<Self, ChainError> {
-        check("noise.rms_v", n.rms_v, n.rms_v >= 0.0, "must be ≥ 0")?;
+        check("chain.noise.rms_v", n.rms_v, n.rms_v >= 0.0, "must be ≥ 0")?;
         Ok(Self { rms_v: n.rms_v, seed: n.seed, rng: SplitMix64::new(n.seed) })
     }
 
@@ -341,7 +371,9 @@ pub enum Conversion {
     Rpi(RpiConversion),
     Dspace(DspaceConversion),
     /// Identity, clamped to `0..=limit_v` on the way out.
-    Ideal { limit_v: f64 },
+    Ideal {
+        limit_v: f64,
+    },
 }
 
 /// A complete two-channel chain: noise, input conversion, output conversion.
@@ -372,7 +404,7 @@ impl SignalChain {
     /// Lower the highest actuator voltage the chain lets through. It can never
     /// be raised above what the chain and the drivers can give.
     pub fn with_output_limit(mut self, limit_v: f64) -> Result<Self, ChainError> {
-        check("actuator_limit_v", limit_v, limit_v >= 0.0, "must be ≥ 0 and finite")?;
+        check("controller.actuator_limit_v", limit_v, limit_v >= 0.0, "must be ≥ 0 and finite")?;
         match &mut self.conversion {
             Conversion::Rpi(c) => c.set_output_limit(limit_v),
             Conversion::Dspace(c) => c.set_output_limit(limit_v),
@@ -560,7 +592,8 @@ mod tests {
         let r = rpi.sense(-3.0);
         assert_eq!(r.volts[0], 0.0);
         assert!((r.volts[1] - 2.992578125).abs() < 1e-12);
-        let mut ideal = SignalChain::new(&profile::Chain::Ideal(profile::IdealChain { noise: None })).unwrap();
+        let mut ideal =
+            SignalChain::new(&profile::Chain::Ideal(profile::IdealChain { noise: None })).unwrap();
         assert_eq!(ideal.sense(-1.25).volts, [-1.25, 1.25]);
         assert_eq!(ideal.actuate(ActuatorCommand { volts: [12.5, 0.0] }), [12.5, 0.0]);
     }

@@ -92,7 +92,11 @@ impl SimBench {
         Self::with_chain(model, chain, profile.controller.sample_rate_hz)
     }
 
-    pub fn with_chain(model: &ModalModel, chain: SignalChain, sample_rate_hz: f64) -> Result<Self, BenchError> {
+    pub fn with_chain(
+        model: &ModalModel,
+        chain: SignalChain,
+        sample_rate_hz: f64,
+    ) -> Result<Self, BenchError> {
         if !(sample_rate_hz.is_finite() && sample_rate_hz > 0.0) {
             return Err(invalid(format!("sample rate {sample_rate_hz} Hz: must be a positive number")));
         }

@@ -6,15 +6,17 @@
 //! gain times a huge reading — the output is inside `[0, limit]` (NaN → 0).
 //! A bad gain or limit is an error, never a quiet default.
 
-use crate::bench::{ActuatorCommand, SensorReading};
 use crate::bench::chain::DRIVER_MAX_V;
+use crate::bench::{ActuatorCommand, SensorReading};
 use crate::profile;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ControlError {
     #[error("Kp = {0}: the gain (sensor volts to actuator volts, Eq 17) must be a finite number ≥ 0")]
     InvalidGain(f64),
-    #[error("actuator limit {0} V: must be a finite number in 0..=350 (the DRV2700 drivers give at most 350 V)")]
+    #[error(
+        "actuator limit {0} V: must be a finite number in 0..=350 (the DRV2700 drivers give at most 350 V)"
+    )]
     InvalidLimit(f64),
     #[error("sample rate {0} Hz: must be a finite number > 0")]
     InvalidRate(f64),

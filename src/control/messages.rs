@@ -103,7 +103,12 @@ pub enum Telemetry {
     ProcedureFailed(String, String),
     Stats(LoopStatsSnapshot),
     /// A command that was not applied, and why.
-    Rejected { command: String, reason: String },
+    Rejected {
+        command: String,
+        reason: String,
+    },
     /// The last message: the loop has stopped and the bench is safe.
-    Stopped { reason: StopReason },
+    Stopped {
+        reason: StopReason,
+    },
 }

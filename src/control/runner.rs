@@ -11,12 +11,15 @@
 
 use std::time::Duration;
 
-use super::clock::Clock;
+use super::clock::{Clock, SimClock};
 use super::controller::{ControlError, Controller};
 use super::messages::Frame;
 use super::procedure::{LoopContext, Procedure, ProcedureStatus};
 use super::stats::LoopStats;
+use crate::bench::sim::SimBench;
 use crate::bench::{Bench, BenchError};
+use crate::model::ModalModel;
+use crate::profile::Profile;
 
 #[derive(Debug, thiserror::Error)]
 pub enum LoopError {
@@ -232,6 +235,17 @@ impl<B: Bench, C: Clock> ControlLoop<B, C> {
 
     pub fn into_parts(self) -> (B, C, Controller) {
         (self.bench, self.clock, self.controller)
+    }
+}
+
+impl ControlLoop<SimBench, SimClock> {
+    /// The headless loop of a profile: its simulated bench (chain held to the
+    /// controller's limit) at its sample rate, its controller (disarmed), in
+    /// simulated time.
+    pub fn simulated(model: &ModalModel, profile: &Profile) -> Result<Self, LoopError> {
+        let bench = SimBench::from_profile(model, profile)?;
+        let controller = Controller::from_profile(&profile.controller)?;
+        Self::new(bench, SimClock::new(), controller, profile.controller.sample_rate_hz)
     }
 }
 

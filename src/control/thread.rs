@@ -41,7 +41,12 @@ pub struct SpawnOptions {
 
 impl Default for SpawnOptions {
     fn default() -> Self {
-        Self { telemetry_capacity: 1024, frame_every: 10, stats_every_s: 0.5, thread_name: "avc-control".into() }
+        Self {
+            telemetry_capacity: 1024,
+            frame_every: 10,
+            stats_every_s: 0.5,
+            thread_name: "avc-control".into(),
+        }
     }
 }
 
@@ -143,7 +148,8 @@ impl<B: Bench, C: Clock> Drop for OwnedSafeExit<B, C> {
         if let Some(lp) = &mut self.lp {
             lp.controller.disarm();
             let _ = lp.bench.make_safe();
-            let _ = self.telemetry.try_send(Telemetry::Stopped { reason: StopReason::Panicked });
+            let _ =
+                self.telemetry.send_timeout(Telemetry::Stopped { reason: StopReason::Panicked }, FINAL_FLUSH);
         }
     }
 }
@@ -232,7 +238,10 @@ fn serve<B: Bench, C: Clock>(
                 Command::QuitAfterProcedure => quit_after_procedure = true,
                 Command::SetKp(kp) => {
                     if let Err(e) = lp.controller_mut().set_kp(kp) {
-                        outbox.push(Telemetry::Rejected { command: format!("SetKp({kp})"), reason: e.to_string() });
+                        outbox.push(Telemetry::Rejected {
+                            command: format!("SetKp({kp})"),
+                            reason: e.to_string(),
+                        });
                     }
                 }
                 Command::Arm => lp.controller_mut().arm(),
@@ -243,7 +252,10 @@ fn serve<B: Bench, C: Clock>(
                 }
                 Command::StartExcitation(m) => {
                     if let Err(e) = lp.bench_mut().set_base_motion(Some(m)) {
-                        outbox.push(Telemetry::Rejected { command: "StartExcitation".into(), reason: e.to_string() });
+                        outbox.push(Telemetry::Rejected {
+                            command: "StartExcitation".into(),
+                            reason: e.to_string(),
+                        });
                     }
                 }
                 Command::StopExcitation => {
@@ -255,12 +267,16 @@ fn serve<B: Bench, C: Clock>(
                     if let Some(r) = &running {
                         outbox.push(Telemetry::Rejected {
                             command: format!("StartProcedure({})", procedure.name()),
-                            reason: format!("procedure {} is still running: abort it first", r.procedure.name()),
+                            reason: format!(
+                                "procedure {} is still running: abort it first",
+                                r.procedure.name()
+                            ),
                         });
                         continue;
                     }
                     let status = procedure.on_start(&mut lp.context());
-                    let limit_ticks = procedure.time_limit_s().map(|s| (s / lp.period_s()).ceil().max(0.0) as u64);
+                    let limit_ticks =
+                        procedure.time_limit_s().map(|s| (s / lp.period_s()).ceil().max(0.0) as u64);
                     let r = Running { procedure, start_tick: lp.ticks(), limit_ticks };
                     running = finish_or_keep(r, status, outbox);
                 }

@@ -17,7 +17,12 @@ pub struct Chirp {
 }
 
 impl Chirp {
-    pub fn new(start_hz: f64, stop_hz: f64, duration_s: f64, amplitude_m: f64) -> Result<Self, ExcitationError> {
+    pub fn new(
+        start_hz: f64,
+        stop_hz: f64,
+        duration_s: f64,
+        amplitude_m: f64,
+    ) -> Result<Self, ExcitationError> {
         check("start_hz", start_hz, start_hz > 0.0, "must be > 0")?;
         check("stop_hz", stop_hz, stop_hz > 0.0, "must be > 0")?;
         check("duration_s", duration_s, duration_s > 0.0, "must be > 0")?;

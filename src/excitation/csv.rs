@@ -36,13 +36,16 @@ impl CsvMotion {
 
     /// Parse CSV text; `path` only names the source in errors.
     pub fn parse(text: &str, path: &Path) -> Result<Self, ExcitationError> {
-        let err = |line: usize, message: String| ExcitationError::Csv { path: PathBuf::from(path), line, message };
+        let err =
+            |line: usize, message: String| ExcitationError::Csv { path: PathBuf::from(path), line, message };
         let mut lines = text
             .lines()
             .enumerate()
             .map(|(i, l)| (i + 1, l.trim()))
             .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
-        let (hline, header) = lines.next().ok_or_else(|| err(1, "empty file: expected the header time_s,displacement_m".into()))?;
+        let (hline, header) = lines
+            .next()
+            .ok_or_else(|| err(1, "empty file: expected the header time_s,displacement_m".into()))?;
         let names: Vec<&str> = header.split(',').map(str::trim).collect();
         if names != HEADER {
             return Err(err(hline, format!("header is \"{header}\", expected \"time_s,displacement_m\"")));
@@ -51,7 +54,10 @@ impl CsvMotion {
         for (line, row) in lines {
             let fields: Vec<&str> = row.split(',').map(str::trim).collect();
             if fields.len() != 2 {
-                return Err(err(line, format!("expected 2 fields (time_s,displacement_m), found {}: \"{row}\"", fields.len())));
+                return Err(err(
+                    line,
+                    format!("expected 2 fields (time_s,displacement_m), found {}: \"{row}\"", fields.len()),
+                ));
             }
             let num = |s: &str, what: &str| -> Result<f64, ExcitationError> {
                 match s.parse::<f64>() {
@@ -139,7 +145,8 @@ impl BaseMotion for CsvMotion {
         let (y0, y1, m0, m1) = (self.y[i], self.y[i + 1], self.m[i], self.m[i + 1]);
         BaseState {
             displacement_m: a * y0 + b * y1 + ((a * a * a - a) * m0 + (b * b * b - b) * m1) * h * h / 6.0,
-            velocity_m_s: (y1 - y0) / h - (3.0 * a * a - 1.0) / 6.0 * h * m0 + (3.0 * b * b - 1.0) / 6.0 * h * m1,
+            velocity_m_s: (y1 - y0) / h - (3.0 * a * a - 1.0) / 6.0 * h * m0
+                + (3.0 * b * b - 1.0) / 6.0 * h * m1,
             acceleration_m_s2: a * m0 + b * m1,
         }
     }

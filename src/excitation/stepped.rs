@@ -76,7 +76,12 @@ impl SteppedSine {
         check("stop_hz", stop_hz, stop_hz > 0.0, "must be > 0")?;
         check("steps", steps as f64, steps >= 1, "must be ≥ 1")?;
         check("dwell_s", dwell_s, dwell_s > 0.0, "must be > 0")?;
-        check("settle_s", settle_s, (0.0..dwell_s).contains(&settle_s), "must be ≥ 0 and shorter than dwell_s")?;
+        check(
+            "settle_s",
+            settle_s,
+            (0.0..dwell_s).contains(&settle_s),
+            "must be ≥ 0 and shorter than dwell_s",
+        )?;
         let frequencies_hz: Vec<f64> = if steps == 1 {
             vec![start_hz]
         } else {
@@ -144,7 +149,7 @@ impl SteppedSine {
 
     /// The step active at `t`, or `None` before 0 and from the end on.
     pub fn step_at(&self, t: f64) -> Option<StepInfo> {
-        if !(t >= 0.0) {
+        if t.is_nan() || t < 0.0 {
             return None;
         }
         let index = (t / self.dwell_s).floor() as usize;
@@ -232,9 +237,8 @@ mod tests {
         assert!((s.amplitudes_m()[3] - 0.0015 * (3.59_f64 / 3.75).powi(2)).abs() < 1e-15);
         // After the blend the acceleration amplitude is a: at the displacement peak a = −a_amp.
         let st = s.step_at(35.0).unwrap();
-        let peak = (0..20_000)
-            .map(|k| s.state(35.0 + k as f64 * 1e-4).acceleration_m_s2.abs())
-            .fold(0.0, f64::max);
+        let peak =
+            (0..20_000).map(|k| s.state(35.0 + k as f64 * 1e-4).acceleration_m_s2.abs()).fold(0.0, f64::max);
         assert!((peak / a - 1.0).abs() < 1e-6, "{peak} vs {a} in step {}", st.index);
     }
 

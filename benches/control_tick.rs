@@ -1,0 +1,76 @@
+//! Ticks per second of the control loop on the simulated bench: one mode,
+//! Raspberry Pi chain, armed at Kp 120, resonant sine on the base, simulated
+//! clock (unpaced). One iteration is 10⁶ ticks; criterion reports the time
+//! per iteration and the throughput in ticks per second.
+//!
+//! Run: `cargo bench --bench control_tick -- --warm-up-time 1 --measurement-time 5`
+
+use std::hint::black_box;
+
+use avc_tui::bench::sim::SimBench;
+use avc_tui::bench::Bench;
+use avc_tui::control::{ControlLoop, Controller, SimClock};
+use avc_tui::excitation::Sine;
+use avc_tui::model::{CalibrationReport, ModalModel, Mode};
+use avc_tui::profile::{Chain, RpiChain};
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+
+const TICKS: u64 = 1_000_000;
+
+fn bench_loop(record_truth: bool) -> ControlLoop<SimBench, SimClock> {
+    let model = ModalModel {
+        modes: vec![Mode {
+            frequency_hz: 3.59,
+            damping_ratio: 0.006,
+            tip_shape: 8.0,
+            participation: 0.12,
+            actuator_coupling: 1e-3,
+            sensor_coupling: 1e-6,
+            // About 1 V per mm of tip (model notes §2), so the chain and the relay work.
+            sensor_sensitivity: 8000.0,
+        }],
+        sensor_corner_rad_s: 17.4,
+        length_m: 0.272,
+        calibration: CalibrationReport { uncalibrated_first_mode_hz: 3.1, stiffness_scale: 1.34 },
+    };
+    let chain = Chain::Rpi(RpiChain {
+        diode_drop_v: 0.6,
+        divider_ratio: 0.5,
+        adc_vref_v: 5.0,
+        spi_clock_hz: 1.35e6,
+        pwm_full_scale_v: 3.3,
+        pwm_steps: 1000,
+        driver_gain_v_per_v: 106.06,
+        noise: None,
+    });
+    let mut bench = SimBench::new(&model, &chain, 1000.0).expect("valid bench");
+    bench.set_base_motion(Some(Box::new(Sine::new(3.59, 1e-3).expect("valid sine")))).expect("motion");
+    let controller = Controller::new(120.0, 350.0).expect("valid gain");
+    let mut lp = ControlLoop::new(bench, SimClock::new(), controller, 1000.0).expect("valid loop");
+    lp.controller_mut().arm();
+    lp.set_record_truth(record_truth);
+    lp
+}
+
+fn control_tick(c: &mut Criterion) {
+    let mut group = c.benchmark_group("control_tick");
+    group.throughput(Throughput::Elements(TICKS));
+    group.sample_size(10);
+    for (name, truth) in [("sim_rpi_1mode_kp120_sine", true), ("sim_rpi_1mode_kp120_sine_no_truth", false)] {
+        let mut lp = bench_loop(truth);
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                let mut acc = 0.0;
+                for _ in 0..TICKS {
+                    let frame = lp.tick().expect("sim bench does not fail");
+                    acc += frame.actuator_v[0] + frame.truth.map_or(0.0, |t| t.tip_m);
+                }
+                black_box(acc)
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, control_tick);
+criterion_main!(benches);
