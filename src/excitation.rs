@@ -60,6 +60,7 @@ pub(crate) fn check(
 /// The shaker motion of a profile's excitation; `None` for the robot kinds
 /// (joint moves, circles, joint CSV), which the robot module builds. A CSV
 /// path is taken relative to `base_dir` (the profile's directory) unless absolute.
+/// A stepped sine with `constant_acceleration_m_s2` ignores `amplitude_m`.
 pub fn from_profile(
     exc: &Excitation,
     base_dir: &Path,

@@ -25,7 +25,8 @@
 //! stopped the same way at the first sample instant at or after its end.
 //! Inside a motion the base must be smooth; the excitation module's motions are.
 //!
-//! The per-tick path works on flat arrays and allocates nothing.
+//! The plant starts at rest at `t_0 = 0`; the first `read` returns the sample
+//! at `t_1 = T`. The per-tick path works on flat arrays and allocates nothing.
 
 use super::chain::SignalChain;
 use super::{ActuatorCommand, BaseMotion, BaseState, Bench, BenchError, PlantTruth, SensorReading};
