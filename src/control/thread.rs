@@ -148,7 +148,8 @@ impl<B: Bench, C: Clock> Drop for OwnedSafeExit<B, C> {
         if let Some(lp) = &mut self.lp {
             lp.controller.disarm();
             let _ = lp.bench.make_safe();
-            let _ = self.telemetry.try_send(Telemetry::Stopped { reason: StopReason::Panicked });
+            let _ =
+                self.telemetry.send_timeout(Telemetry::Stopped { reason: StopReason::Panicked }, FINAL_FLUSH);
         }
     }
 }

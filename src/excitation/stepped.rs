@@ -149,7 +149,7 @@ impl SteppedSine {
 
     /// The step active at `t`, or `None` before 0 and from the end on.
     pub fn step_at(&self, t: f64) -> Option<StepInfo> {
-        if !(t >= 0.0) {
+        if t.is_nan() || t < 0.0 {
             return None;
         }
         let index = (t / self.dwell_s).floor() as usize;

@@ -41,6 +41,8 @@ fn experiment(excitation: Excitation) -> Experiment {
         record_s: None,
         stop_phases: None,
         csv_rate_hz: None,
+        measure: None,
+        reference: None,
     }
 }
 
