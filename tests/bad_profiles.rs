@@ -128,7 +128,9 @@ fn unknown_name_lists_directories_and_available_profiles() {
         "profile \"no_such_profile\" not found: looked for no_such_profile.toml in ".to_string(),
         extra.path().display().to_string(),
         shipped_dir.display().to_string(),
-        "available profiles: bench_shaker, extra_bench".to_string(),
+        "available profiles: ".to_string(),
+        "bench_shaker, ".to_string(),
+        "extra_bench".to_string(),
     ] {
         assert!(stderr.contains(&needle), "stderr lacks {needle:?}:\n{stderr}");
     }

@@ -12,8 +12,11 @@
 use avc_tui::model::build::build_model;
 use avc_tui::profile::{load_profile, Profile};
 
+/// The shipped profile with three modes kept (it ships with one, as the paper).
 fn shaker() -> Profile {
-    load_profile("bench_shaker").expect("shipped profile")
+    let mut p = load_profile("bench_shaker").expect("shipped profile");
+    p.model.modes = 3;
+    p
 }
 
 fn place(p: &mut Profile, sensor_start: f64, actuator_start: f64) {

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use avc_tui::profile::load::parse_profile;
 use avc_tui::profile::{load_profile, Chain, ExperimentKind, SensorCircuit};
 
-const SHIPPED: &str = include_str!("../profiles/bench_shaker.toml");
+const SHIPPED: &str = include_str!("fixtures/reference_bench.toml");
 
 /// The plan appended by the experiment cases of tests/bad_profiles.
 const PLAN: &str = r#"

@@ -287,12 +287,14 @@ fn the_shipped_profile_builds_a_simulated_loop() {
     let profile: avc_tui::profile::Profile = toml::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
     let m = model(vec![mode(3.59, 0.006)]);
     let mut lp = ControlLoop::simulated(&m, &profile).unwrap();
-    assert_eq!(lp.sample_rate_hz(), 1000.0);
+    assert_eq!(lp.sample_rate_hz(), 1500.0);
     assert_eq!(lp.controller().kp(), 120.0);
     assert!(!lp.controller().is_armed());
     assert!(lp.bench().describe().contains("rpi chain"));
-    // Limit 350 V from the profile, the Pi's PWM full scale is 3.3·106.06 = 349.998 V.
-    assert!((lp.bench().chain().output_limit_v() - 349.998).abs() < 1e-9);
+    // The profile's 350 V limit sits just below the Pi's PWM full scale
+    // 3.3·106.07 = 350.031 V: the highest duty step at or below it is 999/1000,
+    // i.e. 349.681 V.
+    assert!((lp.bench().chain().output_limit_v() - 0.999 * 3.3 * 106.07).abs() < 1e-9);
     let v = lp.run_procedure(&mut FreeDecay::new(1.0), &mut |_| {}).unwrap();
-    assert_eq!(v["samples"], 1000);
+    assert_eq!(v["samples"], 1500);
 }

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use super::*;
 
-const SHIPPED: &str = include_str!("../../../profiles/bench_shaker.toml");
+const SHIPPED: &str = include_str!("../../../tests/fixtures/reference_bench.toml");
 
 fn parse_err(text: &str) -> ProfileError {
     parse_profile(text, Path::new("p/x.toml")).expect_err("the text is bad")

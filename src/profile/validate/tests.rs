@@ -6,7 +6,7 @@ use super::*;
 use crate::profile::schema::{Chain, DspaceChain, Excitation, Experiment, ExperimentKind, Robot};
 
 fn shipped() -> Profile {
-    let text = include_str!("../../../profiles/bench_shaker.toml");
+    let text = include_str!("../../../tests/fixtures/reference_bench.toml");
     toml::from_str(text).expect("the shipped profile parses")
 }
 
