@@ -4,6 +4,7 @@
 
 use std::path::PathBuf;
 
+use avc_tui::experiment::sweep::SweepPoint;
 use avc_tui::headless::{run_plan, HeadlessOptions, ResultRow, Summary};
 use avc_tui::profile::{load_profile, resolve_profile_path, ExperimentKind};
 use avc_tui::report::Table;
@@ -136,18 +137,35 @@ fn render(summary: &Summary, out_dir: &std::path::Path) -> String {
             }
             ExperimentKind::Sweep => {
                 let _ = writeln!(s, "{name}: measured FRF, peak of |tip/base| and half-power damping");
-                let mut t = Table::new(["Kp", "f_n (Hz)", "zeta", "peak |tip/base|", "points"]);
+                let mut t = Table::new([
+                    "Kp",
+                    "f_n (Hz)",
+                    "zeta",
+                    "peak |tip/base|",
+                    "peak |v/base| (V/mm)",
+                    "points",
+                ]);
+                let mut problems = Vec::new();
                 for r in &rows {
-                    let peak = r.frf.as_ref().map(|p| p.iter().map(|q| q.tip_over_base).fold(0.0, f64::max));
+                    let peak = |f: fn(&SweepPoint) -> f64| {
+                        r.frf.as_ref().map(|p| p.iter().map(f).fold(0.0, f64::max))
+                    };
                     t.row(vec![
                         format!("{}", r.kp),
                         num(r.natural_frequency_hz, 3),
                         num(r.damping_ratio, 4),
-                        num(peak, 2),
+                        num(peak(|q| q.tip_over_base), 2),
+                        num(peak(|q| q.sensor_volts_per_m).map(|v| v / 1e3), 3),
                         format!("{}", r.frf.as_ref().map_or(0, Vec::len)),
                     ]);
+                    if let Some(p) = &r.half_power_problem {
+                        problems.push(format!("  Kp {}: no half-power damping: {p}", r.kp));
+                    }
                 }
                 let _ = write!(s, "{t}");
+                for p in problems {
+                    let _ = writeln!(s, "{p}");
+                }
             }
         }
     }

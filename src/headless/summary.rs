@@ -74,6 +74,9 @@ pub struct ResultRow {
     pub damping_ratio: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub frf: Option<Vec<SweepPoint>>,
+    /// Why a sweep gave no half-power damping.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub half_power_problem: Option<String>,
     /// Largest actuator command, V, and the fraction of ticks at the limit.
     pub peak_actuator_v: f64,
     pub saturated_fraction: f64,
@@ -141,6 +144,7 @@ impl Summary {
                     natural_frequency_hz: None,
                     damping_ratio: None,
                     frf: None,
+                    half_power_problem: None,
                     peak_actuator_v: 0.0,
                     saturated_fraction: 0.0,
                 };
@@ -201,6 +205,7 @@ impl Summary {
                             row.natural_frequency_hz = s.natural_frequency_hz;
                             row.damping_ratio = s.half_power.as_ref().map(|h| h.damping_ratio);
                             row.frf = Some(s.points.clone());
+                            row.half_power_problem = s.half_power_problem.clone();
                         }
                     }
                 }

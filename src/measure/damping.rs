@@ -122,7 +122,17 @@ pub fn half_power(points: &[(f64, f64)]) -> Result<HalfPower, MeasureError> {
     };
     // Collinear 1/|H|² (a flat top) has no vertex: the sample is the peak then.
     let (peak_hz, min_inv_sq) = parabola_vertex(inv_sq(i - 1), inv_sq(i), inv_sq(i + 1)).unwrap_or(inv_sq(i));
+    // A vertex at or below zero, or one that puts the sampled peak itself below
+    // the half-power level, means the band lies between two samples.
+    if !(min_inv_sq > 0.0) || min_inv_sq.sqrt().recip() >= std::f64::consts::SQRT_2 * points[i].1 {
+        return Err(MeasureError::PeakUnresolved { peak_hz: points[i].0 });
+    }
     let peak_magnitude = min_inv_sq.sqrt().recip();
+    // One sample above the level leaves both crossings to interpolation alone.
+    let level = peak_magnitude / std::f64::consts::SQRT_2;
+    if points.iter().filter(|p| p.1 >= level).count() < 2 {
+        return Err(MeasureError::PeakUnresolved { peak_hz: points[i].0 });
+    }
     let db = |k: usize| 20.0 * points[k].1.log10();
     let threshold_db = 20.0 * (peak_magnitude / std::f64::consts::SQRT_2).log10();
     let crossing = |inside: usize, outside: usize| {
@@ -182,6 +192,9 @@ mod tests {
             Err(MeasureError::NoHalfPowerCrossing { side: "below", .. })
         ));
         assert!(matches!(half_power(&pts[..2]), Err(MeasureError::TooFewSamples { .. })));
+        // A resonance far sharper than the 1 Hz grid: 1 at 9 and 11 Hz, 30 at 10 Hz.
+        let spike = [(8.0, 0.5), (9.0, 1.0), (10.0, 30.0), (11.0, 1.0), (12.0, 0.5)];
+        assert!(matches!(half_power(&spike), Err(MeasureError::PeakUnresolved { .. })));
         pts[5].0 = pts[4].0;
         assert!(matches!(half_power(&pts), Err(MeasureError::NotIncreasing { index: 5, .. })));
         pts[5] = (5.0, 0.0);

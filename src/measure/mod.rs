@@ -56,6 +56,11 @@ pub enum MeasureError {
     PeakAtEdge { peak_hz: f64 },
     #[error("no -3 dB point {side} the peak at {peak_hz} Hz: extend the sweep on that side")]
     NoHalfPowerCrossing { side: &'static str, peak_hz: f64 },
+    #[error(
+        "the |H| peak near {peak_hz} Hz is not resolved by the sweep (fewer than two samples \
+         above its half-power level): step the sweep finer there"
+    )]
+    PeakUnresolved { peak_hz: f64 },
 }
 
 /// Rejects a parameter that is not finite and strictly positive.
