@@ -9,7 +9,7 @@ use crate::bench::sim::SimBench;
 use crate::bench::BaseMotion;
 use crate::control::{ControlLoop, Controller, Frame, Procedure, SimClock};
 use crate::excitation;
-use crate::experiment::settling::{stop_time, Settling, SettlingResult, SettlingSpec, SettlingStart};
+use crate::experiment::settling::{Settling, SettlingResult, SettlingSpec, SettlingStart};
 use crate::experiment::sustained::{Sustained, SustainedResult, SustainedSpec};
 use crate::experiment::sweep::{Sweep, SweepResult, SweepSpec};
 use crate::experiment::Signal;
@@ -24,8 +24,48 @@ pub const DEFAULT_RECORD_S: f64 = 30.0;
 pub const DEFAULT_STOP_PHASES: usize = 8;
 /// Time series rate in the CSV files when the experiment does not say, Hz.
 pub const DEFAULT_CSV_RATE_HZ: f64 = 100.0;
-/// Rate of the traces kept in memory for the time plots, Hz.
+/// Rate of the traces kept in memory for the time plots, Hz (coarsened for long runs).
 const TRACE_RATE_HZ: f64 = 50.0;
+/// Most points a trace keeps, whatever the run's length.
+pub const TRACE_CAPACITY: usize = 4096;
+
+/// A time series for plotting whose memory does not grow with the run: when
+/// full it drops every other point and keeps one sample in twice as many.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct BoundedTrace {
+    points: Vec<[f64; 3]>,
+    every: u64,
+    seen: u64,
+}
+
+impl BoundedTrace {
+    /// Keep one sample in `every` (≥ 1) until the capacity forces coarser.
+    pub fn new(every: u64) -> Self {
+        Self { points: Vec::with_capacity(TRACE_CAPACITY), every: every.max(1), seen: 0 }
+    }
+
+    pub fn push(&mut self, point: [f64; 3]) {
+        if self.seen % self.every == 0 {
+            if self.points.len() == TRACE_CAPACITY {
+                let mut keep = 0;
+                for i in (0..self.points.len()).step_by(2) {
+                    self.points[keep] = self.points[i];
+                    keep += 1;
+                }
+                self.points.truncate(keep);
+                self.every *= 2;
+            }
+            if self.seen % self.every == 0 {
+                self.points.push(point);
+            }
+        }
+        self.seen += 1;
+    }
+
+    pub fn points(&self) -> &[[f64; 3]] {
+        &self.points
+    }
+}
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum CaseKind {
@@ -70,8 +110,8 @@ pub enum CaseOutcome {
 pub struct CaseRun {
     pub outcome: CaseOutcome,
     /// (time s, relative tip m, sensor reading channel 0 − channel 1 V) at
-    /// [`TRACE_RATE_HZ`], kept for the time plots of the first stop phase.
-    pub trace: Vec<[f64; 3]>,
+    /// [`TRACE_RATE_HZ`] or coarser, kept for the time plots of the first stop phase.
+    pub trace: BoundedTrace,
     pub ticks: u64,
     pub simulated_s: f64,
 }
@@ -145,8 +185,8 @@ fn signal_of_criterion(c: &SettlingCriterion) -> (Signal, f64) {
     }
 }
 
-/// Build the procedure of a case, and the loop time it needs.
-fn procedure(profile: &Profile, case: &Case, base_dir: &Path) -> Result<(Box<dyn Procedure>, f64), String> {
+/// Build the procedure of a case.
+fn procedure(profile: &Profile, case: &Case, base_dir: &Path) -> Result<Box<dyn Procedure>, String> {
     let e = &profile.experiments[case.experiment];
     let limit_v = profile.controller.actuator_limit_v;
     let record_s = e.record_s.unwrap_or(DEFAULT_RECORD_S);
@@ -155,21 +195,19 @@ fn procedure(profile: &Profile, case: &Case, base_dir: &Path) -> Result<(Box<dyn
             let criterion = e.criterion.as_ref().ok_or("a settling experiment needs a criterion")?;
             let (signal, band) = signal_of_criterion(criterion);
             let excite_s = e.excite_s.unwrap_or(DEFAULT_SETTLING_EXCITE_S);
-            let (start, until) = match (&e.excitation, phase_rad) {
-                (Excitation::Sine { frequency_hz, amplitude_m }, Some(phase)) => {
-                    let stop = stop_time(*frequency_hz, excite_s, phase);
-                    let start = SettlingStart::StopSine {
-                        frequency_hz: *frequency_hz,
-                        amplitude_m: *amplitude_m,
-                        excite_s,
-                        stop_phase_rad: phase,
-                    };
-                    (start, stop)
-                }
+            let start = match (&e.excitation, phase_rad) {
+                (Excitation::Sine { frequency_hz, amplitude_m }, Some(phase)) => SettlingStart::StopSine {
+                    frequency_hz: *frequency_hz,
+                    amplitude_m: *amplitude_m,
+                    excite_s,
+                    stop_phase_rad: phase,
+                },
                 _ => {
                     let m = motion(profile, e, base_dir, excite_s)?;
-                    let end = m.duration_s().ok_or("this excitation does not end by itself: use a sine")?;
-                    (SettlingStart::Transient { motion: m }, end)
+                    if m.duration_s().is_none() {
+                        return Err("this excitation does not end by itself: use a sine".into());
+                    }
+                    SettlingStart::Transient { motion: m }
                 }
             };
             let spec = SettlingSpec {
@@ -181,8 +219,7 @@ fn procedure(profile: &Profile, case: &Case, base_dir: &Path) -> Result<(Box<dyn
                 limit_v,
                 start,
             };
-            let p = Settling::new(spec).map_err(|err| err.to_string())?;
-            Ok((Box::new(p), until + record_s))
+            Ok(Box::new(Settling::new(spec).map_err(|err| err.to_string())?))
         }
         CaseKind::Sustained => {
             let excite_s = e.excite_s.unwrap_or(DEFAULT_SUSTAINED_EXCITE_S);
@@ -199,7 +236,7 @@ fn procedure(profile: &Profile, case: &Case, base_dir: &Path) -> Result<(Box<dyn
                 record_s,
                 limit_v,
             };
-            Ok((Box::new(Sustained::new(spec)), total))
+            Ok(Box::new(Sustained::new(spec)))
         }
         CaseKind::Sweep => {
             let (start_hz, stop_hz, steps, dwell_s, settle_s) = match e.excitation {
@@ -220,7 +257,7 @@ fn procedure(profile: &Profile, case: &Case, base_dir: &Path) -> Result<(Box<dyn
                 settle_s,
                 limit_v,
             };
-            Ok((Box::new(Sweep::new(spec)), total))
+            Ok(Box::new(Sweep::new(spec)))
         }
     }
 }
@@ -244,7 +281,7 @@ fn run_case(
     case: &Case,
     csv_dir: &Path,
 ) -> Result<CaseRun, String> {
-    let (mut procedure, duration_s) = procedure(profile, case, base_dir)?;
+    let mut procedure = procedure(profile, case, base_dir)?;
     let bench = SimBench::from_profile(model, profile).map_err(|e| e.to_string())?;
     let controller = Controller::from_profile(&profile.controller).map_err(|e| e.to_string())?;
     let rate = profile.controller.sample_rate_hz;
@@ -256,8 +293,7 @@ fn run_case(
         _ => !case.reference_only,
     };
     let trace_every = ((rate / TRACE_RATE_HZ).round() as u64).max(1);
-    let mut trace =
-        Vec::with_capacity(if keep_trace { (duration_s * TRACE_RATE_HZ) as usize + 2 } else { 0 });
+    let mut trace = BoundedTrace::new(trace_every);
     let mut csv = match case.csv_rate_hz {
         Some(r) => {
             let path = csv_dir.join(format!("{}.csv", case.csv_stem(profile)));
@@ -269,7 +305,7 @@ fn run_case(
     let mut csv_error: Option<std::io::Error> = None;
     let mut sink = |f: &Frame| {
         let Some(t) = f.truth else { return };
-        if keep_trace && f.tick % trace_every == 0 {
+        if keep_trace {
             trace.push([f.time_s, t.tip_m - t.base_m, f.sensor_v[0] - f.sensor_v[1]]);
         }
         if let Some((w, every)) = csv.as_mut() {
@@ -364,4 +400,26 @@ pub(crate) fn run_cases(
         });
     }
     Ok(runs)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{BoundedTrace, TRACE_CAPACITY};
+
+    #[test]
+    fn trace_memory_is_bounded_and_keeps_the_whole_span() {
+        let mut t = BoundedTrace::new(1);
+        // Ten times the capacity: the trace coarsens to one in 16 (4096·16 ≥ 40960).
+        let n = 10 * TRACE_CAPACITY as u64;
+        for i in 0..n {
+            t.push([i as f64, 0.0, 0.0]);
+        }
+        let p = t.points();
+        assert!(p.len() <= TRACE_CAPACITY && p.len() > TRACE_CAPACITY / 2, "{}", p.len());
+        assert_eq!(p[0][0], 0.0);
+        assert!(p[p.len() - 1][0] >= (n - 16) as f64, "the end of the run is kept");
+        let step = p[1][0] - p[0][0];
+        assert_eq!(step, 16.0);
+        assert!(p.windows(2).all(|w| w[1][0] - w[0][0] == step), "evenly spaced");
+    }
 }

@@ -176,7 +176,7 @@ fn time_plot(e: &Experiment, index: usize, cases: &[Case], runs: &[CaseRun]) -> 
     let traced: Vec<(f64, &CaseRun)> = cases
         .iter()
         .zip(runs)
-        .filter(|(c, r)| c.experiment == index && !r.trace.is_empty())
+        .filter(|(c, r)| c.experiment == index && !r.trace.points().is_empty())
         .map(|(c, r)| (c.kp, r))
         .collect();
     if traced.is_empty() {
@@ -198,11 +198,11 @@ fn time_plot(e: &Experiment, index: usize, cases: &[Case], runs: &[CaseRun]) -> 
         if let (Some(t), 0) = (stop, n) {
             plot.vertical_markers.push((t, "stop, control on".into()));
             // The excitation is the same for every gain: show the settling.
-            let end = run.trace.last().map_or(t, |p| p[0]);
+            let end = run.trace.points().last().map_or(t, |p| p[0]);
             plot.x_range = Some(((t - 2.0).max(0.0), end));
         }
         plot.series.push(
-            Series::line(format!("Kp {kp}"), run.trace.iter().map(|p| (p[0], 1e3 * p[1])).collect())
+            Series::line(format!("Kp {kp}"), run.trace.points().iter().map(|p| (p[0], 1e3 * p[1])).collect())
                 .with_colour(OKABE_ITO[n]),
         );
     }
