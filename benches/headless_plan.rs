@@ -17,7 +17,9 @@ fn whole_plan(c: &mut Criterion) {
     let options = HeadlessOptions { out_dir: out.path().join("run"), jobs, progress: false };
     let mut group = c.benchmark_group("headless");
     group.sample_size(10).measurement_time(Duration::from_secs(20));
-    group.bench_function("bench_shaker whole plan", |b| b.iter(|| run_plan(&profile, &path, &options).expect("plan")));
+    group.bench_function("bench_shaker whole plan", |b| {
+        b.iter(|| run_plan(&profile, &path, &options).expect("plan"))
+    });
     group.finish();
 }
 

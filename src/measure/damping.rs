@@ -124,7 +124,10 @@ pub fn half_power(points: &[(f64, f64)]) -> Result<HalfPower, MeasureError> {
     let (peak_hz, min_inv_sq) = parabola_vertex(inv_sq(i - 1), inv_sq(i), inv_sq(i + 1)).unwrap_or(inv_sq(i));
     // A vertex at or below zero, or one that puts the sampled peak itself below
     // the half-power level, means the band lies between two samples.
-    if min_inv_sq.is_nan() || min_inv_sq <= 0.0 || min_inv_sq.sqrt().recip() >= std::f64::consts::SQRT_2 * points[i].1 {
+    if min_inv_sq.is_nan()
+        || min_inv_sq <= 0.0
+        || min_inv_sq.sqrt().recip() >= std::f64::consts::SQRT_2 * points[i].1
+    {
         return Err(MeasureError::PeakUnresolved { peak_hz: points[i].0 });
     }
     let peak_magnitude = min_inv_sq.sqrt().recip();
