@@ -76,27 +76,12 @@ fn render(summary: &Summary, out_dir: &std::path::Path) -> String {
                     _ => format!("|sensor| < {b} V"),
                 });
                 let _ = writeln!(s, "{name}: settling time, {band}, mean over stop phases");
-                let mut t = Table::new([
-                    "Kp",
-                    "settling (s)",
-                    "std (s)",
-                    "min (s)",
-                    "max (s)",
-                    "unsettled",
-                    "peak V",
-                ]);
-                if let Some(l) = &label {
-                    t = Table::new([
-                        "Kp",
-                        "settling (s)",
-                        "std (s)",
-                        "min (s)",
-                        "max (s)",
-                        "unsettled",
-                        "peak V",
-                        l,
-                    ]);
-                }
+                let mut headers: Vec<String> =
+                    ["Kp", "settling (s)", "std (s)", "min (s)", "max (s)", "unsettled", "peak V"]
+                        .map(String::from)
+                        .to_vec();
+                headers.extend(label.clone());
+                let mut t = Table::new(headers);
                 for r in &rows {
                     let sp = r.settling_spread_s.as_ref();
                     t.row(vec![
@@ -119,9 +104,7 @@ fn render(summary: &Summary, out_dir: &std::path::Path) -> String {
                 let amp = if unit == "m" { "amplitude (mm)" } else { "amplitude (V)" };
                 let mut headers =
                     vec!["Kp".to_string(), amp.to_string(), "decrease (%)".into(), "saturated".into()];
-                if let Some(l) = &label {
-                    headers.push(l.clone());
-                }
+                headers.extend(label.clone());
                 let mut t = Table::new(headers);
                 for r in &rows {
                     let scale = if unit == "m" { 1e3 } else { 1.0 };
