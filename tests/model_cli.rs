@@ -56,3 +56,23 @@ fn bad_gain_is_refused_with_status_2() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--kp -5"));
 }
+
+#[test]
+fn eq24_weights_of_one_give_back_eq19_and_the_papers_weights_change_it() {
+    let unit = model_json(&["--lambda-re", "1", "--lambda-img", "1", "--kp", "0,520", "--points", "5"]);
+    for r in unit["frf"].as_array().expect("frf") {
+        let (w, v) = (r["weighted_sensor_volts_per_m"].as_f64().unwrap(), r["sensor_volts_per_m"].as_f64().unwrap());
+        assert!((w / v - 1.0).abs() < 1e-9, "{w} vs {v}");
+    }
+    let paper = model_json(&["--lambda-re", "1.1", "--lambda-img", "0.8", "--kp", "0", "--points", "5"]);
+    // At Kp 0 Eq 24's sensor response is λ_RE·RE + j λ_IMG·IMG times P: at
+    // 1.5 Hz, well below the 2.763 Hz corner, IMG dominates, so |v| falls
+    // towards 0.8 of Eq 19's; at 6.75 Hz RE dominates and it rises towards 1.1.
+    let rows = paper["frf"].as_array().expect("frf");
+    let ratio = |r: &serde_json::Value| {
+        r["weighted_sensor_volts_per_m"].as_f64().unwrap() / r["sensor_volts_per_m"].as_f64().unwrap()
+    };
+    assert!(ratio(&rows[0]) < 0.9 && ratio(&rows[0]) > 0.8, "{}", ratio(&rows[0]));
+    assert!(ratio(&rows[4]) > 1.05 && ratio(&rows[4]) < 1.1, "{}", ratio(&rows[4]));
+    assert!(model_json(&[])["frf"][0].get("weighted_sensor_volts_per_m").is_none());
+}

@@ -5,7 +5,7 @@ use anyhow::Context;
 use clap::Args;
 
 use avc_tui::model::build::build_model;
-use avc_tui::model::frf::linear_grid;
+use avc_tui::model::frf::{linear_grid, Lambda};
 use avc_tui::model::report::ModelReport;
 use avc_tui::profile::load_profile;
 
@@ -35,6 +35,12 @@ pub struct ModelArgs {
     /// the multi-mode stability check.
     #[arg(long)]
     pub modes: Option<usize>,
+    /// Eq 24 weight on RE(ω) (default: the profile's `model.lambda_re`; the paper fitted 1.1).
+    #[arg(long)]
+    pub lambda_re: Option<f64>,
+    /// Eq 24 weight on IMG(ω) (default: the profile's `model.lambda_img`; the paper fitted 0.8).
+    #[arg(long)]
+    pub lambda_img: Option<f64>,
 }
 
 pub fn run(args: &ModelArgs) -> anyhow::Result<()> {
@@ -48,7 +54,17 @@ pub fn run(args: &ModelArgs) -> anyhow::Result<()> {
         profile.model.modes = n;
     }
     let model = build_model(&profile).with_context(|| format!("building the model of {}", profile.name))?;
-    let report = ModelReport::new(&model, profile.controller.sample_rate_hz, &args.kp, &freqs)?;
+    let lambda = match (args.lambda_re.or(profile.model.lambda_re), args.lambda_img.or(profile.model.lambda_img)) {
+        (None, None) => None,
+        (re, img) => {
+            let (re, img) = (re.unwrap_or(1.0), img.unwrap_or(1.0));
+            if !(re.is_finite() && img.is_finite() && re > 0.0 && img > 0.0) {
+                return Err(UsageError(format!("--lambda-re {re} / --lambda-img {img}: weights must be > 0")).into());
+            }
+            Some(Lambda { re, img })
+        }
+    };
+    let report = ModelReport::new(&model, profile.controller.sample_rate_hz, &args.kp, &freqs, lambda)?;
     if args.json {
         print_out(&(serde_json::to_string_pretty(&report)? + "\n"))
     } else {
@@ -92,21 +108,29 @@ fn render(name: &str, r: &ModelReport) -> String {
         );
     }
     let _ = writeln!(s, "\nFRF per metre of base displacement (continuous | sampled at the control rate)");
+    let weighted = r.frf.first().is_some_and(|f| f.weighted_sensor_volts_per_m.is_some());
     let _ = writeln!(
         s,
-        "{:>8} {:>8} {:>10} {:>10} {:>12} {:>12}",
-        "Kp", "f (Hz)", "|tip/base|", "sampled", "|v/base| V/m", "sampled"
+        "{:>8} {:>8} {:>10} {:>10} {:>12} {:>12}{}",
+        "Kp",
+        "f (Hz)",
+        "|tip/base|",
+        "sampled",
+        "|v/base| V/m",
+        "sampled",
+        if weighted { "   Eq 24 V/m" } else { "" }
     );
     for row in &r.frf {
         let _ = writeln!(
             s,
-            "{:>8} {:>8.3} {:>10.3} {:>10.3} {:>12.1} {:>12.1}",
+            "{:>8} {:>8.3} {:>10.3} {:>10.3} {:>12.1} {:>12.1}{}",
             row.kp,
             row.frequency_hz,
             row.tip_over_base,
             row.sampled_tip_over_base,
             row.sensor_volts_per_m,
-            row.sampled_sensor_volts_per_m
+            row.sampled_sensor_volts_per_m,
+            row.weighted_sensor_volts_per_m.map_or(String::new(), |w| format!(" {w:>12.1}"))
         );
     }
     let st = &r.stability;

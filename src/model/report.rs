@@ -7,7 +7,7 @@
 use num_complex::Complex64;
 use serde::Serialize;
 
-use super::frf::{phase_deg, ContinuousLoop};
+use super::frf::{continuous_response_weighted, phase_deg, ContinuousLoop, Lambda};
 use super::sampled::{equivalent_continuous_pole, SampledError, SampledLoop};
 use super::{CalibrationReport, ModalModel, Mode};
 
@@ -28,6 +28,12 @@ pub struct FrfRow {
     pub sampled_tip_over_base_phase_deg: f64,
     pub sampled_sensor_volts_per_m: f64,
     pub sampled_sensor_phase_deg: f64,
+    /// |v/base| of Eq 24 generalised to N modes, with the λ weights on RE and
+    /// IMG (only when weights are given).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub weighted_sensor_volts_per_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub weighted_sensor_phase_deg: Option<f64>,
 }
 
 /// The dominant closed-loop pole of the sampled loop at one gain.
@@ -64,11 +70,14 @@ pub struct ModelReport {
 pub const STABILITY_SEARCH_KP: f64 = 1.0e6;
 
 impl ModelReport {
+    /// The report at the given gains and frequencies; `lambda` adds the
+    /// sensor response of Eq 24 with those weights.
     pub fn new(
         model: &ModalModel,
         sample_rate_hz: f64,
         kps: &[f64],
         frequencies_hz: &[f64],
+        lambda: Option<Lambda>,
     ) -> Result<Self, SampledError> {
         let period_s = 1.0 / sample_rate_hz;
         let continuous = ContinuousLoop::new(model);
@@ -78,6 +87,8 @@ impl ModelReport {
         let mut frf = Vec::with_capacity(kps.len() * frequencies_hz.len());
         for (cg, sg) in c.iter().zip(&s) {
             for (cr, sr) in cg.iter().zip(sg) {
+                let weighted = lambda
+                    .map(|l| continuous_response_weighted(model, cr.kp, cr.frequency_hz, l).sensor_volts_per_m);
                 frf.push(FrfRow {
                     frequency_hz: cr.frequency_hz,
                     kp: cr.kp,
@@ -89,6 +100,8 @@ impl ModelReport {
                     sampled_tip_over_base_phase_deg: phase_deg(sr.tip_over_base),
                     sampled_sensor_volts_per_m: sr.sensor_volts_per_m.norm(),
                     sampled_sensor_phase_deg: phase_deg(sr.sensor_volts_per_m),
+                    weighted_sensor_volts_per_m: weighted.map(|w| w.norm()),
+                    weighted_sensor_phase_deg: weighted.map(phase_deg),
                 });
             }
         }
