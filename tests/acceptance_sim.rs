@@ -117,6 +117,10 @@ fn reduced_bench_shaker_plan_reproduces_the_papers_headline_numbers() {
     // Paper Fig 5: uncontrolled 22.7 s (± 5 %), controlled floor 2.3 s ± 0.7 s.
     let t0 = row("settling", 0.0).settling_time_s.expect("settles");
     assert!((t0 / 22.7 - 1.0).abs() < 0.05, "uncontrolled settling {t0}");
+    // The logarithmic decrement of the simulated free decay gives back the
+    // profile's ζ₁ = ln(6.696/0.35)/(2π·3.59·22.7) = 0.005764.
+    let zeta = row("settling", 0.0).damping_ratio.expect("free-decay damping at Kp 0");
+    assert!((zeta / 0.005764 - 1.0).abs() < 0.01, "free-decay ζ {zeta}");
     for kp in [240.0, 1040.0] {
         let t = row("settling", kp).settling_time_s.expect("settles");
         assert!((t - 2.3).abs() <= 0.7, "Kp {kp}: settling {t}");

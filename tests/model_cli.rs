@@ -61,7 +61,8 @@ fn bad_gain_is_refused_with_status_2() {
 fn eq24_weights_of_one_give_back_eq19_and_the_papers_weights_change_it() {
     let unit = model_json(&["--lambda-re", "1", "--lambda-img", "1", "--kp", "0,520", "--points", "5"]);
     for r in unit["frf"].as_array().expect("frf") {
-        let (w, v) = (r["weighted_sensor_volts_per_m"].as_f64().unwrap(), r["sensor_volts_per_m"].as_f64().unwrap());
+        let (w, v) =
+            (r["weighted_sensor_volts_per_m"].as_f64().unwrap(), r["sensor_volts_per_m"].as_f64().unwrap());
         assert!((w / v - 1.0).abs() < 1e-9, "{w} vs {v}");
     }
     let paper = model_json(&["--lambda-re", "1.1", "--lambda-img", "0.8", "--kp", "0", "--points", "5"]);

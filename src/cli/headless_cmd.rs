@@ -96,6 +96,13 @@ fn render(summary: &Summary, out_dir: &std::path::Path) -> String {
                     ]);
                 }
                 let _ = write!(s, "{t}");
+                if let (Some(z), Some(mode)) = (first.damping_ratio, m.modes.first()) {
+                    let _ = writeln!(
+                        s,
+                        "  free decay at Kp {}: zeta = {z:.5} by logarithmic decrement (model {:.5})",
+                        first.kp, mode.damping_ratio
+                    );
+                }
             }
             ExperimentKind::Sustained | ExperimentKind::Response => {
                 let unit = first.unit.unwrap_or("m");

@@ -54,16 +54,20 @@ pub fn run(args: &ModelArgs) -> anyhow::Result<()> {
         profile.model.modes = n;
     }
     let model = build_model(&profile).with_context(|| format!("building the model of {}", profile.name))?;
-    let lambda = match (args.lambda_re.or(profile.model.lambda_re), args.lambda_img.or(profile.model.lambda_img)) {
-        (None, None) => None,
-        (re, img) => {
-            let (re, img) = (re.unwrap_or(1.0), img.unwrap_or(1.0));
-            if !(re.is_finite() && img.is_finite() && re > 0.0 && img > 0.0) {
-                return Err(UsageError(format!("--lambda-re {re} / --lambda-img {img}: weights must be > 0")).into());
+    let lambda =
+        match (args.lambda_re.or(profile.model.lambda_re), args.lambda_img.or(profile.model.lambda_img)) {
+            (None, None) => None,
+            (re, img) => {
+                let (re, img) = (re.unwrap_or(1.0), img.unwrap_or(1.0));
+                if !(re.is_finite() && img.is_finite() && re > 0.0 && img > 0.0) {
+                    return Err(UsageError(format!(
+                        "--lambda-re {re} / --lambda-img {img}: weights must be > 0"
+                    ))
+                    .into());
+                }
+                Some(Lambda { re, img })
             }
-            Some(Lambda { re, img })
-        }
-    };
+        };
     let report = ModelReport::new(&model, profile.controller.sample_rate_hz, &args.kp, &freqs, lambda)?;
     if args.json {
         print_out(&(serde_json::to_string_pretty(&report)? + "\n"))

@@ -18,7 +18,7 @@ use super::{unobservable, ActuatorUse, Signal};
 use crate::bench::BaseMotion;
 use crate::control::{Frame, LoopContext, Procedure, ProcedureStatus};
 use crate::excitation::sine::{Sine, DEFAULT_STOP_RAMP_S};
-use crate::measure::{AmplitudeMeter, SettlingDetector};
+use crate::measure::{AmplitudeMeter, DecayFit, PeakTracker, SettlingDetector};
 
 /// How the oscillation that is to settle is produced.
 pub enum SettlingStart {
@@ -53,12 +53,24 @@ pub struct SettlingResult {
     pub settling_time_s: Option<f64>,
     /// The signal's amplitude over the period before the stop (m or V).
     pub amplitude_at_stop: f64,
+    /// Without control (Kp 0): ζ of the free decay after the stop, from a
+    /// least-squares fit of the logarithmic decrement of its peaks above the
+    /// band (the identification check: it should give back the profile's ζ₁).
+    pub free_decay_damping_ratio: Option<f64>,
     pub actuators: ActuatorUse,
 }
 
 enum Stage {
     Exciting { stop_at_s: f64 },
-    Recording { stop_at_s: f64, detector: SettlingDetector },
+    Recording { stop_at_s: f64, detector: SettlingDetector, decay: Option<Box<(PeakTracker, DecayFit)>> },
+}
+
+/// The signed signal whose peaks give the free decay.
+fn signed(signal: Signal, frame: &Frame) -> Option<f64> {
+    match signal {
+        Signal::RelativeTip => frame.truth.map(|t| t.tip_m - t.base_m),
+        Signal::SensorVoltage => Some(frame.sensor_v[0] - frame.sensor_v[1]),
+    }
 }
 
 pub struct Settling {
@@ -86,7 +98,15 @@ impl Settling {
 
     fn begin_recording(&mut self, stop_at_s: f64) -> Result<(), String> {
         let detector = SettlingDetector::new(stop_at_s, self.spec.band).map_err(|e| e.to_string())?;
-        self.stage = Some(Stage::Recording { stop_at_s, detector });
+        // Only peaks well above the band: near it the dead zone and the
+        // band's own resolution bend the envelope.
+        let decay = if self.spec.kp == 0.0 {
+            let b = self.spec.band;
+            Some(Box::new((PeakTracker::new(2.0 * b, b).map_err(|e| e.to_string())?, DecayFit::new())))
+        } else {
+            None
+        };
+        self.stage = Some(Stage::Recording { stop_at_s, detector, decay });
         Ok(())
     }
 }
@@ -161,8 +181,14 @@ impl Procedure for Settling {
                 }
                 ProcedureStatus::Running
             }
-            Some(Stage::Recording { stop_at_s, detector }) => {
+            Some(Stage::Recording { stop_at_s, detector, decay }) => {
                 detector.push(frame.time_s, value);
+                if let (Some(d), Some(x)) = (decay.as_deref_mut(), signed(self.spec.signal, frame)) {
+                    let (tracker, fit) = d;
+                    if let Some(peak) = tracker.push(frame.time_s, x) {
+                        fit.push(peak);
+                    }
+                }
                 if frame.time_s < *stop_at_s + self.spec.record_s {
                     return ProcedureStatus::Running;
                 }
@@ -175,6 +201,10 @@ impl Procedure for Settling {
                     stop_time_s: *stop_at_s,
                     settling_time_s: detector.settling_time_with_margin(self.spec.min_inside_s),
                     amplitude_at_stop: self.before_stop.half_peak_to_peak().unwrap_or(f64::NAN),
+                    free_decay_damping_ratio: decay
+                        .as_ref()
+                        .and_then(|d| d.1.result().ok())
+                        .map(|r| r.damping_ratio_from_spacing()),
                     actuators: self.actuators,
                 };
                 match serde_json::to_value(result) {

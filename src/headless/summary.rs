@@ -168,6 +168,16 @@ impl Summary {
                                 _ => None,
                             })
                             .collect();
+                        let zetas: Vec<f64> = at
+                            .iter()
+                            .filter_map(|r| match &r.outcome {
+                                CaseOutcome::Settling(s) => s.free_decay_damping_ratio,
+                                _ => None,
+                            })
+                            .collect();
+                        if !zetas.is_empty() {
+                            row.damping_ratio = Some(zetas.iter().sum::<f64>() / zetas.len() as f64);
+                        }
                         row.stop_phases = Some(at.len());
                         row.unsettled_phases = Some(at.len() - times.len());
                         if !times.is_empty() {

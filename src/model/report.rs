@@ -87,8 +87,9 @@ impl ModelReport {
         let mut frf = Vec::with_capacity(kps.len() * frequencies_hz.len());
         for (cg, sg) in c.iter().zip(&s) {
             for (cr, sr) in cg.iter().zip(sg) {
-                let weighted = lambda
-                    .map(|l| continuous_response_weighted(model, cr.kp, cr.frequency_hz, l).sensor_volts_per_m);
+                let weighted = lambda.map(|l| {
+                    continuous_response_weighted(model, cr.kp, cr.frequency_hz, l).sensor_volts_per_m
+                });
                 frf.push(FrfRow {
                     frequency_hz: cr.frequency_hz,
                     kp: cr.kp,
