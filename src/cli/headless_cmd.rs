@@ -106,9 +106,13 @@ fn render(summary: &Summary, out_dir: &std::path::Path) -> String {
             }
             ExperimentKind::Sustained | ExperimentKind::Response => {
                 let unit = first.unit.unwrap_or("m");
-                let _ =
-                    writeln!(s, "{name}: steady amplitude with the excitation on, decrease against Kp = 0");
-                let amp = if unit == "m" { "amplitude (mm)" } else { "amplitude (V)" };
+                let what = if first.kind == ExperimentKind::Response {
+                    "peak response over the motion"
+                } else {
+                    "steady amplitude with the excitation on"
+                };
+                let _ = writeln!(s, "{name}: {what}, decrease against Kp = 0");
+                let amp = if unit == "m" { "peak (mm)" } else { "peak (V)" };
                 let mut headers =
                     vec!["Kp".to_string(), amp.to_string(), "decrease (%)".into(), "saturated".into()];
                 headers.extend(label.clone());

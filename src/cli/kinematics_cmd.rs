@@ -136,20 +136,20 @@ fn fk(args: &FkArgs) -> anyhow::Result<()> {
     let rows: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| r[(i, j)]));
     if args.json {
         let out = FkJson { position: [p.x, p.y, p.z], rotation: rows, rpy_deg: rpy.to_deg() };
-        println!("{}", serde_json::to_string_pretty(&out)?);
+        outln!("{}", serde_json::to_string_pretty(&out)?);
         return Ok(());
     }
     let [roll, pitch, yaw] = rpy.to_deg().map(tidy);
     let rows = rows.map(|r| r.map(tidy));
-    println!("flange position (m): x = {:.6}  y = {:.6}  z = {:.6}", tidy(p.x), tidy(p.y), tidy(p.z));
-    println!("orientation (deg), R = Rz(yaw)·Ry(pitch)·Rx(roll) (KUKA A = yaw, B = pitch, C = roll):");
-    println!("  roll = {roll:.6}  pitch = {pitch:.6}  yaw = {yaw:.6}");
+    outln!("flange position (m): x = {:.6}  y = {:.6}  z = {:.6}", tidy(p.x), tidy(p.y), tidy(p.z));
+    outln!("orientation (deg), R = Rz(yaw)·Ry(pitch)·Rx(roll) (KUKA A = yaw, B = pitch, C = roll):");
+    outln!("  roll = {roll:.6}  pitch = {pitch:.6}  yaw = {yaw:.6}");
     if rpy.is_gimbal_locked() {
-        println!("  (pitch at ±90°: only yaw ∓ roll is defined; roll set to 0)");
+        outln!("  (pitch at ±90°: only yaw ∓ roll is defined; roll set to 0)");
     }
-    println!("rotation matrix:");
+    outln!("rotation matrix:");
     for row in rows {
-        println!("  [{:>10.6} {:>10.6} {:>10.6}]", row[0], row[1], row[2]);
+        outln!("  [{:>10.6} {:>10.6} {:>10.6}]", row[0], row[1], row[2]);
     }
     Ok(())
 }
@@ -170,7 +170,7 @@ fn path(args: &PathArgs) -> anyhow::Result<()> {
         Some(out) => {
             write_path_csv(out, &points)?;
             let (first, last) = (points[0], points[points.len() - 1]);
-            println!(
+            outln!(
                 "{} rows, t = {} … {} s; flange from ({:.4}, {:.4}, {:.4}) to ({:.4}, {:.4}, {:.4}) m; written to {}",
                 points.len(),
                 first.time_s,
@@ -185,9 +185,9 @@ fn path(args: &PathArgs) -> anyhow::Result<()> {
             );
         }
         None => {
-            println!("{PATH_CSV_HEADER}");
+            outln!("{PATH_CSV_HEADER}");
             for p in &points {
-                println!("{}", p.csv_row());
+                outln!("{}", p.csv_row());
             }
         }
     }
@@ -242,25 +242,26 @@ fn circle(args: &CircleArgs) -> anyhow::Result<()> {
         }
     }
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&rows)?);
+        outln!("{}", serde_json::to_string_pretty(&rows)?);
     } else {
-        println!(
+        outln!(
             "circle in the world x–z plane, r(f) = {} m · ({} Hz / f)²",
-            args.radius_at_ref, args.ref_frequency
+            args.radius_at_ref,
+            args.ref_frequency
         );
-        println!("peak joint rate as % of the Table 1 maximum:");
-        println!("  f (Hz)  r (mm)  a (m/s²)     J1     J2     J3     J4     J5     J6     J7");
+        outln!("peak joint rate as % of the Table 1 maximum:");
+        outln!("  f (Hz)  r (mm)  a (m/s²)     J1     J2     J3     J4     J5     J6     J7");
         for r in &rows {
-            print!("  {:>6.3}  {:>6.3}  {:>8.4}", r.frequency_hz, r.radius_m * 1e3, r.centripetal_m_s2);
+            out!("  {:>6.3}  {:>6.3}  {:>8.4}", r.frequency_hz, r.radius_m * 1e3, r.centripetal_m_s2);
             match (&r.peak_rate_percent, &r.refusal) {
                 (Some(p), _) => {
                     for v in p {
-                        print!("  {v:>5.1}");
+                        out!("  {v:>5.1}");
                     }
-                    println!();
+                    outln!();
                 }
-                (None, Some(msg)) => println!("  REFUSED: {msg}"),
-                (None, None) => println!(),
+                (None, Some(msg)) => outln!("  REFUSED: {msg}"),
+                (None, None) => outln!(),
             }
         }
     }
@@ -285,7 +286,7 @@ fn helix(args: &HelixArgs) -> anyhow::Result<()> {
     let times: Vec<f64> = (0..traj.joints.len()).map(|k| k as f64 / args.rate).collect();
     write_joints_csv(&args.out, &times, &traj.joints).with_context(|| "writing the helix joints")?;
     let (j, pct) = report.worst();
-    println!(
+    outln!(
         "{} rows over {} s written to {}; peak joint rate {pct:.1} % of limit (joint {j})",
         times.len(),
         args.duration,

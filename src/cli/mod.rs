@@ -4,6 +4,18 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
 
+/// `println!` for command output: a closed pipe (`| head`) ends it quietly
+/// instead of panicking. For functions returning `anyhow::Result`.
+macro_rules! outln {
+    () => { $crate::cli::print_out("\n")? };
+    ($($t:tt)*) => { $crate::cli::print_out(&format!("{}\n", format_args!($($t)*)))? };
+}
+
+/// `print!` counterpart of [`outln!`].
+macro_rules! out {
+    ($($t:tt)*) => { $crate::cli::print_out(&format!($($t)*))? };
+}
+
 mod headless_cmd;
 mod kinematics_cmd;
 mod model_cmd;
