@@ -71,7 +71,13 @@ impl ActuatorUse {
         if peak >= limit_v * (1.0 - 1e-12) {
             self.saturated += 1;
         }
-        self.saturated_fraction = self.saturated as f64 / self.ticks as f64;
+    }
+
+    /// The totals with the saturated fraction worked out, for a result.
+    pub fn summary(mut self) -> Self {
+        self.saturated_fraction =
+            if self.ticks == 0 { 0.0 } else { self.saturated as f64 / self.ticks as f64 };
+        self
     }
 }
 

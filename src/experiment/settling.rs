@@ -205,7 +205,7 @@ impl Procedure for Settling {
                         .as_ref()
                         .and_then(|d| d.1.result().ok())
                         .map(|r| r.damping_ratio_from_spacing()),
-                    actuators: self.actuators,
+                    actuators: self.actuators.summary(),
                 };
                 match serde_json::to_value(result) {
                     Ok(v) => ProcedureStatus::Done(v),

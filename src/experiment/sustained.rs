@@ -91,7 +91,8 @@ impl Procedure for Sustained {
         if frame.time_s < self.window_from_s + self.record_s {
             return ProcedureStatus::Running;
         }
-        let result = SustainedResult { kp: self.kp, amplitude: self.peak, actuators: self.actuators };
+        let result =
+            SustainedResult { kp: self.kp, amplitude: self.peak, actuators: self.actuators.summary() };
         match serde_json::to_value(result) {
             Ok(v) => ProcedureStatus::Done(v),
             Err(e) => ProcedureStatus::Failed(e.to_string()),

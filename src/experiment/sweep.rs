@@ -115,7 +115,7 @@ impl Sweep {
             half_power: hp,
             half_power_problem: problem,
             points: std::mem::take(&mut self.points),
-            actuators: self.actuators,
+            actuators: self.actuators.summary(),
         };
         match serde_json::to_value(result) {
             Ok(v) => ProcedureStatus::Done(v),

@@ -120,6 +120,31 @@ fn settling_parts(c: &mut Checker, i: usize, e: &Experiment) {
         }
         (None, false) => {}
     }
+    if e.measure.is_some() && !matches!(e.kind, ExperimentKind::Sustained | ExperimentKind::Response) {
+        c.problem(
+            f("measure"),
+            "given",
+            "absent: only kind = \"sustained\" or \"response\" measures an amplitude (settling uses criterion)",
+        );
+    }
+    if let Some(r) = &e.reference {
+        if r.label.trim().is_empty() {
+            c.problem(
+                f("reference.label"),
+                "\"\"",
+                "a non-empty label naming the source, e.g. \"paper Fig 5 (s)\"",
+            );
+        }
+        for (j, p) in r.points.iter().enumerate() {
+            if !(p[0].is_finite() && p[1].is_finite() && p[0] >= 0.0) {
+                c.problem(
+                    f(&format!("reference.points[{j}]")),
+                    format!("[{}, {}]", p[0], p[1]),
+                    "[Kp, value] with Kp ≥ 0 and both finite",
+                );
+            }
+        }
+    }
     if let Some(n) = e.stop_phases {
         if settling {
             c.count(f("stop_phases"), n as u64, 1, None, "");
