@@ -7,8 +7,8 @@ use super::summary::{ResultRow, Summary};
 use crate::model::frf::{linear_grid, ContinuousLoop};
 use crate::model::sampled::SampledLoop;
 use crate::model::ModalModel;
-use crate::profile::{Experiment, ExperimentKind, Profile};
-use crate::report::{LinePlot, Series, Style, OKABE_ITO};
+use crate::profile::{Experiment, ExperimentKind, Profile, SettlingCriterion};
+use crate::report::{Colour, LinePlot, Series, Style, OKABE_ITO};
 
 /// Points of the analytical curves.
 const CURVE_POINTS: usize = 400;
@@ -182,6 +182,7 @@ fn time_plot(e: &Experiment, index: usize, cases: &[Case], runs: &[CaseRun]) -> 
     if traced.is_empty() {
         return None;
     }
+    let mut band_span = None;
     let mut pick = vec![0, traced.len() / 2, traced.len() - 1];
     pick.dedup();
     let mut plot = LinePlot::new(
@@ -200,11 +201,22 @@ fn time_plot(e: &Experiment, index: usize, cases: &[Case], runs: &[CaseRun]) -> 
             // The excitation is the same for every gain: show the settling.
             let end = run.trace.points().last().map_or(t, |p| p[0]);
             plot.x_range = Some(((t - 2.0).max(0.0), end));
+            band_span = Some((t, end));
         }
         plot.series.push(
             Series::line(format!("Kp {kp}"), run.trace.points().iter().map(|p| (p[0], 1e3 * p[1])).collect())
                 .with_colour(OKABE_ITO[n]),
         );
+    }
+    // The band on top of the traces, where it can be seen.
+    if let (Some((t, end)), Some(SettlingCriterion::RelativeTip { band_m })) = (band_span, &e.criterion) {
+        let b = 1e3 * band_m;
+        let black = Colour::rgb(0, 0, 0);
+        plot.series.push(
+            Series::new(format!("±{b} mm band"), vec![(t, b), (end, b)], Style::Dashed).with_colour(black),
+        );
+        plot.series
+            .push(Series::new(String::new(), vec![(t, -b), (end, -b)], Style::Dashed).with_colour(black));
     }
     Some(plot)
 }
