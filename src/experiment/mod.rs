@@ -20,6 +20,7 @@ pub mod sweep;
 use serde::{Deserialize, Serialize};
 
 use crate::control::Frame;
+use crate::profile::MeasureOn;
 
 /// What a measurement looks at in each frame.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -46,6 +47,15 @@ impl Signal {
         match self {
             Signal::RelativeTip => "m",
             Signal::SensorVoltage => "V",
+        }
+    }
+}
+
+impl From<MeasureOn> for Signal {
+    fn from(m: MeasureOn) -> Self {
+        match m {
+            MeasureOn::RelativeTip => Signal::RelativeTip,
+            MeasureOn::SensorVoltage => Signal::SensorVoltage,
         }
     }
 }

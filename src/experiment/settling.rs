@@ -27,7 +27,7 @@ pub enum SettlingStart {
     StopSine { frequency_hz: f64, amplitude_m: f64, excite_s: f64, stop_phase_rad: f64 },
     /// A motion that ends by itself; armed from the start, settling counted
     /// from the motion's end.
-    Transient { motion: Box<dyn BaseMotion> },
+    Transient { motion: Option<Box<dyn BaseMotion>> },
 }
 
 pub struct SettlingSpec {
@@ -51,11 +51,13 @@ pub struct SettlingResult {
     pub stop_time_s: f64,
     /// From the stop; `None` if the signal had not settled (with margin) by the end of the record.
     pub settling_time_s: Option<f64>,
-    /// The signal's amplitude over the period before the stop (m or V).
-    pub amplitude_at_stop: f64,
-    /// Without control (Kp 0): ζ of the free decay after the stop, from a
-    /// least-squares fit of the logarithmic decrement of its peaks above the
-    /// band (the identification check: it should give back the profile's ζ₁).
+    /// The signal's amplitude (half peak-to-peak of the signed signal) over
+    /// the period before the stop, m or V; `None` if no sample fell there.
+    pub amplitude_at_stop: Option<f64>,
+    /// Without control (Kp 0) on `|tip − base|`: ζ of the free decay after the
+    /// stop, from a least-squares fit of the logarithmic decrement of its peaks
+    /// above twice the band (the identification check: it should give back the
+    /// profile's ζ₁).
     pub free_decay_damping_ratio: Option<f64>,
     pub actuators: ActuatorUse,
 }
@@ -98,9 +100,10 @@ impl Settling {
 
     fn begin_recording(&mut self, stop_at_s: f64) -> Result<(), String> {
         let detector = SettlingDetector::new(stop_at_s, self.spec.band).map_err(|e| e.to_string())?;
-        // Only peaks well above the band: near it the dead zone and the
-        // band's own resolution bend the envelope.
-        let decay = if self.spec.kp == 0.0 {
+        // Only without control and on the true relative tip: a sensor reading
+        // through the Pi chain clips at full scale and vanishes in the dead
+        // zone, which would bend the envelope. Only peaks well above the band.
+        let decay = if self.spec.kp == 0.0 && self.spec.signal == Signal::RelativeTip {
             let b = self.spec.band;
             Some(Box::new((PeakTracker::new(2.0 * b, b).map_err(|e| e.to_string())?, DecayFit::new())))
         } else {
@@ -142,13 +145,14 @@ impl Procedure for Settling {
                 }
             }
             SettlingStart::Transient { motion } => {
+                let Some(motion) = motion.take() else {
+                    return ProcedureStatus::Failed("settling procedure started twice".into());
+                };
                 let Some(end) = motion.duration_s() else {
                     return ProcedureStatus::Failed(
                         "a transient settling motion must end by itself (it has no duration)".into(),
                     );
                 };
-                let placeholder: Box<dyn BaseMotion> = Box::new(Rest);
-                let motion = std::mem::replace(motion, placeholder);
                 ctx.arm();
                 ctx.start_base_motion(motion).map(|()| Stage::Exciting { stop_at_s: t0 + end })
             }
@@ -166,12 +170,16 @@ impl Procedure for Settling {
         let Some(value) = self.spec.signal.value(frame) else {
             return ProcedureStatus::Failed(unobservable(self.spec.signal, &ctx.bench_description()));
         };
-        self.actuators.push(frame, self.spec.limit_v);
+        if frame.armed {
+            self.actuators.push(frame, self.spec.limit_v);
+        }
         match &mut self.stage {
             None => ProcedureStatus::Failed("settling procedure was not started".into()),
             Some(Stage::Exciting { stop_at_s }) => {
                 let stop_at_s = *stop_at_s;
-                self.before_stop.push(frame.time_s, value);
+                if let Some(x) = signed(self.spec.signal, frame) {
+                    self.before_stop.push(frame.time_s, x);
+                }
                 // The stop falls inside the period that ends at this sample.
                 if frame.time_s + 0.5 * ctx.period_s() >= stop_at_s {
                     ctx.arm();
@@ -200,7 +208,7 @@ impl Procedure for Settling {
                     },
                     stop_time_s: *stop_at_s,
                     settling_time_s: detector.settling_time_with_margin(self.spec.min_inside_s),
-                    amplitude_at_stop: self.before_stop.half_peak_to_peak().unwrap_or(f64::NAN),
+                    amplitude_at_stop: self.before_stop.half_peak_to_peak(),
                     free_decay_damping_ratio: decay
                         .as_ref()
                         .and_then(|d| d.1.result().ok())
@@ -213,15 +221,6 @@ impl Procedure for Settling {
                 }
             }
         }
-    }
-}
-
-/// The base at rest (stands in for a motion handed to the bench).
-struct Rest;
-
-impl BaseMotion for Rest {
-    fn state(&self, _t: f64) -> crate::bench::BaseState {
-        crate::bench::BaseState::default()
     }
 }
 

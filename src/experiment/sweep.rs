@@ -155,7 +155,7 @@ impl Procedure for Sweep {
             ));
         };
         self.actuators.push(frame, self.limit_v);
-        // The motion's time of the middle of the period that ends at this sample.
+        // The motion's time of this sample instant.
         let t = frame.time_s - self.t0;
         let step = (t / self.dwell_s).floor() as usize;
         if step > self.step {

@@ -178,7 +178,8 @@ fn motion(
         .ok_or_else(|| format!("no motion for the excitation {:?}", e.excitation))
 }
 
-fn signal_of_criterion(c: &SettlingCriterion) -> (Signal, f64) {
+/// The signal a settling criterion watches, and its band.
+pub(crate) fn signal_of_criterion(c: &SettlingCriterion) -> (Signal, f64) {
     match *c {
         SettlingCriterion::RelativeTip { band_m } => (Signal::RelativeTip, band_m),
         SettlingCriterion::SensorVoltage { band_v } => (Signal::SensorVoltage, band_v),
@@ -207,7 +208,7 @@ fn procedure(profile: &Profile, case: &Case, base_dir: &Path) -> Result<Box<dyn 
                     if m.duration_s().is_none() {
                         return Err("this excitation does not end by itself: use a sine".into());
                     }
-                    SettlingStart::Transient { motion: m }
+                    SettlingStart::Transient { motion: Some(m) }
                 }
             };
             let spec = SettlingSpec {
@@ -223,10 +224,7 @@ fn procedure(profile: &Profile, case: &Case, base_dir: &Path) -> Result<Box<dyn 
         }
         CaseKind::Sustained => {
             let excite_s = e.excite_s.unwrap_or(DEFAULT_SUSTAINED_EXCITE_S);
-            let signal = match e.measure.unwrap_or(MeasureOn::RelativeTip) {
-                MeasureOn::RelativeTip => Signal::RelativeTip,
-                MeasureOn::SensorVoltage => Signal::SensorVoltage,
-            };
+            let signal = Signal::from(e.measure.unwrap_or(MeasureOn::RelativeTip));
             let total = excite_s + record_s;
             let spec = SustainedSpec {
                 kp: case.kp,
@@ -286,7 +284,6 @@ fn run_case(
     let controller = Controller::from_profile(&profile.controller).map_err(|e| e.to_string())?;
     let rate = profile.controller.sample_rate_hz;
     let mut lp = ControlLoop::new(bench, SimClock::new(), controller, rate).map_err(|e| e.to_string())?;
-    lp.set_record_truth(true);
 
     let keep_trace = match case.kind {
         CaseKind::Settling { phase_index, .. } => phase_index == 0,

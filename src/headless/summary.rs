@@ -5,13 +5,14 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use super::cases::{Case, CaseOutcome, CaseRun};
+use super::cases::{signal_of_criterion, Case, CaseOutcome, CaseRun};
+use crate::experiment::Signal;
 use super::HeadlessError;
 use crate::experiment::sweep::SweepPoint;
 use crate::measure::{percent_decrease, SpreadStats};
 use crate::model::sampled::SampledLoop;
 use crate::model::{CalibrationReport, ModalModel, Mode};
-use crate::profile::{Chain, ExperimentKind, MeasureOn, Profile, SettlingCriterion};
+use crate::profile::{Chain, ExperimentKind, MeasureOn, Profile};
 
 /// Gains up to which the summary's stability limit is searched.
 const STABILITY_SEARCH_KP: f64 = 1.0e6;
@@ -191,21 +192,15 @@ impl Summary {
                             row.settling_spread_s = Some(spread);
                         }
                         if let Some(c) = &e.criterion {
-                            let (band, unit) = match *c {
-                                SettlingCriterion::RelativeTip { band_m } => (band_m, "m"),
-                                SettlingCriterion::SensorVoltage { band_v } => (band_v, "V"),
-                            };
+                            let (signal, band) = signal_of_criterion(c);
                             row.band = Some(band);
-                            row.unit = Some(unit);
+                            row.unit = Some(signal.unit());
                         }
                     }
                     ExperimentKind::Sustained | ExperimentKind::Response => {
                         if let Some(CaseOutcome::Sustained(s)) = at.first().map(|r| &r.outcome) {
                             row.amplitude = Some(s.amplitude);
-                            row.unit = Some(match e.measure.unwrap_or(MeasureOn::RelativeTip) {
-                                MeasureOn::RelativeTip => "m",
-                                MeasureOn::SensorVoltage => "V",
-                            });
+                            row.unit = Some(Signal::from(e.measure.unwrap_or(MeasureOn::RelativeTip)).unit());
                             row.percent_decrease =
                                 reference_amplitude.and_then(|r0| percent_decrease(r0, s.amplitude).ok());
                         }

@@ -56,6 +56,8 @@ pub(super) fn experiments(c: &mut Checker, p: &Profile) {
         let f = |k: &str| format!("experiment[{i}].{k}");
         if e.name.trim().is_empty() {
             c.problem(f("name"), quoted(&e.name), "a non-empty name (results are written under it)");
+        } else if !is_file_stem(&e.name) {
+            c.problem(f("name"), quoted(&e.name), FILE_STEM_RULE);
         } else if let Some(first) = seen.get(e.name.as_str()) {
             c.problem(
                 f("name"),
@@ -70,6 +72,13 @@ pub(super) fn experiments(c: &mut Checker, p: &Profile) {
         }
         for (j, &kp) in e.kp.iter().enumerate() {
             c.non_negative(format!("experiment[{i}].kp[{j}]"), kp, "V/V");
+            if let Some(first) = e.kp[..j].iter().position(|&k| k == kp) {
+                c.problem(
+                    format!("experiment[{i}].kp[{j}]"),
+                    num(kp),
+                    format!("a gain not already in the list (kp[{first}] is {}: each gain is one result)", num(kp)),
+                );
+            }
         }
         excitation(c, i, &e.excitation, p.robot.as_ref());
         settling_parts(c, i, e);
@@ -293,4 +302,13 @@ fn joint_move(c: &mut Checker, f: &dyn Fn(&str) -> String, mv: (usize, f64, f64)
             );
         }
     }
+}
+
+/// What a name that becomes part of a file name may contain.
+pub(super) const FILE_STEM_RULE: &str =
+    "letters, digits, '_', '-' and '.', not starting with '.' (results are written to files named after it)";
+
+/// A name safe to use as (part of) a file name in the output directory.
+pub(super) fn is_file_stem(name: &str) -> bool {
+    !name.starts_with('.') && name.chars().all(|ch| ch.is_ascii_alphanumeric() || matches!(ch, '_' | '-' | '.'))
 }
