@@ -6,9 +6,9 @@ use std::time::Instant;
 use serde::Serialize;
 
 use super::cases::{signal_of_criterion, Case, CaseOutcome, CaseRun};
-use crate::experiment::Signal;
 use super::HeadlessError;
 use crate::experiment::sweep::SweepPoint;
+use crate::experiment::Signal;
 use crate::measure::{percent_decrease, SpreadStats};
 use crate::model::sampled::SampledLoop;
 use crate::model::{CalibrationReport, ModalModel, Mode};

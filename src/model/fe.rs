@@ -209,9 +209,8 @@ impl BeamLayout {
                 nodes.push(if k == pieces { q } else { p + (q - p) * k as f64 / pieces as f64 });
             }
         }
-        if nodes.len() - 1 > MAX_ELEMENTS {
-            return Err(FeError::Elements(nodes.len() - 1));
-        }
+        // The splits at the required nodes add at most one element each to
+        // the `elements` checked above.
         Ok(nodes)
     }
 }

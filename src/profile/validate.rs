@@ -50,6 +50,8 @@ pub fn validate(profile: &Profile) -> Vec<RangeProblem> {
     let mut c = Checker::default();
     if profile.name.trim().is_empty() {
         c.problem("name", quoted(&profile.name), "a non-empty name (normally the file stem)");
+    } else if !plan::is_file_stem(&profile.name) {
+        c.problem("name", quoted(&profile.name), plan::FILE_STEM_RULE);
     }
     link(&mut c, &profile.link);
     patches(&mut c, &profile.patches, &profile.link);
@@ -215,10 +217,12 @@ fn link(c: &mut Checker, l: &Link) {
         c.problem(
             "link.damping_ratios",
             "[]",
-            "a non-empty list of ratios in [0, 1), lowest mode first (later modes reuse the last)",
+            "a non-empty list of ratios in (0, 1), lowest mode first (later modes reuse the last)",
         );
     }
-    let unit_interval = Interval { lo: End::Closed(0.0), hi: End::Open(1.0), unit: "" };
+    // ζ = 0 would leave the uncontrolled loop on the unit circle and every
+    // stability figure meaningless: a real link always dissipates.
+    let unit_interval = Interval { lo: End::Open(0.0), hi: End::Open(1.0), unit: "" };
     for (i, &z) in l.damping_ratios.iter().enumerate() {
         c.within(
             format!("link.damping_ratios[{i}]"),
@@ -312,7 +316,7 @@ fn role_indices(patches: &[Patch], role: PatchRole) -> Vec<usize> {
 
 fn model(c: &mut Checker, m: &ModelOptions) {
     c.count("model.modes", m.modes as u64, 1, Some(6), "");
-    c.count("model.elements", m.elements as u64, 4, Some(2000), "");
+    c.count("model.elements", m.elements as u64, 4, Some(crate::model::fe::MAX_ELEMENTS as u64), "");
     if let Some(l) = m.lambda_re {
         c.positive("model.lambda_re", l, "");
     }

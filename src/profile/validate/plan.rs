@@ -76,12 +76,16 @@ pub(super) fn experiments(c: &mut Checker, p: &Profile) {
                 c.problem(
                     format!("experiment[{i}].kp[{j}]"),
                     num(kp),
-                    format!("a gain not already in the list (kp[{first}] is {}: each gain is one result)", num(kp)),
+                    format!(
+                        "a gain not already in the list (kp[{first}] is {}: each gain is one result)",
+                        num(kp)
+                    ),
                 );
             }
         }
         excitation(c, i, &e.excitation, p.robot.as_ref());
         settling_parts(c, i, e);
+        kind_parts(c, i, e);
         if let Some(t) = e.excite_s {
             c.positive(f("excite_s"), t, "s");
         }
@@ -310,5 +314,75 @@ pub(super) const FILE_STEM_RULE: &str =
 
 /// A name safe to use as (part of) a file name in the output directory.
 pub(super) fn is_file_stem(name: &str) -> bool {
-    !name.starts_with('.') && name.chars().all(|ch| ch.is_ascii_alphanumeric() || matches!(ch, '_' | '-' | '.'))
+    !name.starts_with('.')
+        && name.chars().all(|ch| ch.is_ascii_alphanumeric() || matches!(ch, '_' | '-' | '.'))
+}
+
+/// Each kind of experiment takes certain excitations, and ignores some
+/// timings: a value that would be ignored is refused, not dropped.
+fn kind_parts(c: &mut Checker, i: usize, e: &Experiment) {
+    let f = |k: &str| format!("experiment[{i}].{k}");
+    let sine = matches!(e.excitation, Excitation::Sine { .. });
+    let stepped =
+        matches!(e.excitation, Excitation::SteppedSine { .. } | Excitation::RobotCircleSweep { .. });
+    match e.kind {
+        ExperimentKind::Sweep => {
+            if !stepped {
+                c.problem(
+                    f("excitation.kind"),
+                    excitation_kind(&e.excitation),
+                    "\"stepped_sine\" or \"robot_circle_sweep\": a sweep measures one FRF point per step",
+                );
+            }
+            for (key, v) in [("excite_s", e.excite_s), ("record_s", e.record_s)] {
+                if let Some(v) = v {
+                    c.problem(
+                        f(key),
+                        num(v),
+                        "absent: a sweep's timing is its excitation's steps × dwell_s (settle_s discarded)",
+                    );
+                }
+            }
+        }
+        ExperimentKind::Settling if !sine => {
+            if let Some(n) = e.stop_phases {
+                c.problem(
+                    f("stop_phases"),
+                    n.to_string(),
+                    "absent: only a sine excitation is stopped at a phase",
+                );
+            }
+            if let Some(v) = e.excite_s {
+                c.problem(f("excite_s"), num(v), "absent: a motion that ends by itself sets its own length");
+            }
+            if stepped || matches!(e.excitation, Excitation::RobotCircle { .. }) {
+                c.problem(
+                    f("excitation.kind"),
+                    excitation_kind(&e.excitation),
+                    "\"sine\" (stopped at a phase) or a motion that ends by itself \
+                     (\"joint_move\", \"joint_csv\", \"csv\", \"chirp\")",
+                );
+            }
+        }
+        ExperimentKind::Sustained | ExperimentKind::Response if stepped => c.problem(
+            f("excitation.kind"),
+            excitation_kind(&e.excitation),
+            "a single-frequency or recorded motion: a stepped one belongs in kind = \"sweep\"",
+        ),
+        _ => {}
+    }
+}
+
+fn excitation_kind(x: &Excitation) -> String {
+    let k = match x {
+        Excitation::Sine { .. } => "sine",
+        Excitation::SteppedSine { .. } => "stepped_sine",
+        Excitation::Chirp { .. } => "chirp",
+        Excitation::Csv { .. } => "csv",
+        Excitation::JointMove { .. } => "joint_move",
+        Excitation::RobotCircle { .. } => "robot_circle",
+        Excitation::RobotCircleSweep { .. } => "robot_circle_sweep",
+        Excitation::JointCsv { .. } => "joint_csv",
+    };
+    format!("\"{k}\"")
 }

@@ -151,10 +151,10 @@ fn dspace_chain_limits() {
 #[test]
 fn damping_ratio_is_in_zero_to_one_open() {
     let mut p = shipped();
-    p.link.damping_ratios = vec![0.0, 0.999];
+    p.link.damping_ratios = vec![1e-6, 0.999];
     assert!(validate(&p).is_empty());
-    p.link.damping_ratios = vec![0.01, 1.0, -0.001];
-    assert_eq!(fields(&p), ["link.damping_ratios[1]", "link.damping_ratios[2]"]);
+    p.link.damping_ratios = vec![0.0, 1.0, -0.001];
+    assert_eq!(fields(&p), ["link.damping_ratios[0]", "link.damping_ratios[1]", "link.damping_ratios[2]"]);
 }
 
 #[test]
@@ -211,7 +211,7 @@ fn one_sensor_and_one_actuator() {
 fn model_counts() {
     let mut p = shipped();
     for (modes, elements, ok) in
-        [(1, 4, true), (6, 2000, true), (0, 60, false), (7, 60, false), (3, 3, false), (3, 2001, false)]
+        [(1, 4, true), (6, 500, true), (0, 60, false), (7, 60, false), (3, 3, false), (3, 501, false)]
     {
         p.model.modes = modes;
         p.model.elements = elements;
