@@ -108,11 +108,12 @@ fn mode_one_is_wired_to_stabilise_and_shapes_are_signed() {
     let volts_per_mm = first.sensor_sensitivity / first.tip_shape / 1000.0;
     assert!((volts_per_mm - 1.508).abs() < 1e-9, "{volts_per_mm}");
     // The physical patch (R 15 MΩ, C 7.89 nF at the shipped layout) gives
-    // κ₁/(C φ₁(L)), about 0.66 V/mm: below the identified value.
+    // κ₁/(C φ₁(L)) = 4.0646e-5 / 7.89e-9 / 8.4197 = 0.6118 V/mm (the
+    // reviewer's independent FE gives the same): below the identified value.
     let mut p = shaker();
     p.sensor_circuit =
         avc_tui::profile::SensorCircuit::Physical { resistance_ohm: 15.0e6, capacitance_f: 7.89e-9 };
     let physical = build_model(&p).unwrap();
     let volts_per_mm = physical.first().sensor_sensitivity / physical.first().tip_shape / 1000.0;
-    assert!((0.6..0.75).contains(&volts_per_mm), "{volts_per_mm}");
+    assert!((volts_per_mm - 0.6118).abs() < 5e-4, "{volts_per_mm}");
 }

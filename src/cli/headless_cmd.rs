@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use avc_tui::experiment::sweep::SweepPoint;
-use avc_tui::headless::{run_plan, HeadlessOptions, ResultRow, Summary};
+use avc_tui::headless::{run_plan, HeadlessError, HeadlessOptions, ResultRow, Summary};
 use avc_tui::profile::{load_profile, resolve_profile_path, ExperimentKind};
 use avc_tui::report::Table;
 
@@ -23,7 +23,14 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let out_dir = args.out.clone().unwrap_or_else(|| PathBuf::from("out").join(&profile.name));
     let jobs = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let options = HeadlessOptions { out_dir: out_dir.clone(), jobs, progress: true };
-    let summary = run_plan(&profile, &path, &options)?;
+    let summary = match run_plan(&profile, &path, &options) {
+        Ok(s) => s,
+        // A bad recording named by the profile is bad input, like the profile itself.
+        Err(e @ HeadlessError::Input { .. }) => {
+            return Err(UsageError(format!("{}: {e}", path.display())).into())
+        }
+        Err(e) => return Err(e.into()),
+    };
     if args.json {
         print_out(&(serde_json::to_string_pretty(&summary)? + "\n"))
     } else {

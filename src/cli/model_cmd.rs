@@ -36,6 +36,7 @@ pub struct ModelArgs {
     #[arg(long)]
     pub modes: Option<usize>,
     /// Eq 24 weight on RE(ω) (default: the profile's `model.lambda_re`; the paper fitted 1.1).
+    /// Giving only one of the two weights leaves the other at 1.
     #[arg(long)]
     pub lambda_re: Option<f64>,
     /// Eq 24 weight on IMG(ω) (default: the profile's `model.lambda_img`; the paper fitted 0.8).
@@ -51,6 +52,13 @@ pub fn run(args: &ModelArgs) -> anyhow::Result<()> {
         .map_err(|e| UsageError(format!("--from-hz/--to-hz/--points: {e}")))?;
     let mut profile = load_profile(&args.profile)?;
     if let Some(n) = args.modes {
+        if !(1..=avc_tui::model::build::MAX_MODES).contains(&n) {
+            return Err(UsageError(format!(
+                "--modes {n}: the model keeps 1 to {} modes",
+                avc_tui::model::build::MAX_MODES
+            ))
+            .into());
+        }
         profile.model.modes = n;
     }
     let model = build_model(&profile).with_context(|| format!("building the model of {}", profile.name))?;

@@ -353,7 +353,7 @@ pub(crate) fn run_cases(
     let done = AtomicUsize::new(0);
     let results: Mutex<Vec<Option<Result<CaseRun, String>>>> = Mutex::new(vec![None; cases.len()]);
     let progress = super::output::Progress::new(options.progress, cases.len());
-    let workers = options.jobs.clamp(1, cases.len().max(1));
+    let workers = options.jobs.clamp(1, cases.len().max(1)); // as reported in the summary
     std::thread::scope(|s| {
         for _ in 0..workers {
             s.spawn(|| loop {

@@ -41,6 +41,9 @@ pub enum HeadlessError {
     Sampled(#[from] SampledError),
     #[error("experiment {experiment:?} at Kp {kp}: {message}")]
     Case { experiment: String, kp: f64, message: String },
+    /// A file the profile points at is unreadable or malformed (bad input: exit 2).
+    #[error("experiment {experiment:?}: {message}")]
+    Input { experiment: String, message: String },
     #[error(transparent)]
     Report(#[from] ReportError),
     #[error("writing {path}: {source}")]
@@ -72,13 +75,36 @@ pub fn run_plan(
     let started = Instant::now();
     let model = build_model(profile)?;
     let base_dir = profile_path.parent().unwrap_or(Path::new("."));
+    check_inputs(profile, base_dir)?;
     let cases = plan_cases(profile);
     // Everything goes into a temporary sibling of the output directory, which
     // replaces it only once the whole run has succeeded.
     let out = OutputDir::create(&options.out_dir)?;
     let outcomes = cases::run_cases(profile, &model, base_dir, &cases, options, out.path())?;
-    let summary = Summary::assemble(profile, profile_path, &model, &cases, &outcomes, options.jobs, started)?;
+    let workers = options.jobs.clamp(1, cases.len().max(1));
+    let summary = Summary::assemble(profile, profile_path, &model, &cases, &outcomes, workers, started)?;
     output::write_all(profile, &model, &summary, &cases, &outcomes, &out)?;
     out.commit()?;
     Ok(summary)
+}
+
+/// Read every file the plan's excitations name before anything is written, so
+/// a malformed recording is refused as bad input, not found mid-run.
+fn check_inputs(profile: &Profile, base_dir: &Path) -> Result<(), HeadlessError> {
+    use crate::profile::Excitation;
+    for e in &profile.experiments {
+        let problem = match &e.excitation {
+            Excitation::Csv { path } => {
+                crate::excitation::CsvMotion::from_file(&base_dir.join(path)).err().map(|err| err.to_string())
+            }
+            Excitation::JointCsv { path } => crate::robot::joints_csv::read_joints_csv(&base_dir.join(path))
+                .err()
+                .map(|err| err.to_string()),
+            _ => None,
+        };
+        if let Some(message) = problem {
+            return Err(HeadlessError::Input { experiment: e.name.clone(), message });
+        }
+    }
+    Ok(())
 }

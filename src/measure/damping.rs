@@ -42,8 +42,9 @@ use super::{parabola_vertex, MeasureError};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ResponseKind {
-    /// Displacement per force, relative tip per base acceleration, sensor
-    /// voltage per base acceleration: `1/(1 − r² + 2jζr)`. Peak at `r = √(1 − 2ζ²)`.
+    /// Displacement per force, relative tip per base acceleration:
+    /// `1/(1 − r² + 2jζr)`. Peak at `r = √(1 − 2ζ²)`. (Not the sensor voltage:
+    /// its RC high-pass, with a corner near `f_n`, moves the peak.)
     Receptance,
     /// Velocity per force: peak exactly at `r = 1`.
     Mobility,

@@ -1,7 +1,7 @@
 //! Small statistics for the measurements.
 //!
 //! [`SpreadStats`] summarises a handful of repeated results — typically the
-//! settling times of several stop phases. Model notes §3 explain why one run is
+//! settling times of several stop phases. Model notes §4 explain why one run is
 //! not enough: once the Pi chain acts as a relay, the settling time after a
 //! stop is discontinuous in the phase at which the excitation stopped, so the
 //! paper-comparable number is the mean over phases, reported with its spread.

@@ -50,7 +50,7 @@ pub enum ModelError {
     ActiveSpan { role: &'static str, active_m: f64, start_m: f64, end_m: f64 },
     #[error("{role} patch: {field} = {value} must be positive and finite")]
     PatchValue { role: &'static str, field: &'static str, value: f64 },
-    #[error("link.damping_ratios must list at least one ratio in [0, 1); got {0:?}")]
+    #[error("link.damping_ratios must list at least one ratio in (0, 1); got {0:?}")]
     DampingRatios(Vec<f64>),
     #[error("sensor_circuit.{field} = {value} must be positive and finite")]
     SensorCircuit { field: &'static str, value: f64 },
@@ -63,7 +63,7 @@ pub enum ModelError {
     DampingCalibration { settling_time_s: f64, initial_amplitude_m: f64, band_m: f64 },
     #[error("the sensor patch does not feel mode 1 (κ₁ = {0}); move it off a node of the curvature")]
     SensorBlind(f64),
-    #[error("finite-element model of the link: {0}")]
+    #[error(transparent)]
     Fe(#[from] FeError),
 }
 

@@ -56,6 +56,8 @@ pub enum FeError {
         "{requested} modes requested but the mesh has only {available} degrees of freedom; use more elements"
     )]
     TooManyModes { requested: usize, available: usize },
+    #[error("0 modes requested: keep at least the first mode")]
+    NoModes,
     #[error("mode index {index} asked for but only {available} modes were solved")]
     NoSuchMode { index: usize, available: usize },
     #[error("y = {y_m} m is outside the beam [0, {length_m}] m")]
@@ -336,7 +338,10 @@ impl FeModes {
         }
         // The clamp removes node 0's two dofs; free dof i is global dof i + 2.
         let free = 2 * elements.len();
-        if modes == 0 || modes > free {
+        if modes == 0 {
+            return Err(FeError::NoModes);
+        }
+        if modes > free {
             return Err(FeError::TooManyModes { requested: modes, available: free });
         }
         let (k, m) = assemble(&elements, layout.tip_mass_kg);

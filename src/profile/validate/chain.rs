@@ -11,8 +11,8 @@
 //! - dSPACE MicroLabBox: the loop is allowed up to 100 kHz.
 //! - Either chain must be able to drive the actuator to its limit: full-scale
 //!   output × driver gain ≥ `actuator_limit_v`, within 0.1 % (the DRV2700 gain
-//!   is set by 1 % resistors; the shipped 3.3 V × 106.06 = 349.998 V is the
-//!   350 V stage, not a shortfall).
+//!   is set by 1 % resistors: 3.3 V × 106.06 = 349.998 V is the 350 V stage,
+//!   not a shortfall; the shipped profiles round the gain up to 106.07).
 
 use super::{approx, num, Checker, End, Interval};
 use crate::profile::schema::{Chain, Controller, DspaceChain, Noise, RpiChain};
