@@ -122,3 +122,13 @@ fn corpus_additions_are_good_without_their_fault() {
     );
     parse_profile(&physical, &path).expect("physical circuit is good");
 }
+
+#[test]
+fn every_shipped_profile_builds_its_model() {
+    for file in shipped_profiles() {
+        let p = load_profile(&file.display().to_string()).expect("loads");
+        let m = avc_tui::model::build::build_model(&p).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+        assert!((m.first().frequency_hz - 3.59).abs() < 1e-9, "{}", file.display());
+        assert_eq!(m.modes.len(), p.model.modes);
+    }
+}

@@ -17,7 +17,8 @@ fn model_json(args: &[&str]) -> serde_json::Value {
 fn bench_shaker_first_mode_is_the_calibrated_3_59_hz() {
     let v = model_json(&[]);
     let f = v["modes"][0]["frequency_hz"].as_f64().expect("frequency_hz");
-    assert!((f - 3.59).abs() < 0.02, "{f}");
+    // The issue asks for 3.59 ± 0.02 Hz; the calibration lands on it exactly.
+    assert!((f - 3.59).abs() < 1e-9, "{f}");
     // The calibration is visible: Table 2 alone gives 3.119 Hz.
     let raw = v["calibration"]["uncalibrated_first_mode_hz"].as_f64().expect("uncalibrated");
     assert!((raw - 3.1187).abs() < 1e-3, "{raw}");
@@ -37,10 +38,21 @@ fn frf_rows_cover_every_gain_and_frequency_and_peak_at_resonance_without_control
         .map(|r| (r["frequency_hz"].as_f64().unwrap(), r["tip_over_base"].as_f64().unwrap()))
         .collect();
     let peak = open.iter().copied().fold((0.0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
-    // Grid step 0.1 Hz: the uncontrolled peak sits on the 3.6 Hz point next to 3.59 Hz,
-    // where |T| ≈ φΓ/(2ζ) ≈ 8.42·0.130/(2·0.00576) ≈ 95 at exact resonance.
+    // Grid step 0.1 Hz: the uncontrolled peak sits on the 3.6 Hz point next to 3.59 Hz.
     assert!((peak.0 - 3.6).abs() < 1e-9, "{peak:?}");
-    assert!(peak.1 > 40.0, "{peak:?}");
+    // One mode, no control: |1 + φΓω²/(ωn² − ω² + 2jζωnω)|, written out here
+    // from the reported modal numbers.
+    let m = &v["modes"][0];
+    let (phi, gamma, zeta) = (
+        m["tip_shape"].as_f64().unwrap(),
+        m["participation"].as_f64().unwrap(),
+        m["damping_ratio"].as_f64().unwrap(),
+    );
+    let (wn, w) = (2.0 * std::f64::consts::PI * 3.59, 2.0 * std::f64::consts::PI * 3.6);
+    let (re, im) = (wn * wn - w * w, 2.0 * zeta * wn * w);
+    let k = phi * gamma * w * w / (re * re + im * im);
+    let closed_form = ((1.0 + k * re).powi(2) + (k * im).powi(2)).sqrt();
+    assert!((peak.1 / closed_form - 1.0).abs() < 1e-9, "{} vs {closed_form}", peak.1);
     for r in rows {
         assert!(r["sensor_volts_per_m"].as_f64().unwrap() > 0.0);
         assert!(r["sensor_phase_deg"].as_f64().unwrap().abs() <= 180.0);

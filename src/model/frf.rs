@@ -370,16 +370,6 @@ pub fn log_grid(start_hz: f64, stop_hz: f64, points: usize) -> Result<Vec<f64>, 
         .collect())
 }
 
-/// `|c|`.
-pub fn magnitude(c: Complex64) -> f64 {
-    c.norm()
-}
-
-/// `20 log₁₀ |c|`.
-pub fn magnitude_db(c: Complex64) -> f64 {
-    20.0 * c.norm().log10()
-}
-
 /// Phase of `c` in degrees, in (−180°, 180°].
 pub fn phase_deg(c: Complex64) -> f64 {
     c.arg().to_degrees()
