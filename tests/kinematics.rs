@@ -245,6 +245,32 @@ fn circle_radius_law_and_base_acceleration_amplitude() {
 }
 
 #[test]
+fn circle_stopped_mid_period_comes_to_rest_without_a_jump() {
+    let robot = RobotMount::default().to_profile();
+    // 1.3 s at 3.59 Hz ends 4.667 periods in: at that instant the steady circle's
+    // base velocity is ωr cos(2π·4.667) = 22.556·0.0015·(−0.5) = −0.0169 m/s,
+    // which a stop there would drop to zero in one step. The circle fades out
+    // over 2/3.59 = 0.5571 s instead, back to the mounting point at rest.
+    let (f, r) = (3.59, 0.0015);
+    let m = circle_motion(&robot, f, r, f, 1.3).expect("feasible");
+    let end = m.duration_s().expect("finite");
+    assert!((end - (1.3 + 2.0 / f)).abs() < 1e-3, "ends at {end} s");
+    // Full radius up to the end of the requested 1.3 s: the base is at +r a
+    // quarter period into the fifth cycle (t = 4.25/3.59 = 1.1838 s).
+    assert!((m.state(4.25 / f).displacement_m - r).abs() < 0.01 * r);
+    let before = m.state(end - 1e-6);
+    let after = m.state(end + 1e-3);
+    let v_peak = TAU * f * r;
+    assert!(before.velocity_m_s.abs() < 1e-4 * v_peak, "{before:?}");
+    assert!(before.acceleration_m_s2.abs() < 1e-3 * v_peak * TAU * f, "{before:?}");
+    // Back at the mount, to the drift of integrating the sampled acceleration
+    // (measured −6e-8 m, 4e-5 r).
+    assert!(before.displacement_m.abs() < 1e-3 * r, "{before:?}");
+    assert!((after.displacement_m - before.displacement_m).abs() < 1e-9, "{after:?}");
+    assert_eq!(after.velocity_m_s, 0.0);
+}
+
+#[test]
 fn joint_1_move_accelerates_the_base_tangentially() {
     let robot = RobotMount::default().to_profile();
     let m = joint_move_motion(&robot, 1, 10.0, 98.0).expect("feasible");
@@ -283,7 +309,9 @@ fn profile_excitations_map_to_robot_motions() {
     let m = robot_motion_from_profile(&sweep, &robot, 99.0, dir).expect("feasible").expect("a robot kind");
     assert_eq!(m.frequency_at(0.3), Some(3.0));
     assert_eq!(m.frequency_at(2.0), Some(4.0));
-    assert_eq!(m.duration_s(), Some(3.0));
+    // Two 1.5 s windows, then the 4 Hz circle fades out over its 2/4 = 0.5 s fade-in length.
+    assert!((m.duration_s().expect("finite") - 3.5).abs() < 1e-9, "{:?}", m.duration_s());
+    assert_eq!(m.frequency_at(3.2), None);
     // Continuous through the step at 1.5 s (cross-fade, no jump).
     let (before, after) = (m.state(1.4995), m.state(1.5005));
     assert!((after.velocity_m_s - before.velocity_m_s).abs() < 1e-4);

@@ -18,9 +18,33 @@
 //! turns with the arm; projecting on the initial axis would let the
 //! centripetal acceleration leak in and the tangential one fade as the arm
 //! turns away from its start. For the circle (orientation held) the two are
-//! the same. Rotational terms (angular acceleration times the distance along
-//! the link, Coriolis) are neglected, as in the paper: the model takes a
-//! uniform base acceleration.
+//! the same.
+//!
+//! **Neglected: the base rotation (paper Eq 6).** Eq 6 writes the base motion
+//! as `w_b(y, t) = g(t) + y r(t)`, a translation `g` plus a rotation `r` of the
+//! clamp about the link's bending normal (the axis across its width), and the
+//! paper drops the `y r` term ("tends to zero as y tends to zero"). The model
+//! (model notes §3) follows it: the forcing of mode n is `−Γₙ a_b` with
+//! `Γₙ = ∫ρAφₙ dy + Mt φₙ(L)`, and `a_b` is what this module computes. With the
+//! rotation the forcing is `−Γₙ g̈ − Σₙ r̈`, `Σₙ = ∫ρAφₙ y dy + Mt φₙ(L) L`.
+//! That is wrong to drop for the joint-1 impulse: there the link points
+//! radially, its clamp at `r₀ = 0.692 m` from the joint-1 axis (the lever arm
+//! in [`MotionInfo::JointMove`]), so the section at `y` is at `r₀ + y` and
+//! joint 1's angular acceleration `α` loads it with `α (r₀ + y)` along the
+//! bending axis, not the uniform `α r₀` used here (`g̈ = α r₀`, `r̈ = α` in
+//! magnitude; both along −x for a positive α at the default mount). For the
+//! first mode of the shipped link (kuka_impulse: Table 2 with the tip mass,
+//! L = 0.272 m) `Γ₁ = 0.130 √kg`, so `r₀ Γ₁ = 0.090 √kg·m`, and
+//! `Σ₁ = 0.0336 √kg·m` is 37 % of that: the true modal forcing of the impulse,
+//! `α (r₀ Γ₁ + Σ₁)`, is 37 % larger than the modelled `α r₀ Γ₁` (the model
+//! misses 27 % of it), and the uncontrolled response scales with it. Adding
+//! it needs `r̈`, the flange's angular acceleration about the bending normal
+//! (`ẑ_flange × b` in the world, taking the link along the flange z axis as
+//! the mount does), from the joint trajectory, and `Σₙ` from the FE modes,
+//! passed through the bench as a second base input next to `a_b`. The circle
+//! is unaffected: its orientation is held, `r̈ = 0`.
+//! Coriolis and centripetal terms of the rotating frame are neglected too
+//! (they load the link along its length, not across it).
 //!
 //! Velocity and displacement are the running integrals of that acceleration
 //! (from rest at the mount, or from the initial velocity along `n₀` for a
@@ -28,7 +52,14 @@
 //! displacement, velocity and acceleration are mutually consistent at every
 //! `t`, which the simulated bench relies on (`tip = base + w_rel`). For the
 //! circle this integral equals the plain projection `n · (p − p₀)`.
-//! After the motion ends the base holds its last displacement at rest.
+//!
+//! After the motion ends, [`RobotMotion::state`] holds the last displacement
+//! with zero velocity and acceleration. That is continuous for a joint move
+//! (it ends at rest, [`HOLD_SAMPLES`] after its deceleration) and for the
+//! circles, which fade out to rest at the mounting point after their last
+//! window ([`super::motion`]). A recording cut off mid-motion ends with a
+//! velocity jump to zero there; the simulated bench applies such a jump as an
+//! impulse on the modal velocities when the motion ends.
 //! Memory: three `f64` per sample (24 kB per second of motion); the joint
 //! trajectory itself is dropped once the samples are built.
 
@@ -354,19 +385,41 @@ pub fn circle_sweep_motion(
 
 /// Recorded joint angles (section 3.4) as the base excitation, with the
 /// profile's bending axis. The rows are checked on reading
-/// ([`super::joints_csv`]); the motion starts at the first row's time.
+/// ([`super::joints_csv`]) and the spline-resampled trajectory again, since a
+/// cubic spline can overshoot between rows that are inside Table 1
+/// ([`RobotError::SplineOutsideLimits`]); the motion starts at the first
+/// row's time.
 pub fn joint_csv_motion(robot: &profile::Robot, path: &Path) -> Result<RobotMotion, RobotError> {
     let mount = RobotMount::from_profile(robot)?;
     let samples = read_joints_csv(path)?;
     let traj = samples.resample(BASE_SAMPLE_RATE_HZ);
-    let rates = traj.rate_report();
+    let t0 = samples.times_s[0];
+    let rates = traj.check_limits().map_err(|e| spline_outside_limits(e, path, t0))?;
     let info = MotionInfo::JointCsv { path: path.to_path_buf(), rows: samples.joints.len() };
     RobotMotion::from_trajectory(&traj, &mount, rates, info)
 }
 
+/// A limit error of the resampled recording, with the file and the file's time.
+fn spline_outside_limits(e: RobotError, path: &Path, t0: f64) -> RobotError {
+    let (joint, time_s, problem) = match e {
+        RobotError::JointOutOfRange { joint, value_deg, limit_deg, time_s } => (
+            joint,
+            time_s.unwrap_or(0.0),
+            format!("to {value_deg:.3} deg, outside its range ±{limit_deg} deg"),
+        ),
+        RobotError::JointRateExceeded { joint, value_deg_s, limit_deg_s, time_s } => {
+            (joint, time_s, format!("to {value_deg_s:.3} deg/s, above its maximum {limit_deg_s} deg/s"))
+        }
+        other => return other,
+    };
+    RobotError::SplineOutsideLimits { path: path.to_path_buf(), joint, time_s: t0 + time_s, problem }
+}
+
 /// The robot kinds of [`profile::Excitation`] as a [`RobotMotion`]; `None` for
-/// the shaker kinds. `duration_s` is the length of a single circle; a sweep
-/// lasts `steps · dwell_s`, a joint move and a recording their own length.
+/// the shaker kinds. `duration_s` is the length of a single circle at full
+/// radius, after which it fades out to rest over its fade-in length (2
+/// periods); a sweep's windows last `steps · dwell_s`, followed by the same
+/// fade-out; a joint move and a recording last their own length.
 /// A JointCsv path is relative to `base_dir` (the profile's directory).
 pub fn robot_motion_from_profile(
     exc: &profile::Excitation,
@@ -415,4 +468,77 @@ pub fn from_profile(
 ) -> Result<Option<Box<dyn BaseMotion>>, RobotError> {
     Ok(robot_motion_from_profile(exc, robot, duration_s, base_dir)?
         .map(|m| Box::new(m) as Box<dyn BaseMotion>))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Four rows of joint `joint` (1-based) at 1 s spacing from `t0`, the other
+    /// joints at the mount pose, written to a temporary file.
+    fn recording(joint: usize, values_deg: [f64; 4], t0: f64) -> (tempfile::TempDir, PathBuf) {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let file = dir.path().join("rec.csv");
+        let mut text = String::from("time_s,a1,a2,a3,a4,a5,a6,a7\n");
+        for (k, v) in values_deg.iter().enumerate() {
+            let mut q = crate::robot::DEFAULT_MOUNT_JOINTS_DEG;
+            q[joint - 1] = *v;
+            let row: Vec<String> = q.iter().map(f64::to_string).collect();
+            text.push_str(&format!("{},{}\n", t0 + k as f64, row.join(",")));
+        }
+        std::fs::write(&file, text).expect("write");
+        (dir, file)
+    }
+
+    // The natural cubic spline through (0, 0), (1, c), (2, c), (3, 0), 1 s apart:
+    // the interior second derivatives solve (2/3) M₁ + (1/6) M₂ = c − 2c + 0 and
+    // its mirror image, so M₁ = M₂ = −(6/5) c = −1.2 c. On [0, 1]
+    // S(t) = c t + (t³ − t) M/6 = 1.2 c t − 0.2 c t³, so S'(0) = 1.2 c per
+    // second; at t = 1.5 (a = b = ½) S = c + 2·(⅛ − ½)·M/6 = c + 0.15 c = 1.15 c.
+
+    #[test]
+    fn recording_whose_spline_overshoots_the_range_is_refused() {
+        // Joint 4 rows 0, 120, 120, 0°: every row at most on the ±120° limit and
+        // every row-to-row rate 120°/s below its 130°/s, but the spline between
+        // the two 120° rows rises to 1.15·120 = 138°. Starts at t = 10 s in the
+        // file: the error gives the file's own time, just after 11 s.
+        let (_dir, file) = recording(4, [0.0, 120.0, 120.0, 0.0], 10.0);
+        read_joints_csv(&file).expect("every row is inside Table 1");
+        let robot = RobotMount::default().to_profile();
+        match joint_csv_motion(&robot, &file) {
+            Err(RobotError::SplineOutsideLimits { joint: 4, time_s, ref problem, .. }) => {
+                assert!(time_s > 11.0 && time_s < 11.01, "{time_s}");
+                assert!(problem.contains("±120 deg"), "{problem}");
+            }
+            other => panic!("expected joint 4 refused, got {other:?}"),
+        }
+        let msg = joint_csv_motion(&robot, &file).expect_err("refused").to_string();
+        assert!(msg.contains("rec.csv") && msg.contains("joint 4") && msg.contains("spline"), "{msg}");
+    }
+
+    #[test]
+    fn recording_whose_spline_is_too_fast_is_refused() {
+        // Joint 1 rows −45, 45, 45, −45° (c = 90° on top of −45°): rows inside
+        // ±170°, row-to-row rates 90°/s below its 98°/s, but the spline's end
+        // slopes are 1.2·90 = 108°/s; its peak −45 + 1.15·90 = 58.5° is in range.
+        let (_dir, file) = recording(1, [-45.0, 45.0, 45.0, -45.0], 0.0);
+        read_joints_csv(&file).expect("every row is inside Table 1");
+        let robot = RobotMount::default().to_profile();
+        match joint_csv_motion(&robot, &file) {
+            Err(RobotError::SplineOutsideLimits { joint: 1, time_s, ref problem, .. }) => {
+                // One-sided difference over the first (or last) 1 ms:
+                // 108 − 0.2·90·(1e-3)² ≈ 108 − 2e-5.
+                assert!(!(0.01..=2.99).contains(&time_s), "{time_s}");
+                let rate: f64 = problem
+                    .trim_start_matches("to ")
+                    .split(' ')
+                    .next()
+                    .and_then(|v| v.parse().ok())
+                    .expect("a rate in the message");
+                assert!((rate - 108.0).abs() < 0.01, "{problem}");
+                assert!(problem.contains("98 deg/s"), "{problem}");
+            }
+            other => panic!("expected joint 1 refused, got {other:?}"),
+        }
+    }
 }

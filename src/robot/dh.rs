@@ -11,7 +11,7 @@
 //! Joint `i` turns about the z axis of frame `i−1`. At zero joints those axes
 //! are, in the world: z, +y, z, −y, z, +y, z.
 
-use nalgebra::{Matrix3, Matrix4, Rotation3, Translation3, Vector3};
+use nalgebra::{Matrix3, Matrix4, Rotation3, Translation3};
 
 use super::{Joints, JOINTS};
 
@@ -90,14 +90,10 @@ pub fn flange_pose(q: &Joints) -> Pose {
     IIWA7_DH.iter().zip(q.iter()).fold(Pose::identity(), |t, (row, &theta)| t * dh_pose(row, theta))
 }
 
-/// Flange position in the world frame, m.
-pub fn flange_position(q: &Joints) -> Vector3<f64> {
-    flange_pose(q).translation.vector
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::Vector3;
 
     #[test]
     fn pose_and_matrix_forms_of_eq20_agree() {

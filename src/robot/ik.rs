@@ -262,23 +262,41 @@ mod tests {
         let target = Pose::translation(1.5, 0.0, 0.34);
         let err = solve_ik(&target, &Joints::repeat(0.2), &IkOptions::default()).expect_err("out of reach");
         assert!(matches!(err, RobotError::Unreachable { .. }), "{err}");
-        // A pose reached with joint 1 at 175 deg, 5 deg past its range, seeded
-        // near that limit: the solver must hold joint 1 at 170 deg and either
-        // reach the pose with the other joints or say which joint stopped it.
+    }
+
+    #[test]
+    fn redundancy_reaches_a_pose_past_joint_1_limit_with_joint_1_held_at_it() {
+        // A pose reached with joint 1 at 175°, 5° past its ±170° range. The arm
+        // has one redundant degree of freedom: its self-motion (the elbow
+        // swinging about the shoulder–wrist line, joints 2, 3, 5, 6, 7 moving
+        // together) also turns the arm about the vertical, so the pose is
+        // reachable with joint 1 inside its range. The active set must find it:
+        // joint 1 driven out, held at 170° and its column removed, the other
+        // joints doing the rest. Seeded inside the range (168°) and outside it
+        // (175°, clamped to 170° before the first step).
         let q_true = Joints::from_column_slice(&[175f64.to_radians(), 0.6, -0.5, -1.2, 0.3, 0.9, 0.2]);
         let target = flange_pose(&q_true);
-        let mut seed = q_true;
-        seed[0] = 168f64.to_radians();
-        match solve_ik(&target, &seed, &IkOptions::default()) {
-            Ok(sol) => {
-                for i in 0..JOINTS {
-                    assert!(sol.joints[i].abs() <= range_rad(i), "joint {} out of range", i + 1);
-                }
-                let e = pose_error(&target, &flange_pose(&sol.joints));
-                assert!(e.norm() < 2e-6);
+        for seed_deg in [168.0, 175.0] {
+            let mut seed = q_true;
+            seed[0] = f64::to_radians(seed_deg);
+            let sol = solve_ik(&target, &seed, &IkOptions::default())
+                .unwrap_or_else(|e| panic!("seed {seed_deg}°: reachable through the self-motion, got {e}"));
+            for i in 0..JOINTS {
+                assert!(
+                    sol.joints[i].abs() <= range_rad(i),
+                    "seed {seed_deg}°: joint {} out of range",
+                    i + 1
+                );
             }
-            Err(RobotError::Unreachable { limited_joint, .. }) => assert_eq!(limited_joint, Some(1)),
-            Err(other) => panic!("unexpected {other}"),
+            let q1 = sol.joints[0].to_degrees();
+            assert!(170.0 - q1 < 0.01, "seed {seed_deg}°: joint 1 at {q1}°, not held at its limit");
+            // Checked independently of the solver's report.
+            let e = pose_error(&target, &flange_pose(&sol.joints));
+            assert!(e.norm() < 2e-6, "seed {seed_deg}°: error {e}");
+            // Only joint 4 sets the shoulder–wrist distance, 2·0.4·cos(q4/2)
+            // (the wrist is fixed by the pose: 0.126 m back from the flange along
+            // its tool axis), so the self-motion must leave it at −1.2 rad.
+            assert!((sol.joints[3] + 1.2).abs() < 1e-5, "seed {seed_deg}°: joint 4 at {}", sol.joints[3]);
         }
     }
 }

@@ -23,6 +23,7 @@ use super::orientation::rpy_from_rotation;
 use super::spline::CubicSpline;
 use super::trajectory::JointTrajectory;
 use super::{joints_from_deg, joints_to_deg, Joints, RobotError, JOINTS};
+use crate::report::csv::push_number;
 
 /// Joint angles as recorded.
 #[derive(Debug, Clone, PartialEq)]
@@ -207,18 +208,17 @@ impl JointSamples {
     }
 }
 
-/// A number for CSV: the shortest text that parses back to the same `f64`,
-/// in exponent form when tiny (plain `{}` would print 1e-23 with 23 zeros).
-pub fn csv_number(v: f64) -> String {
-    if v != 0.0 && v.abs() < 1e-4 {
-        format!("{v:e}")
-    } else {
-        format!("{v}")
-    }
-}
-
+/// Numbers as [`crate::report::csv`] writes them: the shortest text that
+/// parses back to the same `f64`, in exponent form when tiny or huge.
 fn csv_row(values: &[f64]) -> String {
-    values.iter().map(|&v| csv_number(v)).collect::<Vec<_>>().join(",")
+    let mut line = String::new();
+    for (i, &v) in values.iter().enumerate() {
+        if i > 0 {
+            line.push(',');
+        }
+        push_number(&mut line, v);
+    }
+    line
 }
 
 impl PathPoint {
@@ -238,9 +238,10 @@ pub fn write_joints_csv(path: &Path, times_s: &[f64], joints: &[Joints]) -> Resu
     let io = |source| RobotError::Io { path: path.to_path_buf(), source };
     let mut out = std::io::BufWriter::new(std::fs::File::create(path).map_err(io)?);
     writeln!(out, "time_s,a1_deg,a2_deg,a3_deg,a4_deg,a5_deg,a6_deg,a7_deg").map_err(io)?;
-    for (t, q) in times_s.iter().zip(joints) {
-        let d = joints_to_deg(q);
-        writeln!(out, "{},{}", csv_number(*t), csv_row(&d)).map_err(io)?;
+    for (&t, q) in times_s.iter().zip(joints) {
+        let mut row = [t; JOINTS + 1];
+        row[1..].copy_from_slice(&joints_to_deg(q));
+        writeln!(out, "{}", csv_row(&row)).map_err(io)?;
     }
     out.flush().map_err(io)
 }
@@ -276,9 +277,10 @@ mod tests {
         let p = a.end_effector_path();
         assert!((p[0].position_m[2] - 1.266).abs() < 1e-12);
         // Tiny numbers are written in exponent form and read back exactly.
-        assert_eq!(csv_number(-4.5729504297015263e-23), "-4.5729504297015263e-23");
-        assert_eq!(csv_number(0.34), "0.34");
-        assert_eq!(csv_number(-4.5729504297015263e-23).parse::<f64>().ok(), Some(-4.5729504297015263e-23));
+        let tiny = -4.5729504297015263e-23;
+        let point = PathPoint { time_s: 0.02, position_m: [tiny, 0.34, 1.0], rpy_deg: [-90.0, 0.0, 1e-5] };
+        assert_eq!(point.csv_row(), "0.02,-4.5729504297015263e-23,0.34,1,-90,0,1e-5");
+        assert_eq!("-4.5729504297015263e-23".parse::<f64>().ok(), Some(tiny));
     }
 
     #[test]

@@ -44,8 +44,13 @@ pub use base::{
 pub use dh::{flange_pose, frames, Pose};
 pub use ik::{solve_ik, IkOptions, IkSolution};
 pub use limits::{JointRateReport, MAX_JOINT_VELOCITY_DEG_S, RANGE_OF_MOTION_DEG};
-pub use motion::{circle_radius_m, SweepSchedule, SweepStep};
-pub use mount::{RobotMount, DEFAULT_BENDING_AXIS_FLANGE, DEFAULT_MOUNT_JOINTS_DEG};
+pub use motion::{
+    check_circle_frequency, circle_radius_m, SweepSchedule, SweepStep, CIRCLE_FREQUENCY_RANGE_HZ,
+};
+pub use mount::{
+    check_robot_profile, is_supported_model, RobotMount, BENDING_AXIS_UNIT_TOLERANCE,
+    DEFAULT_BENDING_AXIS_FLANGE, DEFAULT_MOUNT_JOINTS_DEG,
+};
 pub use orientation::{rotation_from_rpy, rpy_from_rotation, Rpy};
 
 /// Seven joint angles, radians, joint 1 first.
@@ -84,6 +89,16 @@ pub enum RobotError {
         at_time(Some(*time_s))
     )]
     JointRateExceeded { joint: usize, value_deg_s: f64, limit_deg_s: f64, time_s: f64 },
+    /// A recording whose rows all pass Table 1 but whose resampled curve does
+    /// not: the cubic spline overshoots between rows. `time_s` is in the file's
+    /// own time column.
+    #[error(
+        "{}: near t = {time_s:.4} s the cubic spline through the recorded rows takes joint {joint} {problem} \
+         (Table 1), although every row is inside; record the path more densely there or keep it further \
+         from the limit",
+        path.display()
+    )]
+    SplineOutsideLimits { path: PathBuf, joint: usize, time_s: f64, problem: String },
     #[error(
         "inverse kinematics did not converge{} after {iterations} iterations (position error {position_error_m:.3e} m, \
          orientation error {orientation_error_rad:.3e} rad){}; the pose is out of reach from this seed",

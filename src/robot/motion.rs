@@ -22,8 +22,18 @@
 //! `settle_s ≥ BLEND_CYCLES / f`; the flange never stops between steps.
 //! Frequencies are spaced linearly from start to stop, both included.
 //!
+//! The motion also ends at rest: after the last window the last circle keeps
+//! turning while `w` falls back to zero by the mirror image of its fade-in
+//! (the same [`SweepStep::blend_s`]), so the flange comes back to the mounting
+//! point with zero velocity and acceleration
+//! ([`SweepSchedule::motion_end_s`]). The fade-out is appended, not cut out of
+//! the last window: every window keeps its full circle, which the sustained
+//! and sweep measurements rely on. Without it a circle stopped mid-period
+//! would leave the base with a velocity jump to rest.
+//!
 //! The paper found the robot usable from 1.5 Hz to 6.75 Hz (section 3.1);
-//! circles outside [`ROBOT_FREQUENCY_RANGE_HZ`] are refused.
+//! circles outside [`CIRCLE_FREQUENCY_RANGE_HZ`] are refused
+//! ([`check_circle_frequency`]).
 
 use std::f64::consts::TAU;
 
@@ -33,8 +43,25 @@ use serde::Serialize;
 use super::trajectory::CartesianPath;
 use super::{Pose, RobotError};
 
-/// Excitation frequencies the robot can produce (section 3.1), Hz.
-pub const ROBOT_FREQUENCY_RANGE_HZ: (f64, f64) = (1.5, 6.75);
+/// Circle frequencies the robot can produce (section 3.1), Hz, both ends included.
+pub const CIRCLE_FREQUENCY_RANGE_HZ: (f64, f64) = (1.5, 6.75);
+
+/// Relative slack on [`CIRCLE_FREQUENCY_RANGE_HZ`], for the rounding of
+/// linearly spaced sweep frequencies.
+const FREQUENCY_SLACK: f64 = 1e-12;
+
+/// Refuse a circle frequency outside [`CIRCLE_FREQUENCY_RANGE_HZ`].
+pub fn check_circle_frequency(f_hz: f64) -> Result<(), RobotError> {
+    let (lo, hi) = CIRCLE_FREQUENCY_RANGE_HZ;
+    if f_hz.is_finite() && f_hz >= lo * (1.0 - FREQUENCY_SLACK) && f_hz <= hi * (1.0 + FREQUENCY_SLACK) {
+        Ok(())
+    } else {
+        Err(RobotError::invalid(
+            "circle frequency",
+            format!("{f_hz} Hz is outside the robot's {lo}–{hi} Hz range (paper section 3.1)"),
+        ))
+    }
+}
 
 /// Periods over which a circle fades in (from rest or from the previous circle).
 pub const BLEND_CYCLES: f64 = 2.0;
@@ -203,7 +230,6 @@ impl SweepSchedule {
                 format!("must be in [0, dwell_s = {dwell_s}) s, got {settle_s}"),
             ));
         }
-        let (lo, hi) = ROBOT_FREQUENCY_RANGE_HZ;
         let mut out = Vec::with_capacity(steps);
         for index in 0..steps {
             let f = if steps == 1 {
@@ -211,12 +237,7 @@ impl SweepSchedule {
             } else {
                 start_hz + (stop_hz - start_hz) * index as f64 / (steps - 1) as f64
             };
-            if !(f.is_finite() && f >= lo * (1.0 - 1e-12) && f <= hi * (1.0 + 1e-12)) {
-                return Err(RobotError::invalid(
-                    "circle frequency",
-                    format!("{f} Hz is outside the robot's {lo}–{hi} Hz range (paper section 3.1)"),
-                ));
-            }
+            check_circle_frequency(f)?;
             let start_s = index as f64 * dwell_s;
             out.push(SweepStep {
                 index,
@@ -241,8 +262,20 @@ impl SweepSchedule {
         Self::linear(frequency_hz, frequency_hz, 1, duration_s, 0.0, radius_m_at_ref, ref_frequency_hz)
     }
 
+    /// End of the last step's window, s (where the fade-out starts).
     pub fn duration_s(&self) -> f64 {
         self.steps.last().map_or(0.0, |s| s.end_s)
+    }
+
+    /// Length of the fade-out to rest after [`Self::duration_s`], s: the last
+    /// step's fade-in length.
+    pub fn fade_out_s(&self) -> f64 {
+        self.steps.last().map_or(0.0, |s| s.blend_s)
+    }
+
+    /// When the flange is back at the mounting point at rest, s.
+    pub fn motion_end_s(&self) -> f64 {
+        self.duration_s() + self.fade_out_s()
     }
 
     /// The step whose window contains `t` (None before 0 and after the end).
@@ -258,7 +291,8 @@ impl SweepSchedule {
         self.step_at(t).map(|s| s.frequency_hz)
     }
 
-    /// Weight of step `k` at `t` (fade in at its start, fade out into the next).
+    /// Weight of step `k` at `t` (fade in at its start, fade out into the
+    /// next, or to rest after the last window).
     fn weight(&self, k: usize, t: f64) -> f64 {
         let s = &self.steps[k];
         if t < s.start_s {
@@ -271,9 +305,7 @@ impl SweepSchedule {
             Some(next) if t < next.start_s + next.blend_s => {
                 1.0 - smoothstep((t - next.start_s) / next.blend_s)
             }
-            // After the last step the motion has ended; hold the last circle's
-            // formula (the path is only sampled up to the end).
-            None => 1.0,
+            None => 1.0 - smoothstep((t - s.end_s) / s.blend_s),
             Some(_) => 0.0,
         }
     }
@@ -306,15 +338,19 @@ impl CartesianPath for CirclePath {
         let d = self.schedule.offset(t);
         Translation3::new(d.x, d.y, d.z) * self.mount
     }
+    /// Including the fade-out to rest.
     fn duration_s(&self) -> f64 {
-        self.schedule.duration_s()
+        self.schedule.motion_end_s()
     }
 }
 
 /// The validation helix of section 3.4: `turns` turns of `radius_m` about a
-/// vertical axis, rising `rise_per_turn_m` per turn, starting and ending at
-/// rest at the mounting point, orientation held. The angle follows a quintic
-/// smoothstep over `duration_s`.
+/// vertical axis, rising `rise_per_turn_m` per turn, orientation held. It
+/// starts at rest at the mounting point and ends at rest `turns ·
+/// rise_per_turn_m` above it (40 mm with the `avc-tui kinematics helix`
+/// defaults, 2 turns of 20 mm); it is straight above the mounting point only
+/// when `turns` is whole. The angle follows a
+/// quintic smoothstep over `duration_s`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct HelixPath {
     pub mount: Pose,
@@ -418,6 +454,46 @@ mod tests {
         }
         assert!(SweepSchedule::single(8.0, 0.0015, 3.59, 10.0).is_err());
         assert!(SweepSchedule::linear(1.5, 6.75, 0, 5.0, 2.0, 0.0015, 3.59).is_err());
+    }
+
+    #[test]
+    fn circle_fades_out_to_rest_after_its_window() {
+        // 1.3 s at 3.59 Hz stops 1.3·3.59 = 4.667 periods in, mid-circle, where
+        // the x velocity is ωr cos(2π·4.667) = −ωr/2. The fade-out takes the fade-in's
+        // 2/3.59 = 0.55710 s after the window, with the weight falling as the
+        // mirror image of the quintic: ½ half-way, 0 (with zero slope) at the end.
+        let s = SweepSchedule::single(3.59, 0.0015, 3.59, 1.3).expect("valid");
+        let blend = 2.0 / 3.59;
+        assert!((s.fade_out_s() - blend).abs() < 1e-15);
+        assert!((s.motion_end_s() - (1.3 + blend)).abs() < 1e-15);
+        let full = |t: f64| {
+            let ph = TAU * 3.59 * t;
+            0.0015 * Vector3::new(ph.sin(), 0.0, ph.cos() - 1.0)
+        };
+        // The whole window keeps the full circle.
+        assert!((s.offset(1.3 - 1e-9) - full(1.3 - 1e-9)).norm() < 1e-15);
+        let mid = 1.3 + 0.5 * blend;
+        assert!((s.offset(mid) - 0.5 * full(mid)).norm() < 1e-15);
+        let end = s.motion_end_s();
+        assert_eq!(s.offset(end).norm(), 0.0);
+        assert_eq!(s.offset(end + 1.0).norm(), 0.0);
+        // At rest: 1 − smoothstep(1 − ε) = 10 ε³ − …, so the offset and its
+        // velocity (central difference over ±1 µs) vanish as ε³ and ε².
+        let h = 1e-6;
+        let v = (s.offset(end - h) - s.offset(end - 3.0 * h)) / (2.0 * h);
+        assert!(s.offset(end - h).norm() < 1e-18 && v.norm() < 1e-9, "{v}");
+    }
+
+    #[test]
+    fn circle_frequency_range_is_the_papers() {
+        assert_eq!(CIRCLE_FREQUENCY_RANGE_HZ, (1.5, 6.75));
+        for f in [1.5, 3.59, 6.75, 6.75 * (1.0 + 1e-13)] {
+            assert!(check_circle_frequency(f).is_ok(), "{f}");
+        }
+        for f in [1.49, 6.76, 0.0, f64::NAN, f64::INFINITY] {
+            let msg = check_circle_frequency(f).expect_err("outside").to_string();
+            assert!(msg.contains("1.5–6.75 Hz"), "{msg}");
+        }
     }
 
     #[test]

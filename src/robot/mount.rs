@@ -53,7 +53,8 @@ pub const DEFAULT_MIN_SINGULAR_VALUE: f64 = 0.2;
 /// Suggested joint acceleration for the shipped robot profiles, deg/s². KUKA
 /// does not publish the iiwa's joint accelerations; 1000 deg/s² reaches
 /// 98 deg/s in 0.098 s (a third of the link's 0.28 s period, so the 10° move
-/// is impulse-like) and leaves a 5.2° constant-velocity stretch.
+/// is impulse-like). Each ramp covers 98²/(2·1000) = 4.802°, which leaves
+/// 10 − 2·4.802 = 0.396° (4 ms) at constant velocity.
 pub const SUGGESTED_JOINT_ACCELERATION_DEG_S2: f64 = 1000.0;
 
 /// A validated `[robot]` table.
@@ -77,16 +78,34 @@ impl Default for RobotMount {
     }
 }
 
-/// The built-in model's name, compared without case, spaces, `-` or `_`.
-fn is_iiwa7_r800(name: &str) -> bool {
-    let n: String = name.chars().filter(|c| c.is_alphanumeric()).collect::<String>().to_lowercase();
-    n == "kukaiiwa7r800" || n == "iiwa7r800" || n == "lbriiwa7r800" || n == "kukalbriiwa7r800"
+/// How far `robot.bending_axis_flange` may be from unit length; within it the
+/// axis is normalised, beyond it the profile is refused.
+pub const BENDING_AXIS_UNIT_TOLERANCE: f64 = 1e-3;
+
+/// The rule for `robot.model`: the name, lowercased with everything but
+/// letters and digits removed, contains both "iiwa7" and "r800" ("KUKA iiwa 7
+/// R800", "kuka_iiwa7_r800", "LBR iiwa 7 R800" all pass; "iiwa 14 R820" does not).
+pub fn is_supported_model(name: &str) -> bool {
+    let key: String = name.chars().filter(|c| c.is_alphanumeric()).flat_map(char::to_lowercase).collect();
+    key.contains("iiwa7") && key.contains("r800")
+}
+
+/// Everything [`RobotMount::from_profile`] checks, for the profile validator,
+/// so that a bad `[robot]` table is refused when the profile loads rather
+/// than when a robot experiment starts: the model name
+/// ([`is_supported_model`]), seven mount joints inside the Table 1 ranges
+/// ([`super::limits::RANGE_OF_MOTION_DEG`]), a bending axis of unit length
+/// within [`BENDING_AXIS_UNIT_TOLERANCE`] (normalised, not refused, inside
+/// it), and a positive finite joint acceleration.
+pub fn check_robot_profile(robot: &profile::Robot) -> Result<(), RobotError> {
+    RobotMount::from_profile(robot).map(|_| ())
 }
 
 impl RobotMount {
-    /// Check and convert a profile's `[robot]` table.
+    /// Check and convert a profile's `[robot]` table ([`check_robot_profile`]
+    /// lists the checks).
     pub fn from_profile(robot: &profile::Robot) -> Result<Self, RobotError> {
-        if !is_iiwa7_r800(&robot.model) {
+        if !is_supported_model(&robot.model) {
             return Err(RobotError::UnsupportedModel(robot.model.clone()));
         }
         if robot.mount_joints_deg.len() != JOINTS {
@@ -102,7 +121,7 @@ impl RobotMount {
             .map_err(|e| RobotError::invalid("robot.mount_joints_deg", e.to_string()))?;
         let axis = Vector3::from(robot.bending_axis_flange);
         let norm = axis.norm();
-        if !norm.is_finite() || (norm - 1.0).abs() > 1e-3 {
+        if !norm.is_finite() || (norm - 1.0).abs() > BENDING_AXIS_UNIT_TOLERANCE {
             return Err(RobotError::invalid(
                 "robot.bending_axis_flange",
                 format!(
@@ -195,5 +214,51 @@ mod tests {
         let mut bad = m.to_profile();
         bad.bending_axis_flange = [0.0, 2.0, 0.0];
         assert!(RobotMount::from_profile(&bad).is_err());
+    }
+
+    #[test]
+    fn one_model_name_rule() {
+        // Spellings the validator accepted but the mount refused before (the
+        // mount compared against four exact spellings).
+        for name in
+            ["KUKA iiwa 7 R800", "kuka_iiwa7_r800", "LBR iiwa 7 R800 CR", "KUKA LBR-iiwa-7-R800", "IIWA7R800"]
+        {
+            assert!(is_supported_model(name), "{name}");
+            let mut robot = RobotMount::default().to_profile();
+            robot.model = name.into();
+            assert!(check_robot_profile(&robot).is_ok(), "{name}");
+        }
+        for name in ["iiwa 14 R820", "UR5", "iiwa7", "R800", ""] {
+            assert!(!is_supported_model(name), "{name}");
+        }
+    }
+
+    #[test]
+    fn check_robot_profile_refuses_what_the_mount_refuses() {
+        let good = RobotMount::default().to_profile();
+        assert!(check_robot_profile(&good).is_ok());
+        let mut six = good.clone();
+        six.mount_joints_deg.pop();
+        let mut past = good.clone();
+        past.mount_joints_deg[6] = -175.5; // joint 7's range is ±175
+                                           // Non-zero but not unit: the validator's old rule (non-zero, finite) let it through.
+        let mut long = good.clone();
+        long.bending_axis_flange = [1.01, 0.0, 0.0];
+        let mut slow = good.clone();
+        slow.joint_acceleration_deg_s2 = 0.0;
+        for (bad, field) in [
+            (six, "mount_joints_deg"),
+            (past, "joint 7"),
+            (long, "bending_axis_flange"),
+            (slow, "joint_acceleration_deg_s2"),
+        ] {
+            let msg = check_robot_profile(&bad).expect_err(field).to_string();
+            assert!(msg.contains(field), "{msg}");
+        }
+        // Inside the tolerance the axis is normalised.
+        let mut near = good;
+        near.bending_axis_flange = [1.0 + 0.5 * BENDING_AXIS_UNIT_TOLERANCE, 0.0, 0.0];
+        let m = RobotMount::from_profile(&near).expect("within the unit tolerance");
+        assert!((m.bending_axis_flange.norm() - 1.0).abs() < 1e-15);
     }
 }
