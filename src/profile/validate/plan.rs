@@ -9,14 +9,13 @@ use std::collections::HashMap;
 use super::{num, quoted, Checker, End, Interval};
 use crate::profile::schema::{Excitation, Experiment, ExperimentKind, Profile, Robot, SettlingCriterion};
 
-/// Table 1 range of motion, ± degrees, joints 1..7.
-pub const JOINT_ROM_DEG: [f64; 7] = [170.0, 120.0, 170.0, 120.0, 170.0, 120.0, 175.0];
 /// Table 1 maximum joint velocity, degrees per second, joints 1..7.
-pub const JOINT_MAX_VELOCITY_DEG_S: [f64; 7] = [98.0, 98.0, 100.0, 130.0, 140.0, 180.0, 180.0];
+pub use crate::robot::limits::MAX_JOINT_VELOCITY_DEG_S as JOINT_MAX_VELOCITY_DEG_S;
+/// Table 1 range of motion, ± degrees, joints 1..7 (the robot module's).
+pub use crate::robot::limits::RANGE_OF_MOTION_DEG as JOINT_ROM_DEG;
 
 pub(super) fn robot(c: &mut Checker, r: &Robot) {
-    let key: String = r.model.chars().filter(char::is_ascii_alphanumeric).collect::<String>().to_lowercase();
-    if !(key.contains("iiwa7") && key.contains("r800")) {
+    if !crate::robot::is_supported_model(&r.model) {
         c.problem(
             "robot.model",
             quoted(&r.model),
@@ -40,11 +39,14 @@ pub(super) fn robot(c: &mut Checker, r: &Robot) {
     }
     let axis = r.bending_axis_flange;
     let norm = axis.iter().map(|a| a * a).sum::<f64>().sqrt();
-    if !(norm > 0.0 && norm.is_finite()) {
+    let tol = crate::robot::BENDING_AXIS_UNIT_TOLERANCE;
+    if norm.is_nan() || (norm - 1.0).abs() > tol {
         c.problem(
             "robot.bending_axis_flange",
             format!("[{}, {}, {}]", num(axis[0]), num(axis[1]), num(axis[2])),
-            "a non-zero finite vector: the link's bending direction in the flange frame",
+            format!(
+                "a unit vector (length within {tol} of 1): the link's bending direction in the flange frame"
+            ),
         );
     }
     c.positive("robot.joint_acceleration_deg_s2", r.joint_acceleration_deg_s2, "deg/s²");
@@ -215,6 +217,7 @@ fn excitation(c: &mut Checker, i: usize, x: &Excitation, robot: Option<&Robot>) 
         Excitation::RobotCircle { frequency_hz, radius_m_at_ref, ref_frequency_hz } => {
             needs_robot(c, "robot_circle");
             c.positive(f("frequency_hz"), *frequency_hz, "Hz");
+            circle_frequency(c, f("frequency_hz"), *frequency_hz);
             c.positive(f("radius_m_at_ref"), *radius_m_at_ref, "m");
             c.positive(f("ref_frequency_hz"), *ref_frequency_hz, "Hz");
         }
@@ -228,6 +231,8 @@ fn excitation(c: &mut Checker, i: usize, x: &Excitation, robot: Option<&Robot>) 
             ref_frequency_hz,
         } => {
             needs_robot(c, "robot_circle_sweep");
+            circle_frequency(c, f("start_hz"), *start_hz);
+            circle_frequency(c, f("stop_hz"), *stop_hz);
             sweep(c, &f, (*start_hz, *stop_hz, *steps), *dwell_s, *settle_s);
             c.positive(f("radius_m_at_ref"), *radius_m_at_ref, "m");
             c.positive(f("ref_frequency_hz"), *ref_frequency_hz, "Hz");
@@ -385,4 +390,16 @@ fn excitation_kind(x: &Excitation) -> String {
         Excitation::JointCsv { .. } => "joint_csv",
     };
     format!("\"{k}\"")
+}
+
+/// The robot's circles are only defined over the paper's measured range.
+fn circle_frequency(c: &mut Checker, field: String, f_hz: f64) {
+    if f_hz.is_finite() && f_hz > 0.0 && crate::robot::check_circle_frequency(f_hz).is_err() {
+        let (lo, hi) = crate::robot::CIRCLE_FREQUENCY_RANGE_HZ;
+        c.problem(
+            field,
+            num(f_hz),
+            format!("in [{lo}, {hi}] Hz: the robot's measured excitation range (section 3.1)"),
+        );
+    }
 }
