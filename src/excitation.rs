@@ -10,7 +10,9 @@
 //! simulated bench samples the acceleration once per period; a velocity jump
 //! at the start or at the end of a motion is handled by the bench itself
 //! (`bench::sim`). After its `duration_s` a finite motion holds its final
-//! displacement with zero velocity and acceleration.
+//! displacement with zero velocity and acceleration; its `end_velocity_m_s`
+//! (exact for the chirp, the stepped sine and the CSV spline) is the velocity
+//! it had just before, from which the bench stops it with the impulse.
 //!
 //! - [`Sine`]: `A sin(2π f t)`, optionally stopping at `stop_s` with a short
 //!   smooth ramp to rest (see [`Sine::stopping_at`] for the exact semantics).

@@ -298,3 +298,111 @@ fn the_shipped_profile_builds_a_simulated_loop() {
     let v = lp.run_procedure(&mut FreeDecay::new(1.0), &mut |_| {}).unwrap();
     assert_eq!(v["samples"], 1500);
 }
+
+/// The base at constant velocity for `end_s`, then at rest where it got to:
+/// a motion that relies on the default `BaseMotion::end_velocity_m_s`.
+struct ConstantVelocityFor {
+    v: f64,
+    end_s: f64,
+    /// `false`: the same motion without an end (for the explicit stop).
+    ends: bool,
+}
+
+impl BaseMotion for ConstantVelocityFor {
+    fn state(&self, t: f64) -> BaseState {
+        if self.ends && t >= self.end_s {
+            BaseState { displacement_m: self.v * self.end_s, ..BaseState::default() }
+        } else {
+            BaseState { displacement_m: self.v * t.max(0.0), velocity_m_s: self.v, acceleration_m_s2: 0.0 }
+        }
+    }
+    fn duration_s(&self) -> Option<f64> {
+        self.ends.then_some(self.end_s)
+    }
+}
+
+/// Runs `ends_itself` for `total_s` on one bench and `endless` on another,
+/// stopping the second explicitly at `stop_s`; returns the largest difference
+/// of the relative tip, and the relative tip of the first at the end.
+fn own_end_against_explicit_stop(
+    ends_itself: Box<dyn BaseMotion>,
+    endless: Box<dyn BaseMotion>,
+    stop_s: f64,
+    total_s: f64,
+) -> (f64, f64) {
+    let m = model(vec![mode(3.59, 0.006)]);
+    let mut own = SimBench::new(&m, &ideal(), RATE).unwrap();
+    let mut explicit = SimBench::new(&m, &ideal(), RATE).unwrap();
+    own.set_base_motion(Some(ends_itself)).unwrap();
+    explicit.set_base_motion(Some(endless)).unwrap();
+    let stop_tick = (stop_s * RATE).round() as u64;
+    let (mut worst, mut last_rel): (f64, f64) = (0.0, 0.0);
+    for k in 1..=(total_s * RATE).round() as u64 {
+        own.read().unwrap();
+        explicit.read().unwrap();
+        if k == stop_tick {
+            explicit.set_base_motion(None).unwrap();
+        }
+        let (a, b) = (own.truth().unwrap(), explicit.truth().unwrap());
+        last_rel = a.tip_m - a.base_m;
+        worst = worst.max((last_rel - (b.tip_m - b.base_m)).abs()).max((a.base_m - b.base_m).abs());
+    }
+    (worst, last_rel)
+}
+
+#[test]
+fn a_motion_that_ends_by_itself_kicks_like_an_explicit_stop() {
+    use avc_tui::excitation::Chirp;
+    // Chirp 1 → 2 Hz over 2 s, 1 mm: θ(2) = 2π(1·2 + 0.25·2²) = 6π, so it ends
+    // at full speed, v = A·2π·2 Hz = 12.566 mm/s. The same sweep rate over 4 s
+    // (1 → 3 Hz) is the same motion up to 2 s; stopped there by hand it is the
+    // dead stop the first one must make by itself.
+    let ends = Chirp::new(1.0, 2.0, 2.0, 1e-3).unwrap();
+    assert!((ends.end_velocity_m_s().unwrap() - 1e-3 * TAU * 2.0).abs() < 1e-15);
+    let endless = Chirp::new(1.0, 3.0, 4.0, 1e-3).unwrap();
+    let (worst, last) = own_end_against_explicit_stop(Box::new(ends), Box::new(endless), 2.0, 3.0);
+    assert!(worst < 1e-12, "own end and explicit stop differ by {worst} m");
+    // The kick is not small: the link swings at the millimetre scale afterwards.
+    assert!(last.abs() > 1e-4, "{last}");
+
+    // The trait's default end velocity, with an end between two samples
+    // (0.5004 s: the bench stops it at the next sample, 0.501 s).
+    let v = 0.01;
+    let ends = ConstantVelocityFor { v, end_s: 0.5004, ends: true };
+    assert!((ends.end_velocity_m_s().unwrap() - v).abs() < 1e-15);
+    let (worst, _) = own_end_against_explicit_stop(
+        Box::new(ends),
+        Box::new(ConstantVelocityFor { v, end_s: 0.5004, ends: false }),
+        0.501,
+        1.5,
+    );
+    // The base itself differs by v·(0.501 − 0.5004) = 6 µm (one holds where the
+    // motion ended, the other where it was stopped); the kick is the same.
+    assert!((worst - v * 0.0006).abs() < 1e-12, "{worst}");
+}
+
+/// A motion whose velocity turns NaN after 10 ms.
+struct GoesBad;
+
+impl BaseMotion for GoesBad {
+    fn state(&self, t: f64) -> BaseState {
+        let v = if t > 0.01 { f64::NAN } else { 0.0 };
+        BaseState { displacement_m: 0.0, velocity_m_s: v, acceleration_m_s2: 0.0 }
+    }
+}
+
+#[test]
+fn a_non_finite_outgoing_state_refuses_the_switch() {
+    let m = model(vec![mode(3.59, 0.006)]);
+    let mut bench = SimBench::new(&m, &ideal(), RATE).unwrap();
+    bench.set_base_motion(Some(Box::new(GoesBad))).unwrap();
+    for _ in 0..20 {
+        bench.read().unwrap();
+    }
+    let err = bench.set_base_motion(None).unwrap_err().to_string();
+    assert!(err.contains("non-finite"), "{err}");
+    assert!(bench.state().iter().all(|x| x.is_finite()), "{:?}", bench.state());
+    let err = bench.set_base_motion(Some(Box::new(Sine::new(3.0, 1e-3).unwrap()))).unwrap_err();
+    assert!(err.to_string().contains("non-finite"), "{err}");
+    assert!(bench.state().iter().all(|x| x.is_finite()), "{:?}", bench.state());
+}

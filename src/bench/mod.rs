@@ -62,9 +62,23 @@ pub trait BaseMotion: Send {
     /// Base displacement (m), velocity (m/s) and acceleration (m/s²) at `t` seconds
     /// after the motion started.
     fn state(&self, t: f64) -> BaseState;
-    /// When the motion ends by itself, if it does, s after its start.
+    /// When the motion ends by itself, if it does, s after its start. From
+    /// then on `state` reports the hold state (final displacement, at rest).
     fn duration_s(&self) -> Option<f64> {
         None
+    }
+    /// The velocity the motion has just before it ends by itself (m/s), the
+    /// left limit at [`Self::duration_s`]; `None` for a motion without an end.
+    /// A bench applies the jump from this velocity to rest at the end, because
+    /// `state` at the end already reports the hold state with velocity 0.
+    ///
+    /// The default evaluates `state` a hair before the end: 1 ns, or 1e-9 of
+    /// the duration when that is longer, so that a motion tabulated on a grid
+    /// (`t/dt` compared with the last index) is still inside its last
+    /// interval. The velocity error is the acceleration times that, about
+    /// 1e-9 relative. Motions with a closed form override it with the exact limit.
+    fn end_velocity_m_s(&self) -> Option<f64> {
+        self.duration_s().map(|d| self.state(d - 1e-9 * d.abs().max(1.0)).velocity_m_s)
     }
 }
 

@@ -22,7 +22,13 @@
 //! `Ṗₙ ← Ṗₙ − Γₙ Δv_b`. The base displacement stays continuous: a new motion
 //! starts from wherever the base is (its displacement is taken relative to its
 //! own value at its start). A motion with a [`BaseMotion::duration_s`] is
-//! stopped the same way at the first sample instant at or after its end.
+//! stopped the same way at the first sample instant at or after its end, with
+//! `Δv_b` from [`BaseMotion::end_velocity_m_s`] (the velocity just before the
+//! end: at the end itself `state` already reports the hold state at rest), so
+//! a motion that ends by itself kicks the link exactly as an explicit
+//! `set_base_motion(None)` at that instant. A switch whose outgoing or
+//! incoming base state is not finite (NaN velocity from a broken motion) is
+//! refused with an error and changes nothing: the plant state stays finite.
 //! Inside a motion the base must be smooth; the excitation module's motions are.
 //!
 //! The plant starts at rest at `t_0 = 0`; the first `read` returns the sample
@@ -208,10 +214,11 @@ impl SimBench {
     /// the velocity jump to the modal velocities.
     fn switch_motion(&mut self, next: Option<Box<dyn BaseMotion>>) -> Result<(), BenchError> {
         let now = self.base_at_tick(self.tick);
-        let (v_new, motion) = match next {
+        check_base_state(&now, "the current base motion is at")?;
+        match next {
             Some(motion) => {
                 let s0 = motion.state(0.0);
-                check_base_state(&s0)?;
+                check_base_state(&s0, "the new base motion starts at")?;
                 let end_tick = match motion.duration_s() {
                     Some(d) if d.is_finite() && d >= 0.0 => {
                         Some(self.tick + (d / self.period_s * (1.0 - 1e-12)).ceil() as u64)
@@ -220,27 +227,47 @@ impl SimBench {
                     None => None,
                 };
                 let offset_m = now.displacement_m - s0.displacement_m;
-                (s0.velocity_m_s, Some(ActiveMotion { motion, start_tick: self.tick, offset_m, end_tick }))
+                self.kick(s0.velocity_m_s - now.velocity_m_s);
+                self.motion = Some(ActiveMotion { motion, start_tick: self.tick, offset_m, end_tick });
+                // A motion shorter than half a period ends where it starts.
+                self.end_motion_if_due()
             }
-            None => (0.0, None),
-        };
-        let dv = v_new - now.velocity_m_s;
-        for (n, gamma) in self.participation.iter().enumerate() {
-            // P̈ = −Γ a_b with a_b = Δv δ(t): Ṗ jumps by −Γ Δv.
-            self.x[2 * n + 1] -= gamma * dv;
+            None => {
+                self.kick(-now.velocity_m_s);
+                self.held_base_m = now.displacement_m;
+                self.motion = None;
+                Ok(())
+            }
         }
+    }
+
+    /// Stop a motion that has reached its end, from the velocity it had just
+    /// before the end (its `state` at the end already reports rest).
+    fn end_motion_if_due(&mut self) -> Result<(), BenchError> {
+        let Some(m) = &self.motion else { return Ok(()) };
+        if !m.end_tick.is_some_and(|end| self.tick >= end) {
+            return Ok(());
+        }
+        let mut now = self.base_at_tick(self.tick);
+        if let Some(v) = m.motion.end_velocity_m_s() {
+            now.velocity_m_s = v;
+        }
+        check_base_state(&now, "the base motion ends at")?;
+        self.kick(-now.velocity_m_s);
         self.held_base_m = now.displacement_m;
-        self.motion = motion;
+        self.motion = None;
         Ok(())
     }
 
-    fn step(&mut self) {
-        if let Some(end) = self.motion.as_ref().and_then(|m| m.end_tick) {
-            if self.tick >= end {
-                // Cannot fail: stopping validates nothing new.
-                let _ = self.switch_motion(None);
-            }
+    /// A base velocity jump `Δv`: an acceleration impulse `Δv δ(t)`, so
+    /// `P̈ = −Γ a_b` makes `Ṗ` jump by `−Γ Δv`.
+    fn kick(&mut self, dv: f64) {
+        for (n, gamma) in self.participation.iter().enumerate() {
+            self.x[2 * n + 1] -= gamma * dv;
         }
+    }
+
+    fn step(&mut self) -> Result<(), BenchError> {
         let a_b = match &self.motion {
             Some(m) => {
                 let tau = ((self.tick - m.start_tick) as f64 + 0.5) * self.period_s;
@@ -267,6 +294,9 @@ impl SimBench {
         std::mem::swap(&mut self.x, &mut self.scratch);
         self.tick += 1;
         self.last_applied = self.applied;
+        // At the sample instant the motion ends, so that the truth of this
+        // sample and any switch from here on see the base already at rest.
+        self.end_motion_if_due()
     }
 
     fn relative_tip_m(&self) -> f64 {
@@ -295,19 +325,25 @@ fn check_model(model: &ModalModel) -> Result<(), BenchError> {
     Ok(())
 }
 
-fn check_base_state(s: &BaseState) -> Result<(), BenchError> {
+/// Refuse a switch from or to a base state that is not finite: its velocity
+/// jump would make the modal velocities NaN for good.
+fn check_base_state(s: &BaseState, what: &str) -> Result<(), BenchError> {
     if s.displacement_m.is_finite() && s.velocity_m_s.is_finite() && s.acceleration_m_s2.is_finite() {
         Ok(())
     } else {
-        Err(invalid(format!("base motion starts at a non-finite state {s:?}")))
+        Err(invalid(format!(
+            "{what} a non-finite state {s:?}: the switch is refused (the motion is broken; \
+             fix it, or reset the bench to drop it)"
+        )))
     }
 }
 
 impl Bench for SimBench {
     #[inline]
     fn read(&mut self) -> Result<SensorReading, BenchError> {
-        self.step();
+        let ended = self.step();
         self.applied = self.pending;
+        ended?;
         Ok(self.chain.sense(self.x[self.dim - 1]))
     }
 

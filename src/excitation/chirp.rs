@@ -66,6 +66,11 @@ impl BaseMotion for Chirp {
     fn duration_s(&self) -> Option<f64> {
         Some(self.duration_s)
     }
+
+    /// Exactly the sweep's velocity at `T` (the hold state reports 0 there).
+    fn end_velocity_m_s(&self) -> Option<f64> {
+        Some(self.running(self.duration_s).velocity_m_s)
+    }
 }
 
 #[cfg(test)]

@@ -131,14 +131,9 @@ fn natural_spline_second_derivatives(t: &[f64], y: &[f64]) -> Vec<f64> {
     m
 }
 
-impl BaseMotion for CsvMotion {
-    fn state(&self, t: f64) -> BaseState {
-        let end = self.t[self.t.len() - 1];
-        if t >= end {
-            return BaseState { displacement_m: self.y[self.y.len() - 1], ..BaseState::default() };
-        }
-        let t = t.max(0.0);
-        let i = self.interval(t);
+impl CsvMotion {
+    /// The spline of interval `i` (knots `i`, `i + 1`) at `t`.
+    fn spline_state(&self, i: usize, t: f64) -> BaseState {
         let h = self.t[i + 1] - self.t[i];
         let a = (self.t[i + 1] - t) / h;
         let b = 1.0 - a;
@@ -150,9 +145,26 @@ impl BaseMotion for CsvMotion {
             acceleration_m_s2: a * m0 + b * m1,
         }
     }
+}
+
+impl BaseMotion for CsvMotion {
+    fn state(&self, t: f64) -> BaseState {
+        let end = self.t[self.t.len() - 1];
+        if t >= end {
+            return BaseState { displacement_m: self.y[self.y.len() - 1], ..BaseState::default() };
+        }
+        let t = t.max(0.0);
+        self.spline_state(self.interval(t), t)
+    }
 
     fn duration_s(&self) -> Option<f64> {
         Some(self.t[self.t.len() - 1])
+    }
+
+    /// The last interval's slope at the last row (the hold state reports 0).
+    fn end_velocity_m_s(&self) -> Option<f64> {
+        let n = self.t.len();
+        Some(self.spline_state(n - 2, self.t[n - 1]).velocity_m_s)
     }
 }
 
@@ -179,6 +191,10 @@ mod tests {
         assert_eq!(m.state(1.0).displacement_m, 1.0);
         assert_eq!(m.duration_s(), Some(2.0));
         assert_eq!(m.state(5.0), BaseState { displacement_m: 0.0, ..BaseState::default() });
+        // Leaving the last row: v = Δy/h + h M₁/6 + h M₂/3 = −1 + (−3)/6 + 0 = −1.5
+        // (by symmetry, minus the slope 1 − 0 − (−3)/6 = 1.5 at the first row).
+        assert!((m.end_velocity_m_s().unwrap() + 1.5).abs() < 1e-15);
+        assert!((m.state(0.0).velocity_m_s - 1.5).abs() < 1e-15);
     }
 
     #[test]

@@ -9,8 +9,13 @@
 //! The phase is continuous across steps. So that the base stays smooth
 //! (continuous displacement, velocity and acceleration, which the simulated
 //! bench needs), frequency and amplitude move from the previous step's values
-//! to the new ones with a cubic smoothstep `S(s) = 3s² − 2s³` over the first
-//! `blend_s = min(settle_s/2, 1 s)` of each dwell, inside the discarded part.
+//! to the new ones with the quintic smootherstep `S(s) = 6s⁵ − 15s⁴ + 10s³`
+//! over the first `blend_s = min(settle_s/2, 1 s)` of each dwell, inside the
+//! discarded part. The acceleration `Y''sin θ + 2Y'ω cos θ + Yω' cos θ − Yω² sin θ`
+//! holds `Y''`, so its blend needs `S''` to vanish at both edges: with the
+//! cubic smoothstep `3s² − 2s³` (`S'' = ±6` there) the constant-acceleration
+//! mode's acceleration would jump by `6·ΔY/b²·sin θ` at each edge. The phase
+//! through the blend is `θ₀ + ω_prev τ + Δω·b·∫₀^s S` with `∫₀^s S = s⁶ − 3s⁵ + 2.5s⁴`.
 //! With `settle_s = 0` there is no blend and the velocity jumps at each step.
 //! After the last dwell the base holds its final displacement at rest (the
 //! simulated bench stops it there with the velocity-jump impulse).
@@ -58,9 +63,17 @@ pub struct SteppedSine {
     final_m: f64,
 }
 
-/// Smoothstep and its first two derivatives with respect to `s`.
+/// The quintic smootherstep `S = 6s⁵ − 15s⁴ + 10s³` and its first two
+/// derivatives with respect to `s`: `S' = 30s²(1 − s)²`,
+/// `S'' = 60s(1 − s)(1 − 2s)`. Both vanish at 0 and 1.
 fn smoothstep(s: f64) -> (f64, f64, f64) {
-    (s * s * (3.0 - 2.0 * s), 6.0 * s * (1.0 - s), 6.0 - 12.0 * s)
+    let r = 1.0 - s;
+    (s * s * s * (10.0 + s * (6.0 * s - 15.0)), 30.0 * s * s * r * r, 60.0 * s * r * (1.0 - 2.0 * s))
+}
+
+/// `∫₀^s S = s⁶ − 3s⁵ + 2.5s⁴` (1/2 at `s = 1`).
+fn smoothstep_integral(s: f64) -> f64 {
+    s.powi(4) * (2.5 + s * (s - 3.0))
 }
 
 impl SteppedSine {
@@ -132,7 +145,7 @@ impl SteppedSine {
             let s = tau / b;
             let (sm, sm1, sm2) = smoothstep(s);
             let (dw, dy) = (w - w_prev, y - y_prev);
-            let theta = self.phase_start[i] + w_prev * tau + dw * b * (s.powi(3) - s.powi(4) / 2.0);
+            let theta = self.phase_start[i] + w_prev * tau + dw * b * smoothstep_integral(s);
             (theta, w_prev + dw * sm, dw * sm1 / b, y_prev + dy * sm, dy * sm1 / b, dy * sm2 / (b * b))
         } else {
             let theta = self.phase_start[i] + b * (w_prev + w) / 2.0 + w * (tau - b);
@@ -206,6 +219,11 @@ impl BaseMotion for SteppedSine {
     fn duration_s(&self) -> Option<f64> {
         Some(self.steps() as f64 * self.dwell_s)
     }
+
+    /// The last step's velocity at the end of its dwell (the hold state reports 0).
+    fn end_velocity_m_s(&self) -> Option<f64> {
+        Some(self.running_state(self.steps() - 1, self.dwell_s).velocity_m_s)
+    }
 }
 
 #[cfg(test)]
@@ -244,19 +262,75 @@ mod tests {
 
     #[test]
     fn smooth_across_steps() {
-        let s = SteppedSine::new(2.0, 5.0, 4, 3.0, 1.0, SteppedAmplitude::Acceleration(1.0)).unwrap();
+        // Dwell 3.1 s, so that the blends' edges do not fall on whole cycles
+        // (at 2 Hz the first boundary is at θ = 2π·2·3.1 = 12.4π, sin θ = 0.951;
+        // the first blend ends at θ = 12.4π + 0.5·(4π + 6π)/2 = 14.9π,
+        // sin θ = 0.309). A blend whose S'' jumps at its edges would make the
+        // acceleration jump there by 6·ΔY/b²·sin θ: at 3.1 s with
+        // ΔY = 1/(6π)² − 1/(4π)² = −3.518e-3 m and b = 0.5 s, by −0.080 m/s².
+        let s = SteppedSine::new(2.0, 5.0, 4, 3.1, 1.0, SteppedAmplitude::Acceleration(1.0)).unwrap();
+        assert_eq!(s.blend_s(), 0.5);
         let w = std::f64::consts::TAU * 5.0;
         let y = 1.0 / (std::f64::consts::TAU * 2.0_f64).powi(2);
-        for t in [0.5, 2.999, 3.0001, 3.2, 3.4999, 6.1, 7.0, 9.3] {
+        for t in [0.5, 3.099, 3.1001, 3.2, 3.5999, 6.3, 7.0, 9.5] {
             assert_consistent(&s, t, 1e-6, y * w, 1.0, 1e-5);
         }
-        // Continuity at a step boundary, to first order in the gap.
-        let (l, r) = (s.state(3.0 - 1e-9), s.state(3.0 + 1e-9));
-        assert!((l.displacement_m - r.displacement_m).abs() < 1e-9);
-        assert!((l.velocity_m_s - r.velocity_m_s).abs() < 1e-7);
-        assert!((l.acceleration_m_s2 - r.acceleration_m_s2).abs() < 1e-6);
+        // Continuity at the step boundaries and the blends' ends, to first order in the gap.
+        for edge in [3.1, 3.6, 6.2, 6.7, 9.3, 9.8] {
+            let (l, r) = (s.state(edge - 1e-9), s.state(edge + 1e-9));
+            assert!((l.displacement_m - r.displacement_m).abs() < 1e-9, "d at {edge}");
+            assert!((l.velocity_m_s - r.velocity_m_s).abs() < 1e-7, "v at {edge}");
+            assert!(
+                (l.acceleration_m_s2 - r.acceleration_m_s2).abs() < 1e-6,
+                "a at {edge}: {} vs {}",
+                l.acceleration_m_s2,
+                r.acceleration_m_s2
+            );
+        }
         // After the end: at rest where it stopped.
         assert_eq!(s.state(20.0).velocity_m_s, 0.0);
-        assert_eq!(s.state(20.0).displacement_m, s.state(12.0).displacement_m);
+        assert_eq!(s.state(20.0).displacement_m, s.state(12.4).displacement_m);
+        assert_eq!(s.end_velocity_m_s(), Some(s.running_state(3, 3.1).velocity_m_s));
+    }
+
+    #[test]
+    fn smootherstep_hand_numbers() {
+        // S = 6s⁵ − 15s⁴ + 10s³, S' = 30s²(1 − s)², S'' = 60s(1 − s)(1 − 2s).
+        assert_eq!(smoothstep(0.0), (0.0, 0.0, 0.0));
+        assert_eq!(smoothstep(1.0), (1.0, 0.0, 0.0));
+        // s = 1/2: 6/32 − 15/16 + 10/8 = 0.5; 30·(1/4)·(1/4) = 1.875; S'' = 0.
+        let (v, d1, d2) = smoothstep(0.5);
+        assert!((v - 0.5).abs() < 1e-15 && (d1 - 1.875).abs() < 1e-15 && d2.abs() < 1e-15);
+        // s = 1/4: 6/1024 − 15/256 + 10/64 = 0.103515625; 30·(1/16)(9/16) = 1.0546875;
+        // 60·(1/4)(3/4)(1/2) = 5.625.
+        let (v, d1, d2) = smoothstep(0.25);
+        assert!((v - 0.103_515_625).abs() < 1e-15);
+        assert!((d1 - 1.054_687_5).abs() < 1e-15 && (d2 - 5.625).abs() < 1e-13);
+        // ∫₀¹ S = 1 − 3 + 2.5 = 1/2, the blend's mean that sets the phase.
+        assert!((smoothstep_integral(1.0) - 0.5).abs() < 1e-15);
+        // ∫₀^¼ S by Simpson on 512 panels against s⁶ − 3s⁵ + 2.5s⁴
+        // = 1/4096 − 3/1024 + 2.5/256 = 0.007080078125.
+        let n = 512;
+        let h = 0.25 / n as f64;
+        let simpson: f64 = (0..=n)
+            .map(|k| {
+                let wgt = if k == 0 || k == n { 1.0 } else if k % 2 == 1 { 4.0 } else { 2.0 };
+                wgt * smoothstep(k as f64 * h).0
+            })
+            .sum::<f64>()
+            * h
+            / 3.0;
+        assert!((smoothstep_integral(0.25) - 0.007_080_078_125).abs() < 1e-15);
+        assert!((simpson - 0.007_080_078_125).abs() < 1e-12, "{simpson}");
+    }
+
+    #[test]
+    fn a_single_step_ends_at_its_own_velocity() {
+        // One step, no blend: Y sin(2π·2·t) up to 1.1 s. The end velocity is
+        // Y·4π·cos(4.4π) = Y·4π·cos(0.4π) = Y·4π·0.30901699.
+        let s = SteppedSine::new(2.0, 2.0, 1, 1.1, 0.0, SteppedAmplitude::Displacement(1e-3)).unwrap();
+        let expect = 1e-3 * 4.0 * std::f64::consts::PI * 0.309_016_994_374_947_4;
+        assert!((s.end_velocity_m_s().unwrap() - expect).abs() < 1e-15);
+        assert_eq!(s.state(1.1).velocity_m_s, 0.0, "the hold state");
     }
 }
