@@ -101,6 +101,9 @@ proptest! {
         for v in sc.actuate(ActuatorCommand { volts: [raw, -raw] }) {
             prop_assert!((0.0..=limit).contains(&v), "chain gave {} outside [0, {}]", v, limit);
         }
+        // NaN is not a command: every chain gives 0 V for it, not its full output.
+        let nan = sc.actuate(ActuatorCommand { volts: [f64::NAN, f64::NAN] });
+        prop_assert_eq!(nan, [0.0, 0.0], "{} chain gave {:?} for NaN", sc.kind_name(), nan);
         let mut bench = SimBench::with_chain(&model(8000.0), sc, RATE).unwrap();
         bench.read().unwrap();
         bench.write(cmd).unwrap();

@@ -288,9 +288,10 @@ impl DspaceConversion {
         f64::from(code) * self.lsb_v
     }
 
-    /// DAC volts for requested actuator volts, `0..=output_max_v`.
+    /// DAC volts for requested actuator volts, `0..=output_max_v`. NaN → 0.
     pub fn dac_for(&self, actuator_v: f64) -> f64 {
-        clamp_unipolar(actuator_v.min(self.limit_v) / self.driver_gain, self.output_max_v)
+        // The NaN-safe clamp first: `f64::min(NaN, limit)` is `limit`, full output.
+        clamp_unipolar(clamp_unipolar(actuator_v, self.limit_v) / self.driver_gain, self.output_max_v)
     }
 
     #[inline]
@@ -581,6 +582,9 @@ mod tests {
         assert!((c.apply(100.0) - 100.0).abs() < 1e-12);
         assert_eq!(c.apply(1e4), 350.0);
         assert_eq!(c.apply(-1.0), 0.0);
+        // NaN → 0 V, not the full 350 V (`f64::min` would pass the limit through).
+        assert_eq!(c.dac_for(f64::NAN), 0.0);
+        assert_eq!(c.apply(f64::NAN), 0.0);
     }
 
     #[test]
