@@ -314,7 +314,13 @@ mod tests {
         let h = 0.25 / n as f64;
         let simpson: f64 = (0..=n)
             .map(|k| {
-                let wgt = if k == 0 || k == n { 1.0 } else if k % 2 == 1 { 4.0 } else { 2.0 };
+                let wgt = if k == 0 || k == n {
+                    1.0
+                } else if k % 2 == 1 {
+                    4.0
+                } else {
+                    2.0
+                };
                 wgt * smoothstep(k as f64 * h).0
             })
             .sum::<f64>()
