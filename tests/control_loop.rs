@@ -273,7 +273,8 @@ enum Call {
     Read,
     Write,
     MakeSafe,
-    SetMotion,
+    /// `true`: a motion started; `false`: the base stopped.
+    SetMotion(bool),
 }
 
 #[derive(Clone, Default)]
@@ -286,13 +287,19 @@ impl Log {
     fn calls(&self) -> Vec<Call> {
         self.0.lock().unwrap().clone()
     }
-    /// `make_safe` was called and nothing was written after it.
+    /// `make_safe` was called and nothing was written after it, and the last
+    /// base-motion call stopped the base.
     fn ended_safe(&self) -> bool {
         let calls = self.calls();
-        match calls.iter().rposition(|c| *c == Call::MakeSafe) {
+        let safe = match calls.iter().rposition(|c| *c == Call::MakeSafe) {
             Some(i) => !calls[i..].contains(&Call::Write),
             None => false,
-        }
+        };
+        let last_motion = calls.iter().rev().find_map(|c| match c {
+            Call::SetMotion(on) => Some(*on),
+            _ => None,
+        });
+        safe && last_motion == Some(false)
     }
 }
 
@@ -325,8 +332,8 @@ impl Bench for MockBench {
         self.log.push(Call::MakeSafe);
         Ok(())
     }
-    fn set_base_motion(&mut self, _motion: Option<Box<dyn BaseMotion>>) -> Result<(), BenchError> {
-        self.log.push(Call::SetMotion);
+    fn set_base_motion(&mut self, motion: Option<Box<dyn BaseMotion>>) -> Result<(), BenchError> {
+        self.log.push(Call::SetMotion(motion.is_some()));
         Ok(())
     }
     fn describe(&self) -> String {
@@ -355,7 +362,10 @@ impl Procedure for Scripted {
     }
     fn on_start(&mut self, ctx: &mut LoopContext<'_>) -> ProcedureStatus {
         ctx.arm();
-        ProcedureStatus::Running
+        match ctx.start_base_motion(Box::new(Sine::new(3.0, 1e-3).unwrap())) {
+            Ok(()) => ProcedureStatus::Running,
+            Err(e) => ProcedureStatus::Failed(e.to_string()),
+        }
     }
     fn on_frame(&mut self, frame: &Frame, _ctx: &mut LoopContext<'_>) -> ProcedureStatus {
         assert!(frame.armed);
@@ -435,6 +445,33 @@ fn run_procedure_makes_safe_on_every_way_out() {
     assert!(log.ended_safe());
 }
 
+#[test]
+fn dropping_a_loop_makes_it_safe() {
+    // Armed and ticking by hand, then dropped: nothing else would make it safe.
+    let log = Log::default();
+    let mut lp = mock_loop(&log, None);
+    lp.controller_mut().arm();
+    lp.bench_mut().set_base_motion(Some(Box::new(Sine::new(3.0, 1e-3).unwrap()))).unwrap();
+    lp.run_for(0.01, &mut |f| assert!(f.armed)).unwrap();
+    assert!(!log.ended_safe());
+    drop(lp);
+    assert!(log.ended_safe(), "{:?}", log.calls());
+
+    // Only armed, never ticked.
+    let log = Log::default();
+    let mut lp = mock_loop(&log, None);
+    lp.controller_mut().arm();
+    drop(lp);
+    assert!(log.ended_safe(), "{:?}", log.calls());
+
+    // into_parts hands the bench on: the loop does not touch it any more.
+    let log = Log::default();
+    let (bench, _clock, controller) = mock_loop(&log, None).into_parts();
+    assert!(log.calls().is_empty());
+    assert!(!controller.is_armed());
+    drop(bench);
+}
+
 fn spawn_mock(
     log: &Log,
     fail_read_at: Option<u64>,
@@ -452,12 +489,14 @@ fn control_thread_makes_safe_on_quit() {
     let log = Log::default();
     let h = spawn_mock(&log, None, small());
     h.send(Command::Arm).unwrap();
-    // Wait until a frame shows the loop armed, then quit.
+    // Wait until a frame shows the loop armed, then quit. A thread that died
+    // disconnects the channel: fail then instead of waiting for ever.
+    let deadline = std::time::Instant::now() + Duration::from_secs(10);
     loop {
-        if let Ok(Telemetry::Frame(f)) = h.telemetry().recv_timeout(Duration::from_secs(10)) {
-            if f.armed {
-                break;
-            }
+        match h.telemetry().recv_deadline(deadline) {
+            Ok(Telemetry::Frame(f)) if f.armed => break,
+            Ok(_) => {}
+            Err(e) => panic!("no armed frame from the control thread within 10 s: {e}"),
         }
     }
     h.send(Command::Quit).unwrap();

@@ -12,8 +12,13 @@ use crate::bench::{BaseMotion, PlantTruth};
 pub struct Frame {
     /// Ticks since the loop was created (0 for the first).
     pub tick: u64,
-    /// Sample instant of this tick, s since the loop was created: the first
-    /// tick's sample is at one period (a bench read advances one period).
+    /// Loop time of this tick's sample, s: `(tick + 1)·T`, a tick count,
+    /// not a clock reading (the first tick's sample is at one period; a
+    /// simulated bench's read advances its plant by exactly one period). On a
+    /// wall clock that missed deadlines it lags real time by the missed slots
+    /// (`LoopStats` `missed_deadlines`): a real backend that needs true sample
+    /// instants takes them from the slot index, `t0 + (tick + missed)·T`
+    /// (`control::runner` module doc).
     pub time_s: f64,
     /// The sensor readings the controller used (after the chain).
     pub sensor_v: [f64; 2],
@@ -26,19 +31,36 @@ pub struct Frame {
     pub armed: bool,
 }
 
+/// Why a procedure ended without its result on an `AbortProcedure`.
+pub const ABORTED_BY_OPERATOR: &str = "aborted by the operator";
+/// Why a procedure ended on the operator's `Disarm`.
+pub const ABORTED_BY_DISARM: &str = "aborted: disarmed by the operator";
+/// Why a procedure ended on the operator's `StopExcitation`.
+pub const ABORTED_BY_STOP_EXCITATION: &str = "aborted: base motion stopped by the operator";
+
 /// Commands into the control thread. Applied between ticks, in order.
+///
+/// Whenever a procedure ends (done, failed, timed out, aborted by one of
+/// these commands) the thread disarms, drives the actuators to 0 V and stops
+/// the base.
 pub enum Command {
     /// Change the gain (rejected, with a [`Telemetry::Rejected`], if negative or not finite).
     SetKp(f64),
     Arm,
+    /// Disarm and drive the actuators to 0 V. While a procedure runs it is
+    /// aborted first ([`ABORTED_BY_DISARM`]: it would otherwise re-arm), and
+    /// the base is stopped too.
     Disarm,
     /// Start (or replace) the base motion from the current sample instant.
     StartExcitation(Box<dyn BaseMotion>),
-    /// Stop the base where it is.
+    /// Stop the base where it is. While a procedure runs it is aborted
+    /// ([`ABORTED_BY_STOP_EXCITATION`]), which also disarms.
     StopExcitation,
     /// Run a procedure (rejected while another one runs).
     StartProcedure(Box<dyn Procedure>),
-    /// Drop the running procedure without a result.
+    /// End the running procedure without its result: reported as
+    /// [`Telemetry::ProcedureFailed`] with [`ABORTED_BY_OPERATOR`]. Nothing
+    /// happens when none runs.
     AbortProcedure,
     /// Let the running procedure finish (now, if none runs), then stop.
     QuitAfterProcedure,
@@ -99,7 +121,7 @@ pub enum Telemetry {
     Frame(Frame),
     /// A procedure finished: its name and result.
     ProcedureDone(String, serde_json::Value),
-    /// A procedure failed or timed out: its name and why.
+    /// A procedure failed, timed out or was aborted: its name and why.
     ProcedureFailed(String, String),
     Stats(LoopStatsSnapshot),
     /// A command that was not applied, and why.

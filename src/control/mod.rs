@@ -17,14 +17,23 @@
 //!             a full telemetry channel drops the frame and counts it; the loop never blocks
 //! ```
 //!
-//! Safety. Every way out of a run calls `Bench::make_safe` (both actuators at
-//! 0 V) and disarms the controller: `run_procedure` returning `Ok` or `Err`
+//! Safety. Every way out of a run disarms the controller, calls
+//! `Bench::make_safe` (both actuators at 0 V) and stops the base motion
+//! (`ControlLoop::safe_stop`): `run_procedure` returning `Ok` or `Err`
 //! (procedure done, failed or timed out, bench error) and a panic inside it
-//! (a drop guard); the control thread stopping on `Quit`, on a bench error,
-//! when its command or telemetry channel is disconnected, or on a panic (a
-//! drop guard that owns the loop). `ControlLoop::make_safe` does the same by
-//! hand. Drop does not run on SIGINT/SIGHUP or with `panic = "abort"`: the
-//! binary must catch those signals and quit the loop.
+//! (a drop guard); on the control thread every end of a procedure (done,
+//! failed, timed out, aborted, or the operator's `Disarm`/`StopExcitation`
+//! while it runs) and the thread stopping on `Quit`, on a bench error, when
+//! its command or telemetry channel is disconnected, or on a panic (a drop
+//! guard that owns the loop); and dropping a `ControlLoop` (e.g. after
+//! `run_for`). `ControlLoop::make_safe` disarms and zeroes the actuators by
+//! hand, leaving the base moving. Drop does not run on SIGINT/SIGHUP or with
+//! `panic = "abort"`: the binary must catch those signals and quit the loop,
+//! and a real bench backend must make itself safe on its own `Drop` as well
+//! (`into_parts` hands the bench on untouched).
+//!
+//! Time. Loop time (`Frame::time_s`) counts ticks, `ticks·T`; with missed
+//! deadlines on a wall clock it lags real time (see `runner`).
 //!
 //! Sign convention: the controller drives channel `i`'s actuator (the face
 //! opposite sensor `i`) with `clamp(Kp·v̂ᵢ, 0, limit)`. Sensor 1 reads `−v`,
@@ -42,7 +51,9 @@ pub mod thread;
 pub use clock::{Clock, SimClock, WallClock};
 pub use controller::{ControlError, Controller};
 pub use free_decay::{DecaySignal, FreeDecay, FreeDecayResult};
-pub use messages::{Command, Frame, StopReason, Telemetry};
+pub use messages::{
+    Command, Frame, StopReason, Telemetry, ABORTED_BY_DISARM, ABORTED_BY_OPERATOR, ABORTED_BY_STOP_EXCITATION,
+};
 pub use procedure::{LoopContext, Procedure, ProcedureStatus};
 pub use runner::{ControlLoop, LoopError};
 pub use stats::{LoopStats, LoopStatsSnapshot};

@@ -35,9 +35,49 @@ pub trait Procedure: Send {
     /// Called after every tick while the procedure runs.
     fn on_frame(&mut self, frame: &Frame, ctx: &mut LoopContext<'_>) -> ProcedureStatus;
 
-    /// Loop time after which the runner gives up on the procedure, s.
+    /// Loop time after which the runner gives up on the procedure, s (see
+    /// [`TimeLimit`] for the exact rule).
     fn time_limit_s(&self) -> Option<f64> {
         None
+    }
+}
+
+/// A running procedure's time limit, and the one rule both runners
+/// (`ControlLoop::run_procedure` and the control thread) apply: with a limit
+/// of `n = ⌈limit_s/T⌉` ticks, a procedure that has not finished once `n`
+/// ticks have passed since its start has timed out. Checked after `on_start`
+/// and after every `on_frame` that returned `Running`, so the procedure sees
+/// exactly `n` frames and no tick is taken for it after the `n`-th.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct TimeLimit {
+    start_tick: u64,
+    limit_ticks: Option<u64>,
+    limit_s: f64,
+}
+
+impl TimeLimit {
+    /// The limit of `procedure` started when the loop had done `start_tick` ticks.
+    pub(crate) fn new(procedure: &dyn Procedure, period_s: f64, start_tick: u64) -> Self {
+        let limit_s = procedure.time_limit_s();
+        // The tolerance keeps a limit that is a whole number of periods from
+        // gaining a tick by rounding (1.1 s · 1500 Hz is 1650.0000000000002 in
+        // floating point).
+        let limit_ticks = limit_s.map(|s| (s / period_s * (1.0 - 1e-12)).ceil().max(0.0) as u64);
+        Self { start_tick, limit_ticks, limit_s: limit_s.unwrap_or_default() }
+    }
+
+    /// Whether the procedure has timed out when the loop has done `ticks` ticks.
+    pub(crate) fn expired(&self, ticks: u64) -> bool {
+        self.limit_ticks.is_some_and(|n| ticks.saturating_sub(self.start_tick) >= n)
+    }
+
+    pub(crate) fn limit_s(&self) -> f64 {
+        self.limit_s
+    }
+
+    /// Why the procedure was given up (the thread's `ProcedureFailed` message).
+    pub(crate) fn message(&self) -> String {
+        format!("did not finish within its limit of {} s", self.limit_s)
     }
 }
 
@@ -103,5 +143,40 @@ impl LoopContext<'_> {
 
     pub fn bench_description(&self) -> String {
         self.bench.describe()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    struct Limited(Option<f64>);
+
+    impl Procedure for Limited {
+        fn name(&self) -> &str {
+            "limited"
+        }
+        fn on_frame(&mut self, _frame: &Frame, _ctx: &mut LoopContext<'_>) -> ProcedureStatus {
+            ProcedureStatus::Running
+        }
+        fn time_limit_s(&self) -> Option<f64> {
+            self.0
+        }
+    }
+
+    #[test]
+    fn time_limit_counts_whole_ticks_from_the_start() {
+        // 1.1 s at 1500 Hz: 1.1/(1/1500) = 1650.0000000000002 in floating point,
+        // still 1650 ticks (not 1651), counted from the start at tick 40.
+        let l = TimeLimit::new(&Limited(Some(1.1)), 1.0 / 1500.0, 40);
+        assert!(!l.expired(1689));
+        assert!(l.expired(1690));
+        // 0.3005 s: 300.5 periods → the 301st tick is still allowed.
+        let l = TimeLimit::new(&Limited(Some(0.3005)), 0.001, 0);
+        assert!(!l.expired(300) && l.expired(301));
+        assert_eq!(l.message(), "did not finish within its limit of 0.3005 s");
+        // No limit, or a zero one (expired before the first tick).
+        assert!(!TimeLimit::new(&Limited(None), 0.001, 0).expired(u64::MAX));
+        assert!(TimeLimit::new(&Limited(Some(0.0)), 0.001, 7).expired(7));
     }
 }

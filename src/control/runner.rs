@@ -3,18 +3,37 @@
 //! `Bench::write`, and returns the [`Frame`]. Generic over the bench and the
 //! clock so the per-tick path is monomorphised (no dynamic dispatch).
 //!
-//! Deadlines are absolute: tick `k` is due at `t0 + k·T` (t0: the clock at
+//! Deadlines are absolute: slot `j` is due at `t0 + j·T` (t0: the clock at
 //! the first tick). A tick that starts late runs at once; when the loop has
 //! fallen a whole period or more behind, the missed slots are skipped and
-//! counted (the plant of a simulated bench still advances one period per
-//! read, so simulated time then lags wall time).
+//! counted ([`LoopStats`]'s `missed_deadlines`), so after `m` missed slots
+//! tick `k` runs in slot `k + m`.
+//!
+//! Loop time is a tick count, not a clock reading: [`Frame::time_s`],
+//! [`ControlLoop::time_s`] and `LoopContext::time_s` are `(ticks done)·T`
+//! (the first tick's sample is at `T`). That is exact for a simulated bench,
+//! whose plant advances one period per read whatever the wall clock does; on
+//! a wall clock with missed deadlines it falls behind real time by `m·T`. A
+//! real backend (the Raspberry Pi issue) whose measurements need true sample
+//! instants must take them from the slot index, `t0 + (k + m)·T` with `m` the
+//! slots missed before tick `k` (or read its own clock at the sample); the
+//! loop does not change `time_s` for it, because procedures and the
+//! simulated plant rely on it advancing exactly `T` per tick.
+//!
+//! Safety. [`ControlLoop::run_procedure`] disarms, drives the actuators to
+//! 0 V and stops the base on every way out ([`ControlLoop::safe_stop`]), and
+//! so does dropping a `ControlLoop` (an owner that ticks by hand with
+//! [`ControlLoop::tick`] or [`ControlLoop::run_for`] and then lets go of the
+//! loop). Drop does not run on SIGINT/SIGHUP or with `panic = "abort"`, and
+//! [`ControlLoop::into_parts`] hands the bench on without touching it: a real
+//! bench backend must also make itself safe on its own `Drop`.
 
 use std::time::Duration;
 
 use super::clock::{Clock, SimClock};
 use super::controller::{ControlError, Controller};
 use super::messages::Frame;
-use super::procedure::{LoopContext, Procedure, ProcedureStatus};
+use super::procedure::{LoopContext, Procedure, ProcedureStatus, TimeLimit};
 use super::stats::LoopStats;
 use crate::bench::sim::SimBench;
 use crate::bench::{Bench, BenchError};
@@ -33,6 +52,8 @@ pub enum LoopError {
     TimedOut { name: String, limit_s: f64 },
     #[error("could not make the bench safe: {0} (switch the drivers off by hand)")]
     MakeSafe(BenchError),
+    #[error("could not stop the base motion: {0} (stop the shaker or the robot by hand)")]
+    StopBase(BenchError),
     #[error("the control thread panicked: {0}")]
     Panicked(String),
     #[error("cannot start the control thread: {0}")]
@@ -42,8 +63,9 @@ pub enum LoopError {
 }
 
 pub struct ControlLoop<B: Bench, C: Clock> {
-    pub(crate) bench: B,
-    pub(crate) clock: C,
+    /// `None` only once [`ControlLoop::into_parts`] has taken them, which
+    /// consumes the loop: every method sees `Some`.
+    io: Option<Io<B, C>>,
     pub(crate) controller: Controller,
     period: Duration,
     period_s: f64,
@@ -54,8 +76,15 @@ pub struct ControlLoop<B: Bench, C: Clock> {
     record_truth: bool,
 }
 
-/// Disarms and makes the bench safe when dropped, unless `finish` ran: the
-/// error and panic paths of a run.
+struct Io<B, C> {
+    bench: B,
+    clock: C,
+}
+
+const IO_PRESENT: &str = "the bench and the clock leave the loop only through into_parts, which consumes it";
+
+/// Makes the loop safe ([`ControlLoop::safe_stop`]) when dropped, unless
+/// `finish` ran: the error and panic paths of a run.
 struct SafeExit<'a, B: Bench, C: Clock> {
     lp: &'a mut ControlLoop<B, C>,
     done: bool,
@@ -64,16 +93,28 @@ struct SafeExit<'a, B: Bench, C: Clock> {
 impl<B: Bench, C: Clock> SafeExit<'_, B, C> {
     fn finish(mut self) -> Result<(), LoopError> {
         self.done = true;
-        self.lp.make_safe()
+        self.lp.safe_stop()
     }
 }
 
 impl<B: Bench, C: Clock> Drop for SafeExit<'_, B, C> {
     fn drop(&mut self) {
         if !self.done {
-            self.lp.controller.disarm();
             // Nothing to report to while unwinding; the caller sees the original error or panic.
-            let _ = self.lp.bench.make_safe();
+            let _ = self.lp.safe_stop();
+        }
+    }
+}
+
+impl<B: Bench, C: Clock> Drop for ControlLoop<B, C> {
+    /// A loop let go of while armed (after `run_for`, or `controller_mut().arm()`)
+    /// must not leave the actuators driven or the base moving.
+    fn drop(&mut self) {
+        if let Some(io) = &mut self.io {
+            self.controller.disarm();
+            // Nobody to report to: each step is tried on its own.
+            let _ = io.bench.make_safe();
+            let _ = io.bench.set_base_motion(None);
         }
     }
 }
@@ -89,8 +130,7 @@ impl<B: Bench, C: Clock> ControlLoop<B, C> {
             return Err(ControlError::InvalidRate(sample_rate_hz).into());
         }
         Ok(Self {
-            bench,
-            clock,
+            io: Some(Io { bench, clock }),
             controller,
             period,
             period_s: 1.0 / sample_rate_hz,
@@ -110,9 +150,10 @@ impl<B: Bench, C: Clock> ControlLoop<B, C> {
     /// One control period: wait for the deadline, read, command, write.
     #[inline]
     pub fn tick(&mut self) -> Result<Frame, LoopError> {
+        let io = self.io.as_mut().expect(IO_PRESENT);
         let deadline = match self.next_deadline {
             Some(d) => {
-                let now = self.clock.now();
+                let now = io.clock.now();
                 if now >= d + self.period {
                     let behind = ((now - d).as_nanos() / self.period.as_nanos()) as u64;
                     self.stats.record_missed(behind);
@@ -121,22 +162,23 @@ impl<B: Bench, C: Clock> ControlLoop<B, C> {
                     d
                 }
             }
-            None => self.clock.now(),
+            None => io.clock.now(),
         };
-        self.clock.wait_until(deadline);
-        self.stats.record_tick(self.clock.now());
+        io.clock.wait_until(deadline);
+        self.stats.record_tick(io.clock.now());
         self.next_deadline = Some(deadline + self.period);
 
-        let reading = self.bench.read()?;
+        let reading = io.bench.read()?;
         let command = self.controller.command(&reading);
-        self.bench.write(command)?;
+        io.bench.write(command)?;
         self.ticks += 1;
         Ok(Frame {
             tick: self.ticks - 1,
+            // A tick count, not the clock: see the module doc.
             time_s: self.ticks as f64 * self.period_s,
             sensor_v: reading.volts,
             actuator_v: command.volts,
-            truth: if self.record_truth { self.bench.truth() } else { None },
+            truth: if self.record_truth { io.bench.truth() } else { None },
             kp: self.controller.kp(),
             armed: self.controller.is_armed(),
         })
@@ -144,7 +186,8 @@ impl<B: Bench, C: Clock> ControlLoop<B, C> {
 
     /// Tick for `duration_s` of loop time, every frame to `sink`. The bench
     /// is left as it is (armed if armed): use [`Self::run_procedure`] for a
-    /// run that ends safe.
+    /// run that ends safe, or [`Self::safe_stop`] after it (dropping the loop
+    /// does that too).
     pub fn run_for(&mut self, duration_s: f64, sink: &mut dyn FnMut(&Frame)) -> Result<(), LoopError> {
         let n = (duration_s / self.period_s).round().max(0.0) as u64;
         for _ in 0..n {
@@ -157,7 +200,8 @@ impl<B: Bench, C: Clock> ControlLoop<B, C> {
     /// Run `procedure` to its end at the clock's pace (unpaced on a
     /// `SimClock`), every frame to `sink`, and return its result. On every
     /// way out — done, failed, timed out, bench error, panic — the controller
-    /// is disarmed and the bench made safe.
+    /// is disarmed, the actuators driven to 0 V and the base stopped
+    /// ([`Self::safe_stop`]).
     pub fn run_procedure(
         &mut self,
         procedure: &mut dyn Procedure,
@@ -171,10 +215,21 @@ impl<B: Bench, C: Clock> ControlLoop<B, C> {
         Ok(value)
     }
 
-    /// Disarm and drive both actuators to 0 V now.
+    /// Disarm and drive both actuators to 0 V now. The base motion goes on
+    /// (the operator's `Disarm` with no procedure running).
     pub fn make_safe(&mut self) -> Result<(), LoopError> {
         self.controller.disarm();
-        self.bench.make_safe().map_err(LoopError::MakeSafe)
+        self.io_mut().bench.make_safe().map_err(LoopError::MakeSafe)
+    }
+
+    /// Disarm, drive both actuators to 0 V and stop the base where it is:
+    /// what every end of a procedure, of a run and of the control thread
+    /// does. The base is stopped even when `make_safe` failed; the first
+    /// error is returned.
+    pub fn safe_stop(&mut self) -> Result<(), LoopError> {
+        let safe = self.make_safe();
+        let stopped = self.io_mut().bench.set_base_motion(None).map_err(LoopError::StopBase);
+        safe.and(stopped)
     }
 
     /// The procedure's view of the loop, at the latest sample.
@@ -182,13 +237,22 @@ impl<B: Bench, C: Clock> ControlLoop<B, C> {
         let time_s = self.time_s();
         LoopContext {
             controller: &mut self.controller,
-            bench: &mut self.bench,
+            bench: &mut self.io.as_mut().expect(IO_PRESENT).bench,
             time_s,
             period_s: self.period_s,
         }
     }
 
-    /// Latest sample instant, s (0 before the first tick).
+    fn io_mut(&mut self) -> &mut Io<B, C> {
+        self.io.as_mut().expect(IO_PRESENT)
+    }
+
+    fn io(&self) -> &Io<B, C> {
+        self.io.as_ref().expect(IO_PRESENT)
+    }
+
+    /// Latest sample instant as loop time, `ticks·T`, s (0 before the first
+    /// tick); behind wall time by the missed slots (module doc).
     pub fn time_s(&self) -> f64 {
         self.ticks as f64 * self.period_s
     }
@@ -206,15 +270,15 @@ impl<B: Bench, C: Clock> ControlLoop<B, C> {
     }
 
     pub fn bench(&self) -> &B {
-        &self.bench
+        &self.io().bench
     }
 
     pub fn bench_mut(&mut self) -> &mut B {
-        &mut self.bench
+        &mut self.io_mut().bench
     }
 
     pub fn clock(&self) -> &C {
-        &self.clock
+        &self.io().clock
     }
 
     pub fn controller(&self) -> &Controller {
@@ -233,8 +297,15 @@ impl<B: Bench, C: Clock> ControlLoop<B, C> {
         &mut self.stats
     }
 
-    pub fn into_parts(self) -> (B, C, Controller) {
-        (self.bench, self.clock, self.controller)
+    /// The bench, the clock and the controller, as they are: the bench is
+    /// not made safe (it may go on to another loop), and from here on its
+    /// owner answers for it — a real bench backend makes itself safe on its
+    /// own `Drop`.
+    pub fn into_parts(mut self) -> (B, C, Controller) {
+        let io = self.io.take().expect(IO_PRESENT);
+        // The loop's Drop finds nothing to make safe now; the controller is
+        // only configuration, so a copy goes out.
+        (io.bench, io.clock, self.controller.clone())
     }
 }
 
@@ -255,8 +326,7 @@ fn drive<B: Bench, C: Clock>(
     sink: &mut dyn FnMut(&Frame),
 ) -> Result<serde_json::Value, LoopError> {
     let name = procedure.name().to_string();
-    let limit_ticks = procedure.time_limit_s().map(|s| (s / lp.period_s).ceil().max(0.0) as u64);
-    let start = lp.ticks;
+    let limit = TimeLimit::new(&*procedure, lp.period_s, lp.ticks);
     let mut status = procedure.on_start(&mut lp.context());
     loop {
         match status {
@@ -264,11 +334,8 @@ fn drive<B: Bench, C: Clock>(
             ProcedureStatus::Done(value) => return Ok(value),
             ProcedureStatus::Failed(message) => return Err(LoopError::Procedure { name, message }),
         }
-        if let Some(limit) = limit_ticks {
-            if lp.ticks - start >= limit {
-                let limit_s = procedure.time_limit_s().unwrap_or_default();
-                return Err(LoopError::TimedOut { name, limit_s });
-            }
+        if limit.expired(lp.ticks) {
+            return Err(LoopError::TimedOut { name, limit_s: limit.limit_s() });
         }
         let frame = lp.tick()?;
         sink(&frame);

@@ -6,10 +6,23 @@
 //! final `Stopped` are queued (up to [`OUTBOX_CAPACITY`]) and retried each
 //! tick ahead of frames; at the stop they get [`FINAL_FLUSH`] to get through.
 //!
+//! When the outbox is full the least important message goes: first
+//! rejections and statistics, then the oldest procedure result; the final
+//! `Stopped` is never the one dropped.
+//!
 //! Each iteration: apply the waiting commands in order, tick, hand the frame
-//! to the running procedure, then send telemetry. Every way out — `Quit`,
-//! `QuitAfterProcedure`, a bench error, a disconnected channel, a panic (a
-//! drop guard that owns the loop) — disarms and calls `Bench::make_safe`.
+//! to the running procedure, then send telemetry.
+//!
+//! Safety. Every end of a procedure while the loop goes on — `Done`,
+//! `Failed`, a failed `on_start`, its time limit ([`super::procedure`]'s
+//! `TimeLimit`, the same rule as `run_procedure`), `AbortProcedure`, and the
+//! operator's `Disarm` or `StopExcitation`, which abort a running procedure
+//! so that it cannot re-arm — is reported (`ProcedureDone`/`ProcedureFailed`)
+//! and then disarms, drives both actuators to 0 V and stops the base
+//! ([`ControlLoop::safe_stop`]). Every way out of the thread — `Quit`,
+//! `QuitAfterProcedure`, a bench error, a disconnected channel (a procedure
+//! still running is reported as aborted), a panic (a drop guard that owns
+//! the loop) — does the same.
 
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
@@ -17,8 +30,10 @@ use std::time::{Duration, Instant};
 use crossbeam_channel::{Receiver, Sender, TryRecvError, TrySendError};
 
 use super::clock::Clock;
-use super::messages::{Command, StopReason, Telemetry};
-use super::procedure::{Procedure, ProcedureStatus};
+use super::messages::{
+    Command, StopReason, Telemetry, ABORTED_BY_DISARM, ABORTED_BY_OPERATOR, ABORTED_BY_STOP_EXCITATION,
+};
+use super::procedure::{Procedure, ProcedureStatus, TimeLimit};
 use super::runner::{ControlLoop, LoopError};
 use super::stats::LoopStatsSnapshot;
 use crate::bench::Bench;
@@ -145,24 +160,45 @@ struct OwnedSafeExit<B: Bench, C: Clock> {
 
 impl<B: Bench, C: Clock> Drop for OwnedSafeExit<B, C> {
     fn drop(&mut self) {
-        if let Some(lp) = &mut self.lp {
-            lp.controller.disarm();
-            let _ = lp.bench.make_safe();
+        if let Some(mut lp) = self.lp.take() {
+            // Safe first: `Stopped` promises it.
+            let _ = lp.safe_stop();
+            drop(lp);
             let _ =
                 self.telemetry.send_timeout(Telemetry::Stopped { reason: StopReason::Panicked }, FINAL_FLUSH);
         }
     }
 }
 
+/// Messages that must not be dropped like frames, waiting for room in the channel.
+#[derive(Default)]
 struct Outbox {
     queue: VecDeque<Telemetry>,
+}
+
+/// What a full outbox keeps longest: the final `Stopped`, then procedure
+/// results, then the rest (rejections, statistics).
+fn importance(msg: &Telemetry) -> u8 {
+    match msg {
+        Telemetry::Stopped { .. } => 2,
+        Telemetry::ProcedureDone(..) | Telemetry::ProcedureFailed(..) => 1,
+        Telemetry::Frame(_) | Telemetry::Stats(_) | Telemetry::Rejected { .. } => 0,
+    }
 }
 
 impl Outbox {
     fn push(&mut self, msg: Telemetry) {
         if self.queue.len() >= OUTBOX_CAPACITY {
-            // Oldest out: a reader that far behind wants the latest news.
-            self.queue.pop_front();
+            let least = self.queue.iter().map(importance).min().unwrap_or(u8::MAX);
+            if importance(&msg) < least {
+                // Everything queued matters more than this one.
+                return;
+            }
+            // The oldest of the least important: a reader that far behind
+            // wants the latest news of that kind.
+            if let Some(i) = self.queue.iter().position(|m| importance(m) == least) {
+                self.queue.remove(i);
+            }
         }
         self.queue.push_back(msg);
     }
@@ -190,13 +226,32 @@ fn thread_main<B: Bench, C: Clock>(
     options: SpawnOptions,
 ) -> LoopExit<B, C> {
     let mut guard = OwnedSafeExit { lp: Some(lp), telemetry: telemetry.clone() };
-    let mut outbox = Outbox { queue: VecDeque::new() };
+    let mut outbox = Outbox::default();
+    let mut running = None;
     let reason = match guard.lp.as_mut() {
-        Some(lp) => serve(lp, &commands, &telemetry, &options, &mut outbox),
+        Some(lp) => {
+            let frame_every = options.frame_every.max(1);
+            let stats_every = ((options.stats_every_s / lp.period_s()).round() as u64).max(1);
+            Server {
+                lp,
+                commands: &commands,
+                telemetry: &telemetry,
+                outbox: &mut outbox,
+                running: &mut running,
+                quit_after_procedure: false,
+                frame_every,
+                stats_every,
+            }
+            .run()
+        }
         None => StopReason::Quit,
     };
     let mut lp = guard.lp.take().expect("the guard holds the loop until here");
-    let make_safe_error = lp.make_safe().err().map(|e| e.to_string());
+    if let Some(r) = running.take() {
+        let why = format!("aborted: the control loop stopped ({reason})");
+        outbox.push(Telemetry::ProcedureFailed(r.procedure.name().to_string(), why));
+    }
+    let make_safe_error = lp.safe_stop().err().map(|e| e.to_string());
     let stats = lp.stats.snapshot();
     outbox.push(Telemetry::Stats(stats));
     outbox.push(Telemetry::Stopped { reason: reason.clone() });
@@ -211,146 +266,199 @@ fn thread_main<B: Bench, C: Clock>(
 
 struct Running {
     procedure: Box<dyn Procedure>,
-    start_tick: u64,
-    limit_ticks: Option<u64>,
+    limit: TimeLimit,
 }
 
-fn serve<B: Bench, C: Clock>(
-    lp: &mut ControlLoop<B, C>,
-    commands: &Receiver<Command>,
-    telemetry: &Sender<Telemetry>,
-    options: &SpawnOptions,
-    outbox: &mut Outbox,
-) -> StopReason {
-    let mut running: Option<Running> = None;
-    let mut quit_after_procedure = false;
-    let frame_every = options.frame_every.max(1);
-    let stats_every = ((options.stats_every_s / lp.period_s()).round() as u64).max(1);
-    loop {
+/// `Err(reason)`: the thread stops for that reason.
+type Flow = Result<(), StopReason>;
+
+fn bench_error(e: impl std::fmt::Display) -> StopReason {
+    StopReason::BenchError(e.to_string())
+}
+
+/// The serving loop's state on the control thread.
+struct Server<'a, B: Bench, C: Clock> {
+    lp: &'a mut ControlLoop<B, C>,
+    commands: &'a Receiver<Command>,
+    telemetry: &'a Sender<Telemetry>,
+    outbox: &'a mut Outbox,
+    running: &'a mut Option<Running>,
+    quit_after_procedure: bool,
+    frame_every: u64,
+    stats_every: u64,
+}
+
+impl<B: Bench, C: Clock> Server<'_, B, C> {
+    fn run(&mut self) -> StopReason {
         loop {
-            let command = match commands.try_recv() {
-                Ok(c) => c,
+            if let Err(reason) = self.iteration() {
+                return reason;
+            }
+        }
+    }
+
+    fn iteration(&mut self) -> Flow {
+        loop {
+            match self.commands.try_recv() {
+                Ok(command) => self.apply(command)?,
                 Err(TryRecvError::Empty) => break,
-                Err(TryRecvError::Disconnected) => return StopReason::CommandsDisconnected,
-            };
-            match command {
-                Command::Quit => return StopReason::Quit,
-                Command::QuitAfterProcedure => quit_after_procedure = true,
-                Command::SetKp(kp) => {
-                    if let Err(e) = lp.controller_mut().set_kp(kp) {
-                        outbox.push(Telemetry::Rejected {
-                            command: format!("SetKp({kp})"),
-                            reason: e.to_string(),
-                        });
-                    }
-                }
-                Command::Arm => lp.controller_mut().arm(),
-                Command::Disarm => {
-                    if let Err(e) = lp.make_safe() {
-                        return StopReason::BenchError(e.to_string());
-                    }
-                }
-                Command::StartExcitation(m) => {
-                    if let Err(e) = lp.bench_mut().set_base_motion(Some(m)) {
-                        outbox.push(Telemetry::Rejected {
-                            command: "StartExcitation".into(),
-                            reason: e.to_string(),
-                        });
-                    }
-                }
-                Command::StopExcitation => {
-                    if let Err(e) = lp.bench_mut().set_base_motion(None) {
-                        return StopReason::BenchError(e.to_string());
-                    }
-                }
-                Command::StartProcedure(mut procedure) => {
-                    if let Some(r) = &running {
-                        outbox.push(Telemetry::Rejected {
-                            command: format!("StartProcedure({})", procedure.name()),
-                            reason: format!(
-                                "procedure {} is still running: abort it first",
-                                r.procedure.name()
-                            ),
-                        });
-                        continue;
-                    }
-                    let status = procedure.on_start(&mut lp.context());
-                    let limit_ticks =
-                        procedure.time_limit_s().map(|s| (s / lp.period_s()).ceil().max(0.0) as u64);
-                    let r = Running { procedure, start_tick: lp.ticks(), limit_ticks };
-                    running = finish_or_keep(r, status, outbox);
-                }
-                Command::AbortProcedure => running = None,
+                Err(TryRecvError::Disconnected) => return Err(StopReason::CommandsDisconnected),
             }
         }
-        if quit_after_procedure && running.is_none() {
-            return StopReason::ProcedureFinished;
+        if self.quit_after_procedure && self.running.is_none() {
+            return Err(StopReason::ProcedureFinished);
         }
 
-        let frame = match lp.tick() {
-            Ok(f) => f,
-            Err(e) => return StopReason::BenchError(e.to_string()),
-        };
+        let frame = self.lp.tick().map_err(bench_error)?;
 
-        if let Some(mut r) = running.take() {
-            let status = match r.limit_ticks {
-                Some(limit) if lp.ticks() - r.start_tick > limit => ProcedureStatus::Failed(format!(
-                    "did not finish within its limit of {} s",
-                    r.procedure.time_limit_s().unwrap_or_default()
-                )),
-                _ => r.procedure.on_frame(&frame, &mut lp.context()),
-            };
-            running = finish_or_keep(r, status, outbox);
+        if let Some(mut r) = self.running.take() {
+            let status = r.procedure.on_frame(&frame, &mut self.lp.context());
+            self.keep_or_end(r, status)?;
         }
 
-        if outbox.flush(telemetry).is_err() {
-            return StopReason::TelemetryDisconnected;
+        if self.outbox.flush(self.telemetry).is_err() {
+            return Err(StopReason::TelemetryDisconnected);
         }
-        if frame.tick % frame_every == 0 && !send_droppable(lp, telemetry, outbox, Telemetry::Frame(frame)) {
-            return StopReason::TelemetryDisconnected;
+        if frame.tick % self.frame_every == 0 {
+            self.send_droppable(Telemetry::Frame(frame))?;
         }
-        if (frame.tick + 1) % stats_every == 0 {
-            let stats = Telemetry::Stats(lp.stats().snapshot());
-            if !send_droppable(lp, telemetry, outbox, stats) {
-                return StopReason::TelemetryDisconnected;
+        if (frame.tick + 1) % self.stats_every == 0 {
+            self.send_droppable(Telemetry::Stats(self.lp.stats().snapshot()))?;
+        }
+        Ok(())
+    }
+
+    fn apply(&mut self, command: Command) -> Flow {
+        match command {
+            Command::Quit => return Err(StopReason::Quit),
+            Command::QuitAfterProcedure => self.quit_after_procedure = true,
+            Command::SetKp(kp) => {
+                if let Err(e) = self.lp.controller_mut().set_kp(kp) {
+                    self.outbox
+                        .push(Telemetry::Rejected { command: format!("SetKp({kp})"), reason: e.to_string() });
+                }
             }
+            Command::Arm => self.lp.controller_mut().arm(),
+            Command::Disarm => match self.running.take() {
+                // The procedure would re-arm (a settling run does at its stop).
+                Some(r) => self.end(r, Err(ABORTED_BY_DISARM.into()))?,
+                None => self.lp.make_safe().map_err(bench_error)?,
+            },
+            Command::StartExcitation(m) => {
+                if let Err(e) = self.lp.bench_mut().set_base_motion(Some(m)) {
+                    self.outbox.push(Telemetry::Rejected {
+                        command: "StartExcitation".into(),
+                        reason: e.to_string(),
+                    });
+                }
+            }
+            Command::StopExcitation => match self.running.take() {
+                Some(r) => self.end(r, Err(ABORTED_BY_STOP_EXCITATION.into()))?,
+                None => self.lp.bench_mut().set_base_motion(None).map_err(bench_error)?,
+            },
+            Command::StartProcedure(mut procedure) => {
+                if let Some(r) = self.running.as_ref() {
+                    let reason = format!("procedure {} is still running: abort it first", r.procedure.name());
+                    let command = format!("StartProcedure({})", procedure.name());
+                    self.outbox.push(Telemetry::Rejected { command, reason });
+                    return Ok(());
+                }
+                let limit = TimeLimit::new(procedure.as_ref(), self.lp.period_s(), self.lp.ticks());
+                let status = procedure.on_start(&mut self.lp.context());
+                self.keep_or_end(Running { procedure, limit }, status)?;
+            }
+            Command::AbortProcedure => {
+                if let Some(r) = self.running.take() {
+                    self.end(r, Err(ABORTED_BY_OPERATOR.into()))?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Keep a procedure that is still running within its time limit, or end it.
+    fn keep_or_end(&mut self, r: Running, status: ProcedureStatus) -> Flow {
+        match status {
+            ProcedureStatus::Running if r.limit.expired(self.lp.ticks()) => {
+                let why = r.limit.message();
+                self.end(r, Err(why))
+            }
+            ProcedureStatus::Running => {
+                *self.running = Some(r);
+                Ok(())
+            }
+            ProcedureStatus::Done(value) => self.end(r, Ok(value)),
+            ProcedureStatus::Failed(why) => self.end(r, Err(why)),
+        }
+    }
+
+    /// Report a procedure's end, then disarm, 0 V and stop the base. A bench
+    /// that cannot be made safe stops the thread.
+    fn end(&mut self, r: Running, outcome: Result<serde_json::Value, String>) -> Flow {
+        let name = r.procedure.name().to_string();
+        drop(r);
+        self.outbox.push(match outcome {
+            Ok(value) => Telemetry::ProcedureDone(name, value),
+            Err(why) => Telemetry::ProcedureFailed(name, why),
+        });
+        self.lp.safe_stop().map_err(bench_error)
+    }
+
+    /// `try_send` a frame or stats message; counted as dropped when the
+    /// channel is full or important messages wait.
+    fn send_droppable(&mut self, msg: Telemetry) -> Flow {
+        if !self.outbox.queue.is_empty() {
+            self.lp.stats_mut().record_dropped_frame();
+            return Ok(());
+        }
+        match self.telemetry.try_send(msg) {
+            Ok(()) => Ok(()),
+            Err(TrySendError::Full(_)) => {
+                self.lp.stats_mut().record_dropped_frame();
+                Ok(())
+            }
+            Err(TrySendError::Disconnected(_)) => Err(StopReason::TelemetryDisconnected),
         }
     }
 }
 
-/// Report a finished procedure, or keep it running.
-fn finish_or_keep(r: Running, status: ProcedureStatus, outbox: &mut Outbox) -> Option<Running> {
-    match status {
-        ProcedureStatus::Running => Some(r),
-        ProcedureStatus::Done(value) => {
-            outbox.push(Telemetry::ProcedureDone(r.procedure.name().to_string(), value));
-            None
-        }
-        ProcedureStatus::Failed(message) => {
-            outbox.push(Telemetry::ProcedureFailed(r.procedure.name().to_string(), message));
-            None
-        }
-    }
-}
+#[cfg(test)]
+mod tests {
+    use super::*;
 
-/// `try_send` a frame or stats message; counted as dropped when the channel
-/// is full or important messages wait. `false` when the receiver is gone.
-fn send_droppable<B: Bench, C: Clock>(
-    lp: &mut ControlLoop<B, C>,
-    tx: &Sender<Telemetry>,
-    outbox: &Outbox,
-    msg: Telemetry,
-) -> bool {
-    if !outbox.queue.is_empty() {
-        lp.stats_mut().record_dropped_frame();
-        return true;
+    fn rejected(k: usize) -> Telemetry {
+        Telemetry::Rejected { command: format!("SetKp(-{k})"), reason: "negative gain".into() }
     }
-    match tx.try_send(msg) {
-        Ok(()) => true,
-        Err(TrySendError::Full(_)) => {
-            lp.stats_mut().record_dropped_frame();
-            true
+
+    #[test]
+    fn a_full_outbox_drops_rejections_before_results() {
+        let mut outbox = Outbox { queue: VecDeque::new() };
+        outbox.push(Telemetry::ProcedureDone("sweep".into(), serde_json::json!({ "f": 3.59 })));
+        for k in 0..2 * OUTBOX_CAPACITY {
+            outbox.push(rejected(k));
         }
-        Err(TrySendError::Disconnected(_)) => false,
+        assert_eq!(outbox.queue.len(), OUTBOX_CAPACITY);
+        assert!(matches!(outbox.queue.front(), Some(Telemetry::ProcedureDone(name, _)) if name == "sweep"));
+        // The newest rejections stay: the last pushed was k = 127.
+        let last = format!("SetKp(-{})", 2 * OUTBOX_CAPACITY - 1);
+        assert!(matches!(outbox.queue.back(), Some(Telemetry::Rejected { command, .. }) if *command == last));
+    }
+
+    #[test]
+    fn a_full_outbox_of_results_keeps_the_newest_and_the_final_stopped() {
+        let mut outbox = Outbox { queue: VecDeque::new() };
+        // 70 results into 64 places: results 6..=69 stay.
+        for k in 0..70 {
+            outbox.push(Telemetry::ProcedureFailed(format!("p{k}"), "gave up".into()));
+        }
+        assert!(matches!(outbox.queue.front(), Some(Telemetry::ProcedureFailed(n, _)) if n == "p6"));
+        // A rejection has nowhere to go: it is the one dropped.
+        outbox.push(rejected(0));
+        assert!(!outbox.queue.iter().any(|m| matches!(m, Telemetry::Rejected { .. })));
+        // The final Stopped pushes out the oldest result.
+        outbox.push(Telemetry::Stopped { reason: StopReason::Quit });
+        assert_eq!(outbox.queue.len(), OUTBOX_CAPACITY);
+        assert!(matches!(outbox.queue.front(), Some(Telemetry::ProcedureFailed(n, _)) if n == "p7"));
+        assert!(matches!(outbox.queue.back(), Some(Telemetry::Stopped { .. })));
     }
 }
