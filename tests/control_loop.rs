@@ -174,6 +174,43 @@ fn armed_decay_matches_the_sampled_loop_eigenvalues() {
 }
 
 #[test]
+fn free_decay_peak_levels_ride_over_sensor_noise() {
+    use avc_tui::control::DecaySignal;
+    use avc_tui::profile::Noise;
+    // 4 mm at the tip (φ = 8, P = 5e-4 m√kg) seen by the sensor, about 4 V,
+    // with 5 mV rms of noise on an ideal chain; disarmed, so the decay is the
+    // mode's own: ζ = 0.006, f_d = 3.59·√(1 − ζ²) = 3.58994 Hz.
+    let run = |levels: Option<(f64, f64)>| {
+        let noisy = Chain::Ideal(IdealChain { noise: Some(Noise { rms_v: 0.005, seed: 11 }) });
+        let mut lp = sim_loop(&noisy, 8000.0, 0.0);
+        lp.bench_mut().set_modal_state(0, 5e-4, 0.0).unwrap();
+        // Skip the sensor corner's transient, e^{−17.4 t}: gone in 2 s.
+        let mut p = FreeDecay::new(12.0).signal(DecaySignal::SensorVoltage).skip_s(2.0);
+        if let Some((arm, rearm)) = levels {
+            p = p.peak_levels(arm, rearm);
+        }
+        lp.run_procedure(&mut p, &mut |_| {}).unwrap()
+    };
+    // With ±50 mV of hysteresis: one peak per cycle over the 10 s after the
+    // skip, 10·3.59 = 35.9 cycles, so 35 or 36 peaks.
+    let v = run(Some((0.05, -0.05)));
+    let peaks = v["peak_values"].as_array().unwrap().len();
+    assert!((35..=36).contains(&peaks), "{peaks} peaks");
+    let zeta = v["damping_ratio"].as_f64().unwrap();
+    let fd = v["damped_frequency_hz"].as_f64().unwrap();
+    assert!((zeta / 0.006 - 1.0).abs() < 0.03, "ζ {zeta}");
+    assert!((fd / 3.589_94 - 1.0).abs() < 1e-3, "f_d {fd}");
+    // Without hysteresis the same here: near zero the signal moves 4 V·2π·3.59 Hz
+    // = 90 mV per sample, far more than the noise, so no excursion is split.
+    let v = run(None);
+    assert_eq!(v["peak_values"].as_array().unwrap().len(), peaks);
+    // Levels the tracker cannot use fail the procedure at its start, named.
+    let mut lp = sim_loop(&ideal(), 8000.0, 0.0);
+    let err = lp.run_procedure(&mut FreeDecay::new(1.0).peak_levels(-1.0, 1.0), &mut |_| {}).unwrap_err();
+    assert!(err.to_string().contains("peak levels"), "{err}");
+}
+
+#[test]
 fn frames_show_the_one_sample_delay() {
     let mut lp = sim_loop(&ideal(), 8000.0, 10.0);
     lp.controller_mut().arm();

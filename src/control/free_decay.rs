@@ -1,17 +1,28 @@
 //! A simple procedure: record a free decay for a given time and estimate the
-//! damping from its positive peaks (logarithmic decrement by least squares:
-//! `ln Aᵢ = ln A₀ − σ tᵢ`, `ω_d = 2π/mean peak spacing`, `ζ = σ/√(σ² + ω_d²)`).
+//! damping from its positive peaks, with the analyzers of
+//! [`crate::measure::decay`]: [`PeakTracker`] finds one peak per positive
+//! excursion (refined by the parabola through the largest sample and its
+//! neighbours), [`DecayFit`] fits `ln Aᵢ = ln A₀ − σ tᵢ` by least squares and
+//! gives `ω_d = 2π/mean peak spacing` and `ζ = σ/√(σ² + ω_d²)`.
 //!
 //! At its start it stops the base motion (a dead stop on the simulated
 //! bench) and sets the gain and arming it was built with. The signal is the
 //! relative tip `tip − base` from the bench's truth (simulation), or sensor
-//! channel 0 as the controller saw it (any bench). Peaks are refined with a
-//! parabola through the three samples around each local maximum.
+//! channel 0 as the controller saw it (any bench).
+//!
+//! Peak levels: by default an excursion is any run of samples above zero (it
+//! opens above `2·f64::MIN_POSITIVE` and closes below `f64::MIN_POSITIVE`),
+//! which suits a clean signal, zero-mean or half-wave. A noisy signal needs
+//! hysteresis ([`FreeDecay::peak_levels`]): e.g. `(h, −h)` for a zero-mean
+//! one, `(h, h/2)` for the Pi chain's half-wave reading, with `h` above the
+//! noise; otherwise noise larger than the signal's change per sample near
+//! zero (a small decay, a slow mode) splits an excursion into several peaks.
 
 use serde::Serialize;
 
 use super::messages::Frame;
 use super::procedure::{LoopContext, Procedure, ProcedureStatus};
+use crate::measure::{DecayFit, PeakTracker};
 
 /// Which signal's peaks are tracked.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -31,7 +42,8 @@ pub struct FreeDecayResult {
     pub samples: u64,
     pub kp: f64,
     pub armed: bool,
-    /// Peak times, s after the procedure's start, and values.
+    /// Peak times, s after the procedure's start, and values (the first
+    /// [`MAX_PEAKS`]; the fit uses every peak).
     pub peak_times_s: Vec<f64>,
     pub peak_values: Vec<f64>,
     /// Fitted `σ` (1/s), damped frequency (Hz) and ζ; `None` with fewer than 3 peaks.
@@ -40,8 +52,14 @@ pub struct FreeDecayResult {
     pub damping_ratio: Option<f64>,
 }
 
-/// Most peaks kept: a 10 Hz mode for 10 minutes.
-const MAX_PEAKS: usize = 6000;
+/// Most peaks listed in the result: a 10 Hz mode for 10 minutes.
+pub const MAX_PEAKS: usize = 6000;
+
+/// Fewest peaks for a fit: two would fit any pair exactly.
+const MIN_FIT_PEAKS: usize = 3;
+
+/// Default levels: any excursion above zero (module doc).
+const DEFAULT_LEVELS: (f64, f64) = (2.0 * f64::MIN_POSITIVE, f64::MIN_POSITIVE);
 
 #[derive(Debug, Clone)]
 pub struct FreeDecay {
@@ -50,9 +68,12 @@ pub struct FreeDecay {
     armed: bool,
     signal: DecaySignal,
     skip_s: f64,
+    levels: (f64, f64),
     start_s: f64,
     samples: u64,
-    window: [f64; 3],
+    /// Built at the start, from `levels`.
+    tracker: Option<PeakTracker>,
+    fit: DecayFit,
     peak_times_s: Vec<f64>,
     peak_values: Vec<f64>,
 }
@@ -66,9 +87,11 @@ impl FreeDecay {
             armed: false,
             signal: DecaySignal::RelativeTip,
             skip_s: 0.0,
+            levels: DEFAULT_LEVELS,
             start_s: 0.0,
             samples: 0,
-            window: [f64::NAN; 3],
+            tracker: None,
+            fit: DecayFit::new(),
             peak_times_s: Vec::new(),
             peak_values: Vec::new(),
         }
@@ -92,21 +115,16 @@ impl FreeDecay {
         self
     }
 
+    /// Peak-tracker hysteresis in the signal's unit: an excursion opens above
+    /// `arm_level` and closes below `rearm_level` (`arm_level > rearm_level`,
+    /// both finite; checked at the start). See the module doc.
+    pub fn peak_levels(mut self, arm_level: f64, rearm_level: f64) -> Self {
+        self.levels = (arm_level, rearm_level);
+        self
+    }
+
     fn result(&self, kp: f64) -> FreeDecayResult {
-        let (mut sigma, mut fd, mut zeta) = (None, None, None);
-        let n = self.peak_values.len();
-        if n >= 3 && self.peak_values.iter().all(|&v| v > 0.0) {
-            let t = &self.peak_times_s;
-            let y: Vec<f64> = self.peak_values.iter().map(|v| v.ln()).collect();
-            let (tm, ym) = (t.iter().sum::<f64>() / n as f64, y.iter().sum::<f64>() / n as f64);
-            let sxy: f64 = t.iter().zip(&y).map(|(a, b)| (a - tm) * (b - ym)).sum();
-            let sxx: f64 = t.iter().map(|a| (a - tm) * (a - tm)).sum();
-            let s = -sxy / sxx;
-            let wd = std::f64::consts::TAU * (n - 1) as f64 / (t[n - 1] - t[0]);
-            sigma = Some(s);
-            fd = Some(wd / std::f64::consts::TAU);
-            zeta = Some(s / (s * s + wd * wd).sqrt());
-        }
+        let rate = if self.fit.peaks() >= MIN_FIT_PEAKS { self.fit.result().ok() } else { None };
         FreeDecayResult {
             signal: self.signal,
             duration_s: self.duration_s,
@@ -115,9 +133,9 @@ impl FreeDecay {
             armed: self.armed,
             peak_times_s: self.peak_times_s.clone(),
             peak_values: self.peak_values.clone(),
-            decay_rate_per_s: sigma,
-            damped_frequency_hz: fd,
-            damping_ratio: zeta,
+            decay_rate_per_s: rate.map(|r| r.rate_per_s),
+            damped_frequency_hz: rate.map(|r| r.damped_frequency_hz),
+            damping_ratio: rate.map(|r| r.damping_ratio_from_spacing()),
         }
     }
 }
@@ -130,6 +148,10 @@ impl Procedure for FreeDecay {
     fn on_start(&mut self, ctx: &mut LoopContext<'_>) -> ProcedureStatus {
         if !(self.duration_s.is_finite() && self.duration_s > 0.0) {
             return ProcedureStatus::Failed(format!("duration {} s must be > 0", self.duration_s));
+        }
+        match PeakTracker::new(self.levels.0, self.levels.1) {
+            Ok(t) => self.tracker = Some(t),
+            Err(e) => return ProcedureStatus::Failed(format!("free decay peak levels: {e}")),
         }
         if let Err(e) = ctx.stop_base_motion() {
             return ProcedureStatus::Failed(format!("cannot stop the base motion: {e}"));
@@ -145,6 +167,10 @@ impl Procedure for FreeDecay {
             return ProcedureStatus::Failed(format!("cannot disarm: {e}"));
         }
         self.start_s = ctx.time_s();
+        self.samples = 0;
+        self.fit = DecayFit::new();
+        self.peak_times_s.clear();
+        self.peak_values.clear();
         ProcedureStatus::Running
     }
 
@@ -160,16 +186,17 @@ impl Procedure for FreeDecay {
             },
             DecaySignal::SensorVoltage => frame.sensor_v[0],
         };
+        let Some(tracker) = self.tracker.as_mut() else {
+            return ProcedureStatus::Failed("free decay was not started".into());
+        };
         self.samples += 1;
         let t = frame.time_s - self.start_s;
-        self.window = [self.window[1], self.window[2], value];
-        let [y0, y1, y2] = self.window;
-        let t1 = t - ctx.period_s();
-        if y1 > y0 && y1 >= y2 && y1 > 0.0 && t1 >= self.skip_s && self.peak_values.len() < MAX_PEAKS {
-            let curv = y0 - 2.0 * y1 + y2;
-            let delta = if curv < 0.0 { 0.5 * (y0 - y2) / curv } else { 0.0 };
-            self.peak_times_s.push(t1 + delta * ctx.period_s());
-            self.peak_values.push(y1 - 0.25 * (y0 - y2) * delta);
+        if let Some(peak) = tracker.push(t, value).filter(|p| p.time_s >= self.skip_s) {
+            self.fit.push(peak);
+            if self.peak_values.len() < MAX_PEAKS {
+                self.peak_times_s.push(peak.time_s);
+                self.peak_values.push(peak.value);
+            }
         }
         if t >= self.duration_s - 0.5 * ctx.period_s() {
             return match serde_json::to_value(self.result(frame.kp)) {
