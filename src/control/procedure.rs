@@ -35,8 +35,10 @@ pub trait Procedure: Send {
     /// Called after every tick while the procedure runs.
     fn on_frame(&mut self, frame: &Frame, ctx: &mut LoopContext<'_>) -> ProcedureStatus;
 
-    /// Loop time after which the runner gives up on the procedure, s (see
-    /// [`TimeLimit`] for the exact rule).
+    /// Loop time after which the runner gives up on the procedure, s. With
+    /// `n = ⌈limit_s/T⌉`, a procedure that has not finished once `n` ticks
+    /// have passed since its start has timed out: it sees exactly `n` frames.
+    /// `run_procedure` and the control thread apply the same rule.
     fn time_limit_s(&self) -> Option<f64> {
         None
     }
