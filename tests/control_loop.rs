@@ -101,6 +101,9 @@ proptest! {
         for v in sc.actuate(ActuatorCommand { volts: [raw, -raw] }) {
             prop_assert!((0.0..=limit).contains(&v), "chain gave {} outside [0, {}]", v, limit);
         }
+        // NaN is not a command: every chain gives 0 V for it, not its full output.
+        let nan = sc.actuate(ActuatorCommand { volts: [f64::NAN, f64::NAN] });
+        prop_assert_eq!(nan, [0.0, 0.0], "{} chain gave {:?} for NaN", sc.kind_name(), nan);
         let mut bench = SimBench::with_chain(&model(8000.0), sc, RATE).unwrap();
         bench.read().unwrap();
         bench.write(cmd).unwrap();
@@ -168,6 +171,43 @@ fn armed_decay_matches_the_sampled_loop_eigenvalues() {
         }
         assert!(!lp.controller().is_armed(), "disarmed after the run");
     }
+}
+
+#[test]
+fn free_decay_peak_levels_ride_over_sensor_noise() {
+    use avc_tui::control::DecaySignal;
+    use avc_tui::profile::Noise;
+    // 4 mm at the tip (φ = 8, P = 5e-4 m√kg) seen by the sensor, about 4 V,
+    // with 5 mV rms of noise on an ideal chain; disarmed, so the decay is the
+    // mode's own: ζ = 0.006, f_d = 3.59·√(1 − ζ²) = 3.58994 Hz.
+    let run = |levels: Option<(f64, f64)>| {
+        let noisy = Chain::Ideal(IdealChain { noise: Some(Noise { rms_v: 0.005, seed: 11 }) });
+        let mut lp = sim_loop(&noisy, 8000.0, 0.0);
+        lp.bench_mut().set_modal_state(0, 5e-4, 0.0).unwrap();
+        // Skip the sensor corner's transient, e^{−17.4 t}: gone in 2 s.
+        let mut p = FreeDecay::new(12.0).signal(DecaySignal::SensorVoltage).skip_s(2.0);
+        if let Some((arm, rearm)) = levels {
+            p = p.peak_levels(arm, rearm);
+        }
+        lp.run_procedure(&mut p, &mut |_| {}).unwrap()
+    };
+    // With ±50 mV of hysteresis: one peak per cycle over the 10 s after the
+    // skip, 10·3.59 = 35.9 cycles, so 35 or 36 peaks.
+    let v = run(Some((0.05, -0.05)));
+    let peaks = v["peak_values"].as_array().unwrap().len();
+    assert!((35..=36).contains(&peaks), "{peaks} peaks");
+    let zeta = v["damping_ratio"].as_f64().unwrap();
+    let fd = v["damped_frequency_hz"].as_f64().unwrap();
+    assert!((zeta / 0.006 - 1.0).abs() < 0.03, "ζ {zeta}");
+    assert!((fd / 3.589_94 - 1.0).abs() < 1e-3, "f_d {fd}");
+    // Without hysteresis the same here: near zero the signal moves 4 V·2π·3.59 Hz
+    // = 90 mV per sample, far more than the noise, so no excursion is split.
+    let v = run(None);
+    assert_eq!(v["peak_values"].as_array().unwrap().len(), peaks);
+    // Levels the tracker cannot use fail the procedure at its start, named.
+    let mut lp = sim_loop(&ideal(), 8000.0, 0.0);
+    let err = lp.run_procedure(&mut FreeDecay::new(1.0).peak_levels(-1.0, 1.0), &mut |_| {}).unwrap_err();
+    assert!(err.to_string().contains("peak levels"), "{err}");
 }
 
 #[test]
@@ -270,7 +310,8 @@ enum Call {
     Read,
     Write,
     MakeSafe,
-    SetMotion,
+    /// `true`: a motion started; `false`: the base stopped.
+    SetMotion(bool),
 }
 
 #[derive(Clone, Default)]
@@ -283,13 +324,19 @@ impl Log {
     fn calls(&self) -> Vec<Call> {
         self.0.lock().unwrap().clone()
     }
-    /// `make_safe` was called and nothing was written after it.
+    /// `make_safe` was called and nothing was written after it, and the last
+    /// base-motion call stopped the base.
     fn ended_safe(&self) -> bool {
         let calls = self.calls();
-        match calls.iter().rposition(|c| *c == Call::MakeSafe) {
+        let safe = match calls.iter().rposition(|c| *c == Call::MakeSafe) {
             Some(i) => !calls[i..].contains(&Call::Write),
             None => false,
-        }
+        };
+        let last_motion = calls.iter().rev().find_map(|c| match c {
+            Call::SetMotion(on) => Some(*on),
+            _ => None,
+        });
+        safe && last_motion == Some(false)
     }
 }
 
@@ -322,8 +369,8 @@ impl Bench for MockBench {
         self.log.push(Call::MakeSafe);
         Ok(())
     }
-    fn set_base_motion(&mut self, _motion: Option<Box<dyn BaseMotion>>) -> Result<(), BenchError> {
-        self.log.push(Call::SetMotion);
+    fn set_base_motion(&mut self, motion: Option<Box<dyn BaseMotion>>) -> Result<(), BenchError> {
+        self.log.push(Call::SetMotion(motion.is_some()));
         Ok(())
     }
     fn describe(&self) -> String {
@@ -352,7 +399,10 @@ impl Procedure for Scripted {
     }
     fn on_start(&mut self, ctx: &mut LoopContext<'_>) -> ProcedureStatus {
         ctx.arm();
-        ProcedureStatus::Running
+        match ctx.start_base_motion(Box::new(Sine::new(3.0, 1e-3).unwrap())) {
+            Ok(()) => ProcedureStatus::Running,
+            Err(e) => ProcedureStatus::Failed(e.to_string()),
+        }
     }
     fn on_frame(&mut self, frame: &Frame, _ctx: &mut LoopContext<'_>) -> ProcedureStatus {
         assert!(frame.armed);
@@ -432,6 +482,33 @@ fn run_procedure_makes_safe_on_every_way_out() {
     assert!(log.ended_safe());
 }
 
+#[test]
+fn dropping_a_loop_makes_it_safe() {
+    // Armed and ticking by hand, then dropped: nothing else would make it safe.
+    let log = Log::default();
+    let mut lp = mock_loop(&log, None);
+    lp.controller_mut().arm();
+    lp.bench_mut().set_base_motion(Some(Box::new(Sine::new(3.0, 1e-3).unwrap()))).unwrap();
+    lp.run_for(0.01, &mut |f| assert!(f.armed)).unwrap();
+    assert!(!log.ended_safe());
+    drop(lp);
+    assert!(log.ended_safe(), "{:?}", log.calls());
+
+    // Only armed, never ticked.
+    let log = Log::default();
+    let mut lp = mock_loop(&log, None);
+    lp.controller_mut().arm();
+    drop(lp);
+    assert!(log.ended_safe(), "{:?}", log.calls());
+
+    // into_parts hands the bench on: the loop does not touch it any more.
+    let log = Log::default();
+    let (bench, _clock, controller) = mock_loop(&log, None).into_parts();
+    assert!(log.calls().is_empty());
+    assert!(!controller.is_armed());
+    drop(bench);
+}
+
 fn spawn_mock(
     log: &Log,
     fail_read_at: Option<u64>,
@@ -449,12 +526,14 @@ fn control_thread_makes_safe_on_quit() {
     let log = Log::default();
     let h = spawn_mock(&log, None, small());
     h.send(Command::Arm).unwrap();
-    // Wait until a frame shows the loop armed, then quit.
+    // Wait until a frame shows the loop armed, then quit. A thread that died
+    // disconnects the channel: fail then instead of waiting for ever.
+    let deadline = std::time::Instant::now() + Duration::from_secs(10);
     loop {
-        if let Ok(Telemetry::Frame(f)) = h.telemetry().recv_timeout(Duration::from_secs(10)) {
-            if f.armed {
-                break;
-            }
+        match h.telemetry().recv_deadline(deadline) {
+            Ok(Telemetry::Frame(f)) if f.armed => break,
+            Ok(_) => {}
+            Err(e) => panic!("no armed frame from the control thread within 10 s: {e}"),
         }
     }
     h.send(Command::Quit).unwrap();
