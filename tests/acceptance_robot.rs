@@ -47,10 +47,14 @@ fn circling_at_resonance_loses_most_of_the_sensor_voltage_under_control() {
 #[test]
 fn recorded_joint_angles_drive_the_link_through_the_kinematics() {
     let (s, dir) = run(load_profile("kuka_helix").expect("profile"), "kuka_helix", |_| {});
-    let peak = s.results.iter().find(|r| r.kp == 0.0).and_then(|r| r.amplitude).expect("peak");
+    let peak = |kp: f64| s.results.iter().find(|r| r.kp == kp).and_then(|r| r.amplitude).expect("peak");
     // The helix turns at 0.1 Hz, far below the 3.59 Hz mode: the link follows
     // quasi-statically, a fraction of a millimetre, well inside the linear range.
-    assert!(peak > 1e-6 && peak < 2e-3, "{peak}");
+    assert!(peak(0.0) > 1e-6 && peak(0.0) < 2e-3, "{}", peak(0.0));
+    // 0.15 mm of tip is 0.18 V at the sensor, inside the Pi's 0.6 V dead zone:
+    // the controller sees nothing and the response is the same at any gain.
+    assert!(peak(0.0) * 1.195e3 < 0.6, "{}", peak(0.0));
+    assert_eq!(peak(0.0), peak(340.0));
     let csv = std::fs::read_to_string(dir.path().join("run/helix_kp0.csv")).expect("time series");
     assert!(csv.lines().count() > 2000, "22 s at 100 Hz");
 }

@@ -52,12 +52,14 @@ pub enum MeasureError {
     IllConditioned { frequency_hz: f64 },
     #[error("{what} is zero: there is no reference to divide by ({hint})")]
     ZeroReference { what: &'static str, hint: &'static str },
-    #[error("the |H| peak at {peak_hz} Hz is at the edge of the sweep: extend the sweep past the resonance")]
+    #[error(
+        "the |H| peak at {peak_hz:.3} Hz is at the edge of the sweep: extend the sweep past the resonance"
+    )]
     PeakAtEdge { peak_hz: f64 },
-    #[error("no -3 dB point {side} the peak at {peak_hz} Hz: extend the sweep on that side")]
+    #[error("no -3 dB point {side} the peak at {peak_hz:.3} Hz: extend the sweep on that side")]
     NoHalfPowerCrossing { side: &'static str, peak_hz: f64 },
     #[error(
-        "the |H| peak near {peak_hz} Hz is not resolved by the sweep (fewer than two samples \
+        "the |H| peak near {peak_hz:.3} Hz is not resolved by the sweep (fewer than two samples \
          above its half-power level): step the sweep finer there"
     )]
     PeakUnresolved { peak_hz: f64 },
