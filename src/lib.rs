@@ -6,17 +6,18 @@
 //!  profile ──► model (FE modes, couplings, FRFs, sampled loop)
 //!     │            │
 //!     │            ▼
-//!     └──► bench (trait; SimBench = modal plant + signal chain)
-//!                  │
-//!          control (controller, clock, loop runner, commands/telemetry)
-//!                  │                  ▲
-//!          measure (settling, decrease, FRF, damping)  robot (DH, IK, motions → base excitation)
-//!                  │
-//!     clients: headless (plans → summary.json, CSV, SVG)   [TUI: later issue]
+//!     ├──► excitation / robot ──► bench (trait; SimBench = modal plant + signal chain)
+//!     │                                   │
+//!     │                    control (controller, clock, loop runner, thread, channels)
+//!     │                                   │ runs
+//!     │                    experiment (settling, sustained, sweep) on measure
+//!     ▼                                   │
+//!  clients: headless (plans → summary.json, CSV, SVG via report), cli   [TUI: later issue]
 //! ```
 //!
-//! Nothing below `headless` and `cli` knows about terminals. See
-//! `docs/architecture.md` for the data flow and the sign conventions.
+//! Nothing below `headless` and the binary's `cli` prints or knows about
+//! terminals. See `docs/architecture.md` for the data flow, the exit paths
+//! and the sign conventions.
 
 pub mod bench;
 pub mod control;
