@@ -2,7 +2,7 @@
 
 use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex, OnceLock};
 
 use super::{HeadlessError, HeadlessOptions};
 use crate::bench::sim::SimBench;
@@ -14,8 +14,9 @@ use crate::experiment::sustained::{Sustained, SustainedResult, SustainedSpec};
 use crate::experiment::sweep::{Sweep, SweepResult, SweepSpec};
 use crate::experiment::Signal;
 use crate::model::ModalModel;
-use crate::profile::{Excitation, Experiment, ExperimentKind, MeasureOn, Profile, SettlingCriterion};
+use crate::profile::{Excitation, ExperimentKind, MeasureOn, Profile, SettlingCriterion};
 use crate::report::{Column, CsvWriter};
+use crate::robot::RobotMotion;
 
 /// Defaults for what an experiment leaves out, s.
 pub const DEFAULT_SETTLING_EXCITE_S: f64 = 40.0;
@@ -162,20 +163,32 @@ pub fn plan_cases(profile: &Profile) -> Vec<Case> {
     cases
 }
 
-/// The base motion an experiment asks for, lasting at least `duration_s`.
+/// Robot motions of a run, one per experiment, built by the first case that
+/// needs one and shared by the others: every gain of an experiment follows the
+/// same trajectory, and its inverse kinematics is the expensive part.
+pub(crate) type RobotMotions = [OnceLock<Result<Arc<RobotMotion>, String>>];
+
+/// The base motion an experiment asks for, lasting at least `duration_s`
+/// (the same for every case of the experiment).
 fn motion(
     profile: &Profile,
-    e: &Experiment,
+    index: usize,
     base_dir: &Path,
     duration_s: f64,
+    robot_motions: &RobotMotions,
 ) -> Result<Box<dyn BaseMotion>, String> {
+    let e = &profile.experiments[index];
     if let Some(m) = excitation::from_profile(&e.excitation, base_dir).map_err(|err| err.to_string())? {
         return Ok(m);
     }
     let robot = profile.robot.as_ref().ok_or("this excitation needs the profile's [robot] table")?;
-    crate::robot::from_profile(&e.excitation, robot, duration_s, base_dir)
-        .map_err(|err| err.to_string())?
-        .ok_or_else(|| format!("no motion for the excitation {:?}", e.excitation))
+    let shared = robot_motions[index].get_or_init(|| {
+        crate::robot::robot_motion_from_profile(&e.excitation, robot, duration_s, base_dir)
+            .map_err(|err| err.to_string())?
+            .map(Arc::new)
+            .ok_or_else(|| format!("no motion for the excitation {:?}", e.excitation))
+    });
+    Ok(Box::new(Arc::clone(shared.as_ref().map_err(Clone::clone)?)))
 }
 
 /// The signal a settling criterion watches, and its band.
@@ -187,7 +200,13 @@ pub(crate) fn signal_of_criterion(c: &SettlingCriterion) -> (Signal, f64) {
 }
 
 /// Build the procedure of a case.
-fn procedure(profile: &Profile, case: &Case, base_dir: &Path) -> Result<Box<dyn Procedure>, String> {
+fn procedure(
+    profile: &Profile,
+    case: &Case,
+    base_dir: &Path,
+    robot_motions: &RobotMotions,
+) -> Result<Box<dyn Procedure>, String> {
+    let motion = |duration_s: f64| motion(profile, case.experiment, base_dir, duration_s, robot_motions);
     let e = &profile.experiments[case.experiment];
     let limit_v = profile.controller.actuator_limit_v;
     let record_s = e.record_s.unwrap_or(DEFAULT_RECORD_S);
@@ -204,7 +223,7 @@ fn procedure(profile: &Profile, case: &Case, base_dir: &Path) -> Result<Box<dyn 
                     stop_phase_rad: phase,
                 },
                 _ => {
-                    let m = motion(profile, e, base_dir, excite_s)?;
+                    let m = motion(excite_s)?;
                     if m.duration_s().is_none() {
                         return Err("this excitation does not end by itself: use a sine".into());
                     }
@@ -229,7 +248,7 @@ fn procedure(profile: &Profile, case: &Case, base_dir: &Path) -> Result<Box<dyn 
             let spec = SustainedSpec {
                 kp: case.kp,
                 signal,
-                motion: motion(profile, e, base_dir, total + 1.0)?,
+                motion: motion(total + 1.0)?,
                 excite_s,
                 record_s,
                 limit_v,
@@ -249,7 +268,7 @@ fn procedure(profile: &Profile, case: &Case, base_dir: &Path) -> Result<Box<dyn 
             let total = steps as f64 * dwell_s;
             let spec = SweepSpec {
                 kp: case.kp,
-                motion: motion(profile, e, base_dir, total + 1.0)?,
+                motion: motion(total + 1.0)?,
                 frequencies_hz,
                 dwell_s,
                 settle_s,
@@ -278,8 +297,9 @@ fn run_case(
     base_dir: &Path,
     case: &Case,
     csv_dir: &Path,
+    robot_motions: &RobotMotions,
 ) -> Result<CaseRun, String> {
-    let mut procedure = procedure(profile, case, base_dir)?;
+    let mut procedure = procedure(profile, case, base_dir, robot_motions)?;
     let bench = SimBench::from_profile(model, profile).map_err(|e| e.to_string())?;
     let controller = Controller::from_profile(&profile.controller).map_err(|e| e.to_string())?;
     let rate = profile.controller.sample_rate_hz;
@@ -354,12 +374,13 @@ pub(crate) fn run_cases(
     let results: Mutex<Vec<Option<Result<CaseRun, String>>>> = Mutex::new(vec![None; cases.len()]);
     let progress = super::output::Progress::new(options.progress, cases.len());
     let workers = options.jobs.clamp(1, cases.len().max(1)); // as reported in the summary
+    let robot_motions: Vec<_> = profile.experiments.iter().map(|_| OnceLock::new()).collect();
     std::thread::scope(|s| {
         for _ in 0..workers {
             s.spawn(|| loop {
                 let i = next.fetch_add(1, Ordering::Relaxed);
                 let Some(case) = cases.get(i) else { break };
-                let r = run_case(profile, model, base_dir, case, csv_dir);
+                let r = run_case(profile, model, base_dir, case, csv_dir, &robot_motions);
                 let failed = r.is_err();
                 if let Ok(mut all) = results.lock() {
                     all[i] = Some(r);

@@ -230,6 +230,22 @@ impl RobotMotion {
     }
 }
 
+/// A robot motion shared between runs: its trajectory (the expensive
+/// inverse-kinematics part) is computed once and read by every case.
+impl BaseMotion for std::sync::Arc<RobotMotion> {
+    fn state(&self, t: f64) -> BaseState {
+        (**self).state(t)
+    }
+
+    fn duration_s(&self) -> Option<f64> {
+        (**self).duration_s()
+    }
+
+    fn end_velocity_m_s(&self) -> Option<f64> {
+        (**self).end_velocity_m_s()
+    }
+}
+
 impl BaseMotion for RobotMotion {
     fn state(&self, t: f64) -> BaseState {
         if t.is_nan() || t <= 0.0 {
