@@ -157,6 +157,28 @@ pub fn eq24_sensor_per_force(
     num / single_mode_denominator(mode, corner_rad_s, kp, omega, lambda)
 }
 
+/// Every gain (outer) at every frequency (inner), from the gain-independent
+/// points solved once per frequency; `close(point, kp)` closes the loop at one
+/// gain, a frequency without a point (a singular solve) gives NaN values.
+pub(super) fn sweep_gains<P>(
+    n_modes: usize,
+    kps: &[f64],
+    points: &[(f64, Option<P>)],
+    close: impl Fn(&P, f64) -> Response,
+) -> Vec<Vec<Response>> {
+    kps.iter()
+        .map(|&kp| {
+            points
+                .iter()
+                .map(|(f, pt)| match pt {
+                    Some(pt) => close(pt, kp),
+                    None => Response::singular(n_modes, kp, *f),
+                })
+                .collect()
+        })
+        .collect()
+}
+
 /// The continuous loop, with the plant's state space built once so that many
 /// frequencies and gains can be evaluated cheaply.
 #[derive(Debug, Clone)]
@@ -196,17 +218,9 @@ impl ContinuousLoop {
     /// gain-independent solve is done once per frequency.
     pub fn sweep(&self, kps: &[f64], frequencies_hz: &[f64]) -> Vec<Vec<Response>> {
         let points: Vec<_> = frequencies_hz.iter().map(|&f| (f, self.point(f))).collect();
-        kps.iter()
-            .map(|&kp| {
-                points
-                    .iter()
-                    .map(|(f, pt)| match pt {
-                        Some(pt) => pt.close(&self.model, &self.plant, kp, Complex64::from(kp)),
-                        None => Response::singular(self.model.modes.len(), kp, *f),
-                    })
-                    .collect()
-            })
-            .collect()
+        sweep_gains(self.model.modes.len(), kps, &points, |pt, kp| {
+            pt.close(&self.model, &self.plant, kp, Complex64::from(kp))
+        })
     }
 
     /// `(jωI − A) [X_open, X_act] = [B_a (−ω²), B_u]` (per metre of base

@@ -49,7 +49,7 @@ use nalgebra::{DMatrix, DVector, Schur};
 use num_complex::Complex64;
 use thiserror::Error;
 
-use super::frf::{LoopPoint, Response};
+use super::frf::{sweep_gains, LoopPoint, Response};
 use super::state_space::{zoh, ContinuousPlant, INPUT_BASE_ACCEL, INPUT_U};
 use super::ModalModel;
 
@@ -140,17 +140,9 @@ impl SampledLoop {
     /// gain-independent solves are done once per frequency.
     pub fn sweep(&self, kps: &[f64], frequencies_hz: &[f64]) -> Vec<Vec<Response>> {
         let points: Vec<_> = frequencies_hz.iter().map(|&f| (f, self.point(f))).collect();
-        kps.iter()
-            .map(|&kp| {
-                points
-                    .iter()
-                    .map(|(f, pt)| match pt {
-                        Some((pt, z)) => pt.close(&self.model, &self.plant, kp, kp / z),
-                        None => Response::singular(self.model.modes.len(), kp, *f),
-                    })
-                    .collect()
-            })
-            .collect()
+        sweep_gains(self.model.modes.len(), kps, &points, |(pt, z), kp| {
+            pt.close(&self.model, &self.plant, kp, kp / z)
+        })
     }
 
     /// The gain-independent part at one frequency, and `z = e^{jωT}`.
