@@ -60,10 +60,10 @@ fn render(summary: &Summary, out_dir: &std::path::Path) -> String {
         "{}: first mode {:.3} Hz (Table 2 alone: {:.3} Hz), {} chain at {} Hz, {} modes",
         summary.profile,
         summary.natural_frequency_hz,
-        m.calibration.uncalibrated_first_mode_hz,
+        m.report.calibration.uncalibrated_first_mode_hz,
         m.chain,
-        m.sample_rate_hz,
-        m.modes.len()
+        m.report.stability.sample_rate_hz,
+        m.report.modes.len()
     );
     let mut experiments: Vec<&str> = Vec::new();
     for r in &summary.results {
@@ -103,7 +103,7 @@ fn render(summary: &Summary, out_dir: &std::path::Path) -> String {
                     ]);
                 }
                 let _ = write!(s, "{t}");
-                if let (Some(z), Some(mode)) = (first.damping_ratio, m.modes.first()) {
+                if let (Some(z), Some(mode)) = (first.damping_ratio, m.report.modes.first()) {
                     let _ = writeln!(
                         s,
                         "  free decay at Kp {}: zeta = {z:.5} by logarithmic decrement (model {:.5})",

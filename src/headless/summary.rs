@@ -10,12 +10,9 @@ use super::HeadlessError;
 use crate::experiment::sweep::SweepPoint;
 use crate::experiment::Signal;
 use crate::measure::{percent_decrease, SpreadStats};
-use crate::model::sampled::SampledLoop;
-use crate::model::{CalibrationReport, ModalModel, Mode};
-use crate::profile::{Chain, ExperimentKind, MeasureOn, Profile};
-
-/// Gains up to which the summary's stability limit is searched.
-const STABILITY_SEARCH_KP: f64 = 1.0e6;
+use crate::model::report::ModelReport;
+use crate::model::ModalModel;
+use crate::profile::{ExperimentKind, MeasureOn, Profile};
 
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
@@ -31,15 +28,14 @@ pub struct Summary {
     pub run: RunInfo,
 }
 
+/// The model a run used: `avc-tui model`'s report without its FRF table
+/// (modes, calibration, sensor corner, the sampled loop's stability limit),
+/// and the signal chain.
 #[derive(Debug, Clone, Serialize)]
 pub struct ModelSummary {
-    pub modes: Vec<Mode>,
-    pub calibration: CalibrationReport,
-    pub sensor_corner_hz: f64,
-    pub sample_rate_hz: f64,
+    #[serde(flatten)]
+    pub report: ModelReport,
     pub chain: &'static str,
-    /// Gain from which the linear sampled loop is unstable (None: stable up to 1e6).
-    pub linear_loop_unstable_from_kp: Option<f64>,
 }
 
 /// One (experiment, Kp) result. Fields that do not apply to the experiment's
@@ -100,14 +96,6 @@ pub struct RunInfo {
     pub wall_s: f64,
 }
 
-fn chain_name(chain: &Chain) -> &'static str {
-    match chain {
-        Chain::Rpi(_) => "rpi",
-        Chain::Dspace(_) => "dspace",
-        Chain::Ideal(_) => "ideal",
-    }
-}
-
 impl Summary {
     pub(crate) fn assemble(
         profile: &Profile,
@@ -118,7 +106,6 @@ impl Summary {
         jobs: usize,
         started: Instant,
     ) -> Result<Self, HeadlessError> {
-        let sampled = SampledLoop::new(model, 1.0 / profile.controller.sample_rate_hz)?;
         let mut results = Vec::new();
         for (i, e) in profile.experiments.iter().enumerate() {
             let mine: Vec<(&Case, &CaseRun)> =
@@ -235,12 +222,8 @@ impl Summary {
             profile_file: profile_path.display().to_string(),
             natural_frequency_hz: model.first().frequency_hz,
             model: ModelSummary {
-                modes: model.modes.clone(),
-                calibration: model.calibration,
-                sensor_corner_hz: model.sensor_corner_rad_s / std::f64::consts::TAU,
-                sample_rate_hz: profile.controller.sample_rate_hz,
-                chain: chain_name(&profile.chain),
-                linear_loop_unstable_from_kp: sampled.stability_limit(STABILITY_SEARCH_KP)?,
+                report: ModelReport::new(model, profile.controller.sample_rate_hz, &[], &[], None)?,
+                chain: profile.chain.kind_name(),
             },
             results,
             references,

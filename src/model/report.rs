@@ -62,6 +62,7 @@ pub struct ModelReport {
     pub sensor_corner_hz: f64,
     pub calibration: CalibrationReport,
     pub modes: Vec<Mode>,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
     pub frf: Vec<FrfRow>,
     pub stability: Stability,
 }

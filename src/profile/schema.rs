@@ -175,6 +175,17 @@ pub enum Chain {
     Ideal(IdealChain),
 }
 
+impl Chain {
+    /// `"rpi"`, `"dspace"` or `"ideal"`, as written in the profile.
+    pub fn kind_name(&self) -> &'static str {
+        match self {
+            Chain::Rpi(_) => "rpi",
+            Chain::Dspace(_) => "dspace",
+            Chain::Ideal(_) => "ideal",
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RpiChain {
