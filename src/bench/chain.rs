@@ -382,6 +382,7 @@ pub enum Conversion {
 pub struct SignalChain {
     conversion: Conversion,
     noise: Option<SensorNoise>,
+    kind: &'static str,
 }
 
 impl SignalChain {
@@ -393,7 +394,7 @@ impl SignalChain {
             profile::Chain::Ideal(c) => (Conversion::Ideal { limit_v: DRIVER_MAX_V }, &c.noise),
         };
         let noise = noise.as_ref().map(SensorNoise::new).transpose()?;
-        Ok(Self { conversion, noise })
+        Ok(Self { conversion, noise, kind: chain.kind_name() })
     }
 
     /// The chain of a profile with its output also held to the controller's
@@ -472,11 +473,7 @@ impl SignalChain {
 
     /// "rpi", "dspace" or "ideal".
     pub fn kind_name(&self) -> &'static str {
-        match self.conversion {
-            Conversion::Rpi(_) => "rpi",
-            Conversion::Dspace(_) => "dspace",
-            Conversion::Ideal { .. } => "ideal",
-        }
+        self.kind
     }
 
     /// Restart the noise sequence from its seed (for repeatable runs).
