@@ -7,7 +7,12 @@
 //! cargo build --release
 //! cargo run --release --example tui_pty_measure -- [--bin target/release/avc-tui]
 //!     [--profile bench_shaker] [--mode roll|sweep] [--seconds 10] [--cols 120 --rows 40]
+//!     [--spin-us N]
 //! ```
+//!
+//! `--spin-us N` is passed on to the binary (absent: the binary's default).
+//! The line printed also gives the binary's CPU time over the counting
+//! window, in % of one core (from `/proc/PID/stat`).
 //!
 //! It types what an operator would: Kp 500 applied, the sine started,
 //! armed; then counts the bytes for `--seconds`, quits and prints one line.
@@ -38,6 +43,9 @@ fn main() {
         native_pty_system().openpty(PtySize { rows, cols, pixel_width: 0, pixel_height: 0 }).expect("pty");
     let mut cmd = CommandBuilder::new(&bin);
     cmd.args(["--profile", &profile]);
+    if let Some(i) = args.iter().position(|a| a == "--spin-us") {
+        cmd.args(["--spin-us", args.get(i + 1).expect("--spin-us N")]);
+    }
     cmd.cwd(std::env::current_dir().expect("cwd"));
     cmd.env("TERM", "xterm-256color");
     let mut child = pty.slave.spawn_command(cmd).expect("spawn");
@@ -79,6 +87,8 @@ fn main() {
         wait_for("sweep", &mut parser, &mut all);
     }
     // Count for the measuring window.
+    let pid = child.process_id().expect("pid");
+    let cpu0 = cpu_ticks(pid);
     let start = Instant::now();
     let end = start + Duration::from_secs_f64(seconds);
     let mut bytes = 0usize;
@@ -90,6 +100,8 @@ fn main() {
         }
     }
     let elapsed = start.elapsed().as_secs_f64();
+    // USER_HZ is 100 on Linux.
+    let cpu_pct = (cpu_ticks(pid) - cpu0) as f64 / elapsed;
     send("qy");
     let status = child.wait().expect("wait");
     while let Ok(chunk) = rx.recv_timeout(Duration::from_secs(2)) {
@@ -98,7 +110,16 @@ fn main() {
     let text = String::from_utf8_lossy(&all);
     let summary = text.rfind("avc-tui: stopped").map_or("(no summary line)", |i| text[i..].trim_end());
     println!(
-        "{profile} {cols}x{rows} {mode}: {:.1} KB/s to the terminal over {elapsed:.1} s; exit {status:?}; {summary}",
+        "{profile} {cols}x{rows} {mode}: {:.1} KB/s to the terminal over {elapsed:.1} s, cpu {cpu_pct:.0}% of a core; exit {status:?}; {summary}",
         bytes as f64 / elapsed / 1e3
     );
+}
+
+/// utime + stime of process `pid`, in clock ticks (fields 14 and 15 of
+/// `/proc/PID/stat`, counted after the parenthesised command name).
+fn cpu_ticks(pid: u32) -> u64 {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).expect("/proc/PID/stat");
+    let after = &stat[stat.rfind(')').expect("stat") + 2..];
+    let f: Vec<&str> = after.split_whitespace().collect();
+    f[11].parse::<u64>().expect("utime") + f[12].parse::<u64>().expect("stime")
 }

@@ -119,6 +119,14 @@ pub struct RunArgs {
     /// last actuator command at exit to this file, which must not exist yet.
     #[arg(long, value_name = "FILE")]
     pub actuator_log: Option<PathBuf>,
+    /// Terminal UI: the wall clock sleeps to N µs before each deadline and
+    /// spins the rest, for a loop on time on a host that wakes sleeping
+    /// threads late (a desktop, a virtual machine). Shorter than one period;
+    /// 0 turns it off. Default on the simulated bench: 300 µs, at most half
+    /// a period; with --backend rpi always off (the Pi's loop runs SCHED_FIFO,
+    /// which the kernel throttles when it spins), and a non-zero N is refused.
+    #[arg(long, value_name = "N")]
+    pub spin_us: Option<u64>,
 }
 
 /// The bench behind the loop.

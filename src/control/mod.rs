@@ -48,7 +48,7 @@ pub mod runner;
 pub mod stats;
 pub mod thread;
 
-pub use clock::{Clock, SimClock, WallClock};
+pub use clock::{spin_margin, Clock, Monotonic, SimClock, SpinMarginError, TimeSource, WallClock};
 pub use controller::{ControlError, Controller};
 pub use free_decay::{DecaySignal, FreeDecay, FreeDecayResult};
 pub use messages::{
