@@ -30,4 +30,5 @@ pub mod model;
 pub mod profile;
 pub mod report;
 pub mod robot;
+pub mod signals;
 pub mod tui;

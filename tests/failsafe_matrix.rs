@@ -568,10 +568,11 @@ fn rpi_a_run_of_missed_deadlines() {
 }
 
 /// Armed and driving in the real binary, then `how` (a signal for `kill`, or
-/// Ctrl-C as a key in raw mode): it exits within a second with status 0
-/// (the TUI's documented end after a caught signal: a line on stderr says
-/// which), the terminal is restored and the actuator log ends at 0 V.
-fn pty_row(row: &str, how: &str) {
+/// Ctrl-C as a key in raw mode): it exits within a second with `status`
+/// (README "Exit status": 128 + N after a caught signal, as headless; 0 for
+/// Ctrl-C typed, a normal quit), the terminal is restored and the actuator
+/// log ends at 0 V.
+fn pty_row(row: &str, how: &str, status: u32) {
     let dir = tempfile::tempdir().unwrap();
     let log = dir.path().join("actuators.log");
     let mut t = common::Tui::start(&log);
@@ -584,9 +585,9 @@ fn pty_row(row: &str, how: &str) {
         let kill = std::process::Command::new("kill").args([format!("-{how}"), pid.to_string()]).status();
         assert!(kill.unwrap().success());
     }
-    let status = t.wait_exit(Duration::from_secs(1));
+    let exit = t.wait_exit(Duration::from_secs(1));
     assert!(sent.elapsed() < Duration::from_secs(1), "{row}: exited after {:?}", sent.elapsed());
-    assert!(status.success(), "{row}: {status:?}");
+    assert_eq!(exit.exit_code(), status, "{row}: {exit:?}");
     t.drain();
     assert!(t.restored(), "{row}: terminal restored");
     common::assert_log_ends_safe(row, &log);
@@ -594,17 +595,22 @@ fn pty_row(row: &str, how: &str) {
 
 #[test]
 fn pty_ctrl_c() {
-    pty_row("Ctrl-C", "ctrl-c");
+    pty_row("Ctrl-C", "ctrl-c", 0);
 }
 
 #[test]
 fn pty_sigterm() {
-    pty_row("SIGTERM", "TERM");
+    pty_row("SIGTERM", "TERM", 143);
 }
 
 #[test]
 fn pty_sighup() {
-    pty_row("SIGHUP", "HUP");
+    pty_row("SIGHUP", "HUP", 129);
+}
+
+#[test]
+fn pty_sigint() {
+    pty_row("SIGINT", "INT", 130);
 }
 
 /// Armed and driving, then the terminal closes; the exit status.
@@ -629,11 +635,11 @@ fn pty_the_terminal_closing() {
 
 /// With the terminal gone, ratatui 0.29's `Terminal::drop` fails to show the
 /// cursor and reports it with `eprintln!`, which panics on the dead stderr:
-/// the exit status was 101 instead of 0 (SIGHUP caught) or 1 (terminal I/O
-/// error). `tui::run` now restores the terminal itself and never drops the
-/// `Terminal`.
+/// the exit status was 101. `tui::run` now restores the terminal itself and
+/// never drops the `Terminal`. The hang-up is the reason whether the UI saw
+/// it or the failed terminal first: 129, as for SIGHUP.
 #[test]
 fn pty_the_terminal_closing_exits_with_a_documented_status() {
     let status = close_the_terminal_while_driving("the terminal closing (status)");
-    assert!(matches!(status.exit_code(), 0 | 1), "{status:?}");
+    assert_eq!(status.exit_code(), 129, "{status:?}");
 }

@@ -10,7 +10,7 @@ use std::time::Duration;
 use avc_tui::bench::chain::SignalChain;
 use avc_tui::bench::sim::SimBench;
 use avc_tui::bench::Bench;
-use avc_tui::control::{ControlLoop, Controller, SpawnOptions, WallClock};
+use avc_tui::control::{spin_margin, ControlLoop, Controller, SpawnOptions, WallClock};
 use avc_tui::model::build::build_model;
 use avc_tui::model::ModalModel;
 use avc_tui::profile::{load_profile, resolve_profile_path, Excitation, Profile};
@@ -19,10 +19,15 @@ use avc_tui::tui::measure::{build_procedure, MeasureSetup};
 use avc_tui::tui::run::{run as run_tui, Factories, MotionFactory};
 use avc_tui::tui::{App, Config, Predictor, Theme};
 
+use super::signals::{Interrupted, Signal};
 use super::{Backend, RunArgs, UsageError};
 
 /// Frames sent to the UI per second (the loop's rate divided down to about this).
 const UI_FRAME_RATE_HZ: f64 = 500.0;
+/// The wall clock's spin margin on the simulated bench when `--spin-us` is
+/// not given, µs (at most half a period): enough to cover this kind of
+/// host's wake-up latency at p99 (benches/README.md, "loop jitter").
+const DEFAULT_SPIN_US: u64 = 300;
 /// Sine level when the profile has no sine experiment, m.
 const FALLBACK_AMPLITUDE_M: f64 = 5.0e-5;
 
@@ -56,6 +61,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     if !(args.dead_man_s.is_finite() && (0.1..=60.0).contains(&args.dead_man_s)) {
         return Err(UsageError(format!("--dead-man-s {}: give seconds in 0.1..=60", args.dead_man_s)).into());
     }
+    let spin = spin_for(args, profile.controller.sample_rate_hz)?;
     let path = resolve_profile_path(name)?;
     let dir = path.parent().map_or_else(|| PathBuf::from("."), Path::to_path_buf);
     let model = build_model(&profile)?;
@@ -69,13 +75,34 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         profile.controller.actuator_limit_v,
     )?;
     if let Some(bench) = hardware {
-        return with_log(bench, false, &dir, &profile, &model, predictor, args);
+        return with_log(bench, false, &dir, &profile, &model, predictor, args, spin);
     }
     let bench = SimBench::with_chain(&model, chain, profile.controller.sample_rate_hz)?;
-    with_log(bench, true, &dir, &profile, &model, predictor, args)
+    with_log(bench, true, &dir, &profile, &model, predictor, args, spin)
+}
+
+/// The wall clock's spin margin: `--spin-us` checked against the period, or
+/// the default; always zero on the Raspberry Pi bench.
+fn spin_for(args: &RunArgs, rate_hz: f64) -> anyhow::Result<Duration> {
+    match (args.backend, args.spin_us) {
+        (Backend::Rpi, None | Some(0)) => Ok(Duration::ZERO),
+        (Backend::Rpi, Some(n)) => Err(UsageError(format!(
+            "--spin-us {n}: not with --backend rpi: the Pi's control thread runs SCHED_FIFO, which the kernel \
+             throttles when it spins, so its clock always sleeps to the deadline (give 0 or leave it out)"
+        ))
+        .into()),
+        (Backend::Sim, Some(n)) => {
+            spin_margin(n, rate_hz).map_err(|e| UsageError(format!("--spin-us {n}: {e}")).into())
+        }
+        (Backend::Sim, None) => {
+            let half_period_us = (0.5e6 / rate_hz) as u64;
+            Ok(spin_margin(DEFAULT_SPIN_US.min(half_period_us), rate_hz)?)
+        }
+    }
 }
 
 /// Start the UI on `bench`, wrapped in the actuator log when one is asked for.
+#[allow(clippy::too_many_arguments)]
 fn with_log<B: Bench + 'static>(
     bench: B,
     simulated: bool,
@@ -84,6 +111,7 @@ fn with_log<B: Bench + 'static>(
     model: &ModalModel,
     predictor: Predictor,
     args: &RunArgs,
+    spin: Duration,
 ) -> anyhow::Result<()> {
     match &args.actuator_log {
         Some(path) => {
@@ -93,9 +121,9 @@ fn with_log<B: Bench + 'static>(
                     path.display()
                 ))
             })?;
-            start(logged, simulated, dir, profile, model, predictor, args)
+            start(logged, simulated, dir, profile, model, predictor, args, spin)
         }
-        None => start(bench, simulated, dir, profile, model, predictor, args),
+        None => start(bench, simulated, dir, profile, model, predictor, args, spin),
     }
 }
 
@@ -147,6 +175,7 @@ fn profile_motions(profile: &Profile, base_dir: &Path) -> Vec<(String, MotionFac
     out
 }
 
+#[allow(clippy::too_many_arguments)]
 fn start<B: Bench + 'static>(
     bench: B,
     simulated: bool,
@@ -155,12 +184,13 @@ fn start<B: Bench + 'static>(
     model: &ModalModel,
     predictor: Predictor,
     args: &RunArgs,
+    spin: Duration,
 ) -> anyhow::Result<()> {
     let rate = profile.controller.sample_rate_hz;
     let backend = bench.describe();
     let motions = profile_motions(profile, path_dir);
     let controller = Controller::from_profile(&profile.controller)?;
-    let lp = ControlLoop::new(bench, WallClock::new(), controller, rate)?;
+    let lp = ControlLoop::new(bench, WallClock::with_spin(spin), controller, rate)?;
     let config = Config {
         profile: profile.name.clone(),
         backend,
@@ -199,15 +229,24 @@ fn start<B: Bench + 'static>(
         None => "actuators at 0 V".to_string(),
         Some(e) => format!("COULD NOT MAKE THE BENCH SAFE: {e}"),
     };
+    let counts = format!(
+        "{} ticks, jitter p99 {:.1} us, {} missed deadlines, {} dropped frames, spin {} us",
+        outcome.stats.ticks,
+        outcome.stats.jitter_p99_us,
+        outcome.stats.missed_deadlines,
+        outcome.stats.dropped_frames,
+        spin.as_micros()
+    );
+    // A caught signal ends with 128 + N like headless (main prints the line);
+    // unless the bench could not be made safe, which says so and exits 1.
+    if let (Some(sig), None) = (outcome.signal, &outcome.make_safe_error) {
+        return Err(Interrupted { signal: Signal::from_raw(sig), what: format!("disarmed, {safe}; {counts}") }.into());
+    }
     let why = match outcome.signal {
-        Some(sig) => format!("signal {sig}"),
+        Some(sig) => Signal::from_raw(sig).name(),
         None => outcome.reason.to_string(),
     };
-    let _ = writeln!(
-        err,
-        "avc-tui: stopped ({why}); disarmed, {safe}; {} ticks, jitter p99 {:.1} us, {} missed deadlines, {} dropped frames",
-        outcome.stats.ticks, outcome.stats.jitter_p99_us, outcome.stats.missed_deadlines, outcome.stats.dropped_frames
-    );
+    let _ = writeln!(err, "avc-tui: stopped ({why}); disarmed, {safe}; {counts}");
     if let Some(e) = outcome.make_safe_error {
         anyhow::bail!("the bench could not be made safe: {e}");
     }

@@ -9,8 +9,9 @@
 //! `Heartbeat`: the control thread's dead-man rule disarms when they stop.
 //!
 //! Signals (SIGINT, SIGTERM, SIGHUP) are caught on their own thread
-//! (signal-hook), which sends `Quit` straight to the control thread's
-//! command channel, not through this loop: after an SSH hang-up terminal
+//! (`crate::signals::Catcher::quit_loop`, the catcher headless runs use
+//! too), which sends `Quit` straight to the control thread's command
+//! channel, not through this loop: after an SSH hang-up terminal
 //! input can fail or spin, and the bench must be made safe regardless. A
 //! panic in this loop is caught; the loop is told to quit and joined, then
 //! the panic goes on. A panic hook restores the terminal before the
@@ -25,8 +26,6 @@ use ratatui::backend::{Backend, CrosstermBackend};
 use ratatui::crossterm::event::{self, Event};
 use ratatui::crossterm::{cursor, execute, terminal};
 use ratatui::Terminal;
-use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
-use signal_hook::iterator::Signals;
 
 use super::app::App;
 use super::measure::Request;
@@ -153,23 +152,6 @@ fn to_command(e: Effect, factories: &Factories, app: &mut App) -> Option<Command
     })
 }
 
-/// Catch SIGINT, SIGTERM and SIGHUP on a thread of their own: the first one
-/// sends `Quit` to the control thread directly, then tells the UI.
-fn spawn_signal_thread(
-    commands: Sender<Command>,
-) -> io::Result<(Receiver<i32>, signal_hook::iterator::Handle)> {
-    let mut signals = Signals::new([SIGINT, SIGTERM, SIGHUP])?;
-    let handle = signals.handle();
-    let (tx, rx) = crossbeam_channel::bounded(4);
-    std::thread::Builder::new().name("avc-signals".into()).spawn(move || {
-        if let Some(sig) = signals.forever().next() {
-            let _ = commands.send(Command::Quit);
-            let _ = tx.send(sig);
-        }
-    })?;
-    Ok((rx, handle))
-}
-
 /// Terminal input into a channel; the thread ends when input fails (the
 /// terminal is gone) or nobody listens.
 fn spawn_input_thread() -> io::Result<Receiver<Event>> {
@@ -194,7 +176,9 @@ pub fn run<B: Bench + 'static, C: Clock + 'static>(
     handle: LoopHandle<B, C>,
     factories: Factories,
 ) -> Result<RunOutcome, RunError> {
-    let (signals, signal_handle) = spawn_signal_thread(handle.commands())?;
+    // SIGINT, SIGTERM, SIGHUP: `Quit` to the control thread, then the UI is told.
+    let catcher = crate::signals::Catcher::quit_loop(handle.commands())?;
+    let signals = catcher.caught();
     let outcome = (|| {
         let (_guard, term) = setup_terminal()?;
         // ratatui's `Terminal` shows the cursor when dropped and `eprintln!`s
@@ -205,7 +189,7 @@ pub fn run<B: Bench + 'static, C: Clock + 'static>(
         let keys = spawn_input_thread()?;
         drive(app, handle, &mut term, keys, signals, factories)
     })();
-    signal_handle.close();
+    drop(catcher);
     outcome
 }
 
@@ -247,6 +231,16 @@ pub fn drive<Bk: Backend, B: Bench + 'static, C: Clock + 'static>(
     let _ = commands.send(Command::Quit);
     drop(telemetry);
     let exit: LoopExit<B, C> = join.join()?;
+    // The terminal closing both hangs the line up (SIGHUP) and fails its
+    // input and output: whichever the UI saw first, a caught signal is the
+    // reason (and the exit status).
+    let ui = match ui {
+        Ok(None) | Err(RunError::Terminal(_)) => match signals.try_recv() {
+            Ok(sig) => Ok(Some(sig)),
+            Err(_) => ui,
+        },
+        other => other,
+    };
     let signal = ui?;
     Ok(RunOutcome { reason: exit.reason, signal, stats: exit.stats, make_safe_error: exit.make_safe_error })
 }
