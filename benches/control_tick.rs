@@ -33,18 +33,7 @@ fn bench_loop(record_truth: bool) -> ControlLoop<SimBench, SimClock> {
         length_m: 0.272,
         calibration: CalibrationReport { uncalibrated_first_mode_hz: 3.1, stiffness_scale: 1.34 },
     };
-    let chain = Chain::Rpi(RpiChain {
-        diode_drop_v: 0.6,
-        divider_ratio: 0.5,
-        adc_vref_v: 5.0,
-        spi_clock_hz: 1.35e6,
-        pwm_full_scale_v: 3.3,
-        pwm_steps: 1000,
-        driver_gain_v_per_v: 106.06,
-        noise: None,
-        hardware: Default::default(),
-        faults: Default::default(),
-    });
+    let chain = Chain::Rpi(RpiChain::paper());
     let mut bench = SimBench::new(&model, &chain, 1000.0).expect("valid bench");
     bench.set_base_motion(Some(Box::new(Sine::new(3.59, 1e-3).expect("valid sine")))).expect("motion");
     let controller = Controller::new(120.0, 350.0).expect("valid gain");

@@ -45,18 +45,7 @@ fn model(sensitivity: f64) -> ModalModel {
 }
 
 fn rpi() -> Chain {
-    Chain::Rpi(RpiChain {
-        diode_drop_v: 0.6,
-        divider_ratio: 0.5,
-        adc_vref_v: 5.0,
-        spi_clock_hz: 1.35e6,
-        pwm_full_scale_v: 3.3,
-        pwm_steps: 1000,
-        driver_gain_v_per_v: 106.06,
-        noise: None,
-        hardware: Default::default(),
-        faults: Default::default(),
-    })
+    Chain::Rpi(RpiChain::paper())
 }
 
 fn dspace() -> Chain {

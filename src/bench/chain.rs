@@ -562,18 +562,7 @@ mod tests {
     use super::*;
 
     fn bench_rpi() -> profile::RpiChain {
-        profile::RpiChain {
-            diode_drop_v: 0.6,
-            divider_ratio: 0.5,
-            adc_vref_v: 5.0,
-            spi_clock_hz: 1.35e6,
-            pwm_full_scale_v: 3.3,
-            pwm_steps: 1000,
-            driver_gain_v_per_v: 106.06,
-            noise: None,
-            hardware: Default::default(),
-            faults: Default::default(),
-        }
+        profile::RpiChain::paper()
     }
 
     #[test]

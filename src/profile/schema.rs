@@ -215,6 +215,28 @@ pub struct RpiChain {
     pub faults: RpiFaults,
 }
 
+impl RpiChain {
+    /// The chain of the paper's Raspberry Pi bench, for tests and
+    /// benchmarks: 1N4148 drop 0.6 V, divider 0.5, MCP3008 at 5 V and
+    /// 1.35 MHz, 3.3 V PWM in 1000 steps, DRV2700 gain 350/3.3 = 106.06 V/V
+    /// (the shipped `bench_shaker` rounds it up to 106.07 so that full PWM
+    /// reaches 350 V); no noise, default wiring and fault thresholds.
+    pub fn paper() -> Self {
+        Self {
+            diode_drop_v: 0.6,
+            divider_ratio: 0.5,
+            adc_vref_v: 5.0,
+            spi_clock_hz: 1.35e6,
+            pwm_full_scale_v: 3.3,
+            pwm_steps: 1000,
+            driver_gain_v_per_v: 106.06,
+            noise: None,
+            hardware: RpiHardware::default(),
+            faults: RpiFaults::default(),
+        }
+    }
+}
+
 /// The Pi's wiring of the chain. Index 0 of each pair belongs to face A
 /// (sensor channel 0 and the actuator it drives, on the opposite face),
 /// index 1 to face B.

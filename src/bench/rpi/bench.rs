@@ -352,18 +352,7 @@ mod tests {
     use super::*;
 
     fn config() -> RpiConfig {
-        let chain = profile::RpiChain {
-            diode_drop_v: 0.6,
-            divider_ratio: 0.5,
-            adc_vref_v: 5.0,
-            spi_clock_hz: 1.35e6,
-            pwm_full_scale_v: 3.3,
-            pwm_steps: 1000,
-            driver_gain_v_per_v: 106.06,
-            noise: None,
-            hardware: Default::default(),
-            faults: Default::default(),
-        };
+        let chain = profile::RpiChain::paper();
         RpiConfig {
             conversion: RpiConversion::new(&chain).unwrap(),
             adc_channels: [2, 5],
