@@ -21,8 +21,8 @@
 
 use std::io::Write;
 
-pub use avc_tui::signals::Signal;
 use avc_tui::signals::Catcher;
+pub use avc_tui::signals::Signal;
 
 /// The work stopped because of `signal`; `main` exits with its status.
 #[derive(Debug, thiserror::Error)]

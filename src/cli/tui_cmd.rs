@@ -240,7 +240,11 @@ fn start<B: Bench + 'static>(
     // A caught signal ends with 128 + N like headless (main prints the line);
     // unless the bench could not be made safe, which says so and exits 1.
     if let (Some(sig), None) = (outcome.signal, &outcome.make_safe_error) {
-        return Err(Interrupted { signal: Signal::from_raw(sig), what: format!("disarmed, {safe}; {counts}") }.into());
+        return Err(Interrupted {
+            signal: Signal::from_raw(sig),
+            what: format!("disarmed, {safe}; {counts}"),
+        }
+        .into());
     }
     let why = match outcome.signal {
         Some(sig) => Signal::from_raw(sig).name(),

@@ -256,7 +256,10 @@ mod tests {
 
     fn fake(latency_us: u32, spin_us: u32) -> WallClock<FakeTime> {
         // An origin far from zero, so that absolute and relative times differ.
-        WallClock::with_source(FakeTime::new(Duration::from_secs(100), Duration::ZERO, latency_us * US), spin_us * US)
+        WallClock::with_source(
+            FakeTime::new(Duration::from_secs(100), Duration::ZERO, latency_us * US),
+            spin_us * US,
+        )
     }
 
     #[test]
