@@ -40,6 +40,8 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         .into());
     };
     let profile = load_profile(name)?;
+    // Checked before the hardware is touched or the terminal looked at.
+    let spin = spin_for(args, profile.controller.sample_rate_hz)?;
     // The hardware is opened first, so that off a Pi (or with SPI or the PWM
     // overlay not enabled) the message names the device whatever the terminal.
     let hardware = match args.backend {
@@ -61,7 +63,6 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     if !(args.dead_man_s.is_finite() && (0.1..=60.0).contains(&args.dead_man_s)) {
         return Err(UsageError(format!("--dead-man-s {}: give seconds in 0.1..=60", args.dead_man_s)).into());
     }
-    let spin = spin_for(args, profile.controller.sample_rate_hz)?;
     let path = resolve_profile_path(name)?;
     let dir = path.parent().map_or_else(|| PathBuf::from("."), Path::to_path_buf);
     let model = build_model(&profile)?;
