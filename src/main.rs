@@ -2,7 +2,7 @@
 //! the core (model report, kinematics, headless runner, the terminal UI).
 //! Exit status: 0 on success, 2 for a bad profile or bad arguments (an
 //! unusable `--out` included), 130/143/129 when SIGINT/SIGTERM/SIGHUP stopped
-//! a headless run, 1 otherwise (README "Exit status").
+//! a headless run or the terminal UI, 1 otherwise (README "Exit status").
 
 use std::io::Write;
 use std::process::ExitCode;

@@ -265,3 +265,29 @@ fn start<B: Bench + 'static>(
         _ => Ok(()),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    fn args(extra: &[&str]) -> RunArgs {
+        super::super::Cli::try_parse_from(std::iter::once("avc-tui").chain(extra.iter().copied()))
+            .unwrap()
+            .run
+    }
+
+    #[test]
+    fn the_default_margin_is_300_us_at_most_half_a_period_and_off_on_the_pi() {
+        let us = Duration::from_micros;
+        assert_eq!(spin_for(&args(&[]), 1500.0).unwrap(), us(300));
+        // 10 kHz: 100 µs periods, half of one.
+        assert_eq!(spin_for(&args(&[]), 10_000.0).unwrap(), us(50));
+        assert_eq!(spin_for(&args(&["--backend", "rpi"]), 1500.0).unwrap(), Duration::ZERO);
+        assert_eq!(spin_for(&args(&["--backend", "rpi", "--spin-us", "0"]), 1500.0).unwrap(), Duration::ZERO);
+        assert_eq!(spin_for(&args(&["--spin-us", "0"]), 1500.0).unwrap(), Duration::ZERO);
+        assert_eq!(spin_for(&args(&["--spin-us", "120"]), 1500.0).unwrap(), us(120));
+        let e = spin_for(&args(&["--spin-us", "100"]), 10_000.0).unwrap_err().to_string();
+        assert!(e.starts_with("--spin-us 100: ") && e.contains("up to 99 µs"), "{e}");
+    }
+}
