@@ -25,8 +25,10 @@ use super::{Backend, RunArgs, UsageError};
 /// Frames sent to the UI per second (the loop's rate divided down to about this).
 const UI_FRAME_RATE_HZ: f64 = 500.0;
 /// The wall clock's spin margin on the simulated bench when `--spin-us` is
-/// not given, µs (at most half a period): enough to cover this kind of
-/// host's wake-up latency at p99 (benches/README.md, "loop jitter").
+/// not given, µs (at most half a period): twice the p99 wake-up latency of a
+/// sleeping thread measured on a quiet virtual machine (about 150 µs). It
+/// pays where the loop has a core; on a machine whose cores are all busy it
+/// makes the jitter worse (benches/README.md, "Spin margin").
 const DEFAULT_SPIN_US: u64 = 300;
 /// Sine level when the profile has no sine experiment, m.
 const FALLBACK_AMPLITUDE_M: f64 = 5.0e-5;
