@@ -11,6 +11,11 @@
 //! ```
 //!
 //! `--spin-us N` is passed on to the binary (absent: the binary's default).
+//! `--fifo-loop P` (root only, a measuring aid) runs the binary's control
+//! thread, and only it, at `SCHED_FIFO` priority P: the binary starts under
+//! `chrt -f P` and every other thread is put back to `SCHED_OTHER` once the
+//! screen is up. It stands in for a machine with a core free for the loop,
+//! the UI competing as usual; never a way to run the product.
 //! The line printed also gives the binary's CPU time over the counting
 //! window, in % of one core (from `/proc/PID/stat`).
 //!
@@ -41,7 +46,15 @@ fn main() {
 
     let pty =
         native_pty_system().openpty(PtySize { rows, cols, pixel_width: 0, pixel_height: 0 }).expect("pty");
-    let mut cmd = CommandBuilder::new(&bin);
+    let fifo = args.iter().position(|a| a == "--fifo-loop").map(|i| args.get(i + 1).expect("--fifo-loop P"));
+    let mut cmd = match fifo {
+        Some(prio) => {
+            let mut c = CommandBuilder::new("chrt");
+            c.args(["-f", prio, &bin]);
+            c
+        }
+        None => CommandBuilder::new(&bin),
+    };
     cmd.args(["--profile", &profile]);
     if let Some(i) = args.iter().position(|a| a == "--spin-us") {
         cmd.args(["--spin-us", args.get(i + 1).expect("--spin-us N")]);
@@ -76,6 +89,9 @@ fn main() {
         writer.flush().expect("flush");
     };
     wait_for("rate ", &mut parser, &mut all);
+    if fifo.is_some() {
+        others_to_sched_other(child.process_id().expect("pid"));
+    }
     send("k500\r");
     wait_for("selected 500", &mut parser, &mut all);
     send("\r");
@@ -122,4 +138,21 @@ fn cpu_ticks(pid: u32) -> u64 {
     let after = &stat[stat.rfind(')').expect("stat") + 2..];
     let f: Vec<&str> = after.split_whitespace().collect();
     f[11].parse::<u64>().expect("utime") + f[12].parse::<u64>().expect("stime")
+}
+
+/// `chrt -o -p 0` on every thread of `pid` but the one named `avc-control`.
+fn others_to_sched_other(pid: u32) {
+    let tasks = std::fs::read_dir(format!("/proc/{pid}/task")).expect("/proc/PID/task");
+    let mut control = 0;
+    for t in tasks.filter_map(Result::ok) {
+        let comm = std::fs::read_to_string(t.path().join("comm")).unwrap_or_default();
+        if comm.trim() == "avc-control" {
+            control += 1;
+            continue;
+        }
+        let tid = t.file_name().to_string_lossy().into_owned();
+        let ok = std::process::Command::new("chrt").args(["-o", "-p", "0", &tid]).status().expect("chrt");
+        assert!(ok.success(), "chrt -o -p 0 {tid}");
+    }
+    assert_eq!(control, 1, "one control thread");
 }
