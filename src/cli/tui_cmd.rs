@@ -10,7 +10,7 @@ use std::time::Duration;
 use avc_tui::bench::chain::SignalChain;
 use avc_tui::bench::sim::SimBench;
 use avc_tui::bench::Bench;
-use avc_tui::control::{ControlLoop, Controller, SpawnOptions, WallClock};
+use avc_tui::control::{spin_margin, ControlLoop, Controller, SpawnOptions, WallClock};
 use avc_tui::model::build::build_model;
 use avc_tui::model::ModalModel;
 use avc_tui::profile::{load_profile, resolve_profile_path, Excitation, Profile};
@@ -19,10 +19,17 @@ use avc_tui::tui::measure::{build_procedure, MeasureSetup};
 use avc_tui::tui::run::{run as run_tui, Factories, MotionFactory};
 use avc_tui::tui::{App, Config, Predictor, Theme};
 
+use super::signals::{Interrupted, Signal};
 use super::{Backend, RunArgs, UsageError};
 
 /// Frames sent to the UI per second (the loop's rate divided down to about this).
 const UI_FRAME_RATE_HZ: f64 = 500.0;
+/// The wall clock's spin margin on the simulated bench when `--spin-us` is
+/// not given, µs (at most half a period): twice the p99 wake-up latency of a
+/// sleeping thread measured on a quiet virtual machine (about 150 µs). It
+/// pays where the loop has a core; on a machine whose cores are all busy it
+/// makes the jitter worse (benches/README.md, "Spin margin").
+const DEFAULT_SPIN_US: u64 = 300;
 /// Sine level when the profile has no sine experiment, m.
 const FALLBACK_AMPLITUDE_M: f64 = 5.0e-5;
 
@@ -35,6 +42,8 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         .into());
     };
     let profile = load_profile(name)?;
+    // Checked before the hardware is touched or the terminal looked at.
+    let spin = spin_for(args, profile.controller.sample_rate_hz)?;
     // The hardware is opened first, so that off a Pi (or with SPI or the PWM
     // overlay not enabled) the message names the device whatever the terminal.
     let hardware = match args.backend {
@@ -69,13 +78,34 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         profile.controller.actuator_limit_v,
     )?;
     if let Some(bench) = hardware {
-        return with_log(bench, false, &dir, &profile, &model, predictor, args);
+        return with_log(bench, false, &dir, &profile, &model, predictor, args, spin);
     }
     let bench = SimBench::with_chain(&model, chain, profile.controller.sample_rate_hz)?;
-    with_log(bench, true, &dir, &profile, &model, predictor, args)
+    with_log(bench, true, &dir, &profile, &model, predictor, args, spin)
+}
+
+/// The wall clock's spin margin: `--spin-us` checked against the period, or
+/// the default; always zero on the Raspberry Pi bench.
+fn spin_for(args: &RunArgs, rate_hz: f64) -> anyhow::Result<Duration> {
+    match (args.backend, args.spin_us) {
+        (Backend::Rpi, None | Some(0)) => Ok(Duration::ZERO),
+        (Backend::Rpi, Some(n)) => Err(UsageError(format!(
+            "--spin-us {n}: not with --backend rpi: the Pi's control thread runs SCHED_FIFO, which the kernel \
+             throttles when it spins, so its clock always sleeps to the deadline (give 0 or leave it out)"
+        ))
+        .into()),
+        (Backend::Sim, Some(n)) => {
+            spin_margin(n, rate_hz).map_err(|e| UsageError(format!("--spin-us {n}: {e}")).into())
+        }
+        (Backend::Sim, None) => {
+            let half_period_us = (0.5e6 / rate_hz) as u64;
+            Ok(spin_margin(DEFAULT_SPIN_US.min(half_period_us), rate_hz)?)
+        }
+    }
 }
 
 /// Start the UI on `bench`, wrapped in the actuator log when one is asked for.
+#[allow(clippy::too_many_arguments)]
 fn with_log<B: Bench + 'static>(
     bench: B,
     simulated: bool,
@@ -84,6 +114,7 @@ fn with_log<B: Bench + 'static>(
     model: &ModalModel,
     predictor: Predictor,
     args: &RunArgs,
+    spin: Duration,
 ) -> anyhow::Result<()> {
     match &args.actuator_log {
         Some(path) => {
@@ -93,9 +124,9 @@ fn with_log<B: Bench + 'static>(
                     path.display()
                 ))
             })?;
-            start(logged, simulated, dir, profile, model, predictor, args)
+            start(logged, simulated, dir, profile, model, predictor, args, spin)
         }
-        None => start(bench, simulated, dir, profile, model, predictor, args),
+        None => start(bench, simulated, dir, profile, model, predictor, args, spin),
     }
 }
 
@@ -147,6 +178,7 @@ fn profile_motions(profile: &Profile, base_dir: &Path) -> Vec<(String, MotionFac
     out
 }
 
+#[allow(clippy::too_many_arguments)]
 fn start<B: Bench + 'static>(
     bench: B,
     simulated: bool,
@@ -155,12 +187,13 @@ fn start<B: Bench + 'static>(
     model: &ModalModel,
     predictor: Predictor,
     args: &RunArgs,
+    spin: Duration,
 ) -> anyhow::Result<()> {
     let rate = profile.controller.sample_rate_hz;
     let backend = bench.describe();
     let motions = profile_motions(profile, path_dir);
     let controller = Controller::from_profile(&profile.controller)?;
-    let lp = ControlLoop::new(bench, WallClock::new(), controller, rate)?;
+    let lp = ControlLoop::new(bench, WallClock::with_spin(spin), controller, rate)?;
     let config = Config {
         profile: profile.name.clone(),
         backend,
@@ -199,15 +232,28 @@ fn start<B: Bench + 'static>(
         None => "actuators at 0 V".to_string(),
         Some(e) => format!("COULD NOT MAKE THE BENCH SAFE: {e}"),
     };
+    let counts = format!(
+        "{} ticks, jitter p99 {:.1} us, {} missed deadlines, {} dropped frames, spin {} us",
+        outcome.stats.ticks,
+        outcome.stats.jitter_p99_us,
+        outcome.stats.missed_deadlines,
+        outcome.stats.dropped_frames,
+        spin.as_micros()
+    );
+    // A caught signal ends with 128 + N like headless (main prints the line);
+    // unless the bench could not be made safe, which says so and exits 1.
+    if let (Some(sig), None) = (outcome.signal, &outcome.make_safe_error) {
+        return Err(Interrupted {
+            signal: Signal::from_raw(sig),
+            what: format!("disarmed, {safe}; {counts}"),
+        }
+        .into());
+    }
     let why = match outcome.signal {
-        Some(sig) => format!("signal {sig}"),
+        Some(sig) => Signal::from_raw(sig).name(),
         None => outcome.reason.to_string(),
     };
-    let _ = writeln!(
-        err,
-        "avc-tui: stopped ({why}); disarmed, {safe}; {} ticks, jitter p99 {:.1} us, {} missed deadlines, {} dropped frames",
-        outcome.stats.ticks, outcome.stats.jitter_p99_us, outcome.stats.missed_deadlines, outcome.stats.dropped_frames
-    );
+    let _ = writeln!(err, "avc-tui: stopped ({why}); disarmed, {safe}; {counts}");
     if let Some(e) = outcome.make_safe_error {
         anyhow::bail!("the bench could not be made safe: {e}");
     }
@@ -219,5 +265,31 @@ fn start<B: Bench + 'static>(
             anyhow::bail!("the control thread panicked (the bench was made safe)")
         }
         _ => Ok(()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    fn args(extra: &[&str]) -> RunArgs {
+        super::super::Cli::try_parse_from(std::iter::once("avc-tui").chain(extra.iter().copied()))
+            .unwrap()
+            .run
+    }
+
+    #[test]
+    fn the_default_margin_is_300_us_at_most_half_a_period_and_off_on_the_pi() {
+        let us = Duration::from_micros;
+        assert_eq!(spin_for(&args(&[]), 1500.0).unwrap(), us(300));
+        // 10 kHz: 100 µs periods, half of one.
+        assert_eq!(spin_for(&args(&[]), 10_000.0).unwrap(), us(50));
+        assert_eq!(spin_for(&args(&["--backend", "rpi"]), 1500.0).unwrap(), Duration::ZERO);
+        assert_eq!(spin_for(&args(&["--backend", "rpi", "--spin-us", "0"]), 1500.0).unwrap(), Duration::ZERO);
+        assert_eq!(spin_for(&args(&["--spin-us", "0"]), 1500.0).unwrap(), Duration::ZERO);
+        assert_eq!(spin_for(&args(&["--spin-us", "120"]), 1500.0).unwrap(), us(120));
+        let e = spin_for(&args(&["--spin-us", "100"]), 10_000.0).unwrap_err().to_string();
+        assert!(e.starts_with("--spin-us 100: ") && e.contains("up to 99 µs"), "{e}");
     }
 }
