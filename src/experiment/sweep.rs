@@ -153,6 +153,21 @@ impl Sweep {
         }
     }
 
+    /// The points measured so far, sorted by frequency (a live view; the
+    /// result holds the same points).
+    pub fn points(&self) -> &[SweepPoint] {
+        &self.points
+    }
+
+    /// The frequency of the step running now, Hz (`None` before the start
+    /// and once the grid is past its end while the next step is chosen).
+    pub fn measuring_hz(&self) -> Option<f64> {
+        match self.phase {
+            Phase::Grid => self.frequencies_hz.get(self.step).copied().filter(|_| self.motion.is_none()),
+            Phase::Inserted { frequency_hz, .. } => Some(frequency_hz),
+        }
+    }
+
     fn close_step(&mut self, refined: bool) -> Result<(), String> {
         let (Some(tip), Some(sensor)) = (self.tip.take(), self.sensor.take()) else {
             return Err(format!("step {} had no samples after its settle time", self.step));

@@ -311,74 +311,82 @@ fn procedure(
             };
             Ok(Box::new(Sustained::new(spec)))
         }
-        CaseKind::Sweep => {
-            // The grid, and the motion of one inserted step (from rest) for the refinement.
-            let (start_hz, stop_hz, steps, dwell_s, settle_s, step_motion): (_, _, _, _, _, StepMotion) =
-                match e.excitation {
-                    Excitation::SteppedSine {
-                        start_hz,
-                        stop_hz,
-                        steps,
-                        dwell_s,
-                        settle_s,
-                        amplitude_m,
-                        constant_acceleration_m_s2,
-                    } => {
-                        let amplitude = match constant_acceleration_m_s2 {
-                            Some(a) => SteppedAmplitude::Acceleration(a),
-                            None => SteppedAmplitude::Displacement(amplitude_m),
-                        };
-                        let step = move |f: f64| {
-                            SteppedSine::single_from_rest(f, dwell_s, settle_s, amplitude)
-                                .map(|m| Box::new(m) as Box<dyn BaseMotion>)
-                                .map_err(|err| err.to_string())
-                        };
-                        (start_hz, stop_hz, steps, dwell_s, settle_s, Box::new(step))
-                    }
-                    Excitation::RobotCircleSweep {
-                        start_hz,
-                        stop_hz,
-                        steps,
-                        dwell_s,
-                        settle_s,
-                        radius_m_at_ref,
-                        ref_frequency_hz,
-                    } => {
-                        let robot =
-                            profile.robot.clone().ok_or("a robot sweep needs the profile's [robot] table")?;
-                        // A circle fades in from rest over two periods, inside settle_s.
-                        let step = move |f: f64| {
-                            crate::robot::base::circle_motion(
-                                &robot,
-                                f,
-                                radius_m_at_ref,
-                                ref_frequency_hz,
-                                dwell_s,
-                            )
-                            .map(|m| Box::new(m) as Box<dyn BaseMotion>)
-                            .map_err(|err| err.to_string())
-                        };
-                        (start_hz, stop_hz, steps, dwell_s, settle_s, Box::new(step))
-                    }
-                    _ => return Err("a sweep needs a stepped_sine or robot_circle_sweep excitation".into()),
-                };
-            let frequencies_hz =
-                crate::model::frf::linear_grid(start_hz, stop_hz, steps).map_err(|e| e.to_string())?;
-            let total = steps as f64 * dwell_s;
-            let max_points = e.max_points.unwrap_or(steps + DEFAULT_REFINE_POINTS);
-            let spec = SweepSpec {
-                kp: case.kp,
-                motion: motion(total + 1.0)?,
-                frequencies_hz,
+        CaseKind::Sweep => Ok(Box::new(sweep(profile, case, base_dir, robot_motions)?)),
+    }
+}
+
+/// The sweep of a `CaseKind::Sweep` case, unboxed (the procedure a headless
+/// run builds for it; the TUI shows its points as they arrive).
+fn sweep(
+    profile: &Profile,
+    case: &Case,
+    base_dir: &Path,
+    robot_motions: &RobotMotions,
+) -> Result<Sweep, String> {
+    let motion = |duration_s: f64| motion(profile, case.experiment, base_dir, duration_s, robot_motions);
+    let e = &profile.experiments[case.experiment];
+    let limit_v = profile.controller.actuator_limit_v;
+    let chain = crate::bench::chain::SignalChain::for_profile(&profile.chain, &profile.controller)
+        .map_err(|err| err.to_string())?;
+    let full_scale_v = reading_full_scale_v(&chain);
+    // The grid, and the motion of one inserted step (from rest) for the refinement.
+    let (start_hz, stop_hz, steps, dwell_s, settle_s, step_motion): (_, _, _, _, _, StepMotion) =
+        match e.excitation {
+            Excitation::SteppedSine {
+                start_hz,
+                stop_hz,
+                steps,
                 dwell_s,
                 settle_s,
-                limit_v,
-                refine: (max_points > steps).then_some(SweepRefine { max_points, step_motion }),
-                reading_full_scale_v: full_scale_v,
-            };
-            Ok(Box::new(Sweep::new(spec)))
-        }
-    }
+                amplitude_m,
+                constant_acceleration_m_s2,
+            } => {
+                let amplitude = match constant_acceleration_m_s2 {
+                    Some(a) => SteppedAmplitude::Acceleration(a),
+                    None => SteppedAmplitude::Displacement(amplitude_m),
+                };
+                let step = move |f: f64| {
+                    SteppedSine::single_from_rest(f, dwell_s, settle_s, amplitude)
+                        .map(|m| Box::new(m) as Box<dyn BaseMotion>)
+                        .map_err(|err| err.to_string())
+                };
+                (start_hz, stop_hz, steps, dwell_s, settle_s, Box::new(step))
+            }
+            Excitation::RobotCircleSweep {
+                start_hz,
+                stop_hz,
+                steps,
+                dwell_s,
+                settle_s,
+                radius_m_at_ref,
+                ref_frequency_hz,
+            } => {
+                let robot = profile.robot.clone().ok_or("a robot sweep needs the profile's [robot] table")?;
+                // A circle fades in from rest over two periods, inside settle_s.
+                let step = move |f: f64| {
+                    crate::robot::base::circle_motion(&robot, f, radius_m_at_ref, ref_frequency_hz, dwell_s)
+                        .map(|m| Box::new(m) as Box<dyn BaseMotion>)
+                        .map_err(|err| err.to_string())
+                };
+                (start_hz, stop_hz, steps, dwell_s, settle_s, Box::new(step))
+            }
+            _ => return Err("a sweep needs a stepped_sine or robot_circle_sweep excitation".into()),
+        };
+    let frequencies_hz =
+        crate::model::frf::linear_grid(start_hz, stop_hz, steps).map_err(|e| e.to_string())?;
+    let total = steps as f64 * dwell_s;
+    let max_points = e.max_points.unwrap_or(steps + DEFAULT_REFINE_POINTS);
+    let spec = SweepSpec {
+        kp: case.kp,
+        motion: motion(total + 1.0)?,
+        frequencies_hz,
+        dwell_s,
+        settle_s,
+        limit_v,
+        refine: (max_points > steps).then_some(SweepRefine { max_points, step_motion }),
+        reading_full_scale_v: full_scale_v,
+    };
+    Ok(Sweep::new(spec))
 }
 
 /// The columns of a case's time series CSV (the TUI's recordings use them too).
@@ -487,6 +495,13 @@ pub fn run_one(
 pub fn case_procedure(profile: &Profile, case: &Case, base_dir: &Path) -> Result<Box<dyn Procedure>, String> {
     let robot_motions: Vec<_> = profile.experiments.iter().map(|_| OnceLock::new()).collect();
     procedure(profile, case, base_dir, &robot_motions)
+}
+
+/// The sweep headless builds for a `CaseKind::Sweep` case, unboxed: the TUI
+/// starts the same one and watches [`Sweep::points`] as they arrive.
+pub fn sweep_procedure(profile: &Profile, case: &Case, base_dir: &Path) -> Result<Sweep, String> {
+    let robot_motions: Vec<_> = profile.experiments.iter().map(|_| OnceLock::new()).collect();
+    sweep(profile, case, base_dir, &robot_motions)
 }
 
 /// Run every case on `options.jobs` workers; the first failure fails the run,
