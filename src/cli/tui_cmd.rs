@@ -15,7 +15,7 @@ use avc_tui::model::build::build_model;
 use avc_tui::model::ModalModel;
 use avc_tui::profile::{load_profile, resolve_profile_path, Excitation, Profile};
 use avc_tui::tui::actuator_log::LoggedBench;
-use avc_tui::tui::measure::{build_procedure, MeasureSetup};
+use avc_tui::tui::measure::{build_procedure_live, MeasureSetup};
 use avc_tui::tui::run::{run as run_tui, Factories, MotionFactory};
 use avc_tui::tui::{App, Config, Predictor, Theme};
 
@@ -186,10 +186,10 @@ fn start<B: Bench + 'static>(
     };
     let handle = lp.spawn(options)?;
     let app = App::new(config, predictor, (80, 24));
-    let (measured, dir) = (profile.clone(), path_dir.to_path_buf());
+    let (measured, dir, live) = (profile.clone(), path_dir.to_path_buf(), app.live_sender());
     let factories = Factories {
         motions: motions.into_iter().map(|(_, make)| make).collect(),
-        procedure: Some(Box::new(move |r| build_procedure(&measured, &dir, r))),
+        procedure: Some(Box::new(move |r| build_procedure_live(&measured, &dir, r, &live))),
         files_dir: PathBuf::from("."),
     };
     let outcome = run_tui(app, handle, factories)?;

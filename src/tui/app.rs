@@ -5,7 +5,7 @@ use std::collections::VecDeque;
 
 use super::fold::ColumnFold;
 use super::frf::FrfCurves;
-use super::measure::{HistoryEntry, MeasureSetup, Measurement};
+use super::measure::{HistoryEntry, MeasureSetup, Measurement, SweepProgress, SweepView};
 use super::predict::{Prediction, Predictor};
 use crate::control::{Frame, LoopStatsSnapshot, StopReason};
 
@@ -281,6 +281,13 @@ pub struct App {
     pub run_log: Option<String>,
     /// The model's FRF at the selected gain and at Kp 0.
     pub frf: FrfCurves,
+    /// The latest stepped-sine sweep (running, done or aborted), over the FRF.
+    pub sweep: Option<SweepView>,
+    /// The id the next sweep request gets.
+    pub next_sweep_id: u64,
+    /// A sweep's live points, from its procedure on the control thread.
+    live_tx: crossbeam_channel::Sender<SweepProgress>,
+    live_rx: crossbeam_channel::Receiver<SweepProgress>,
 }
 
 impl App {
@@ -290,6 +297,7 @@ impl App {
         let prediction = predictor.predict(kp, Some(excitation));
         let columns = super::render::scope_columns(size, config.theme, config.simulated);
         let frf = FrfCurves::new(&predictor, kp);
+        let (live_tx, live_rx) = crossbeam_channel::bounded(64);
         Self {
             config,
             predictor,
@@ -320,6 +328,26 @@ impl App {
             recording: None,
             run_log: None,
             frf,
+            sweep: None,
+            next_sweep_id: 1,
+            live_tx,
+            live_rx,
+        }
+    }
+
+    /// Where a sweep's procedure sends its points
+    /// ([`super::measure::build_procedure_live`]).
+    pub fn live_sender(&self) -> crossbeam_channel::Sender<SweepProgress> {
+        self.live_tx.clone()
+    }
+
+    /// Take the sweep points that came in: the running sweep's update its view.
+    pub fn drain_live(&mut self) {
+        while let Ok(p) = self.live_rx.try_recv() {
+            if let Some(v) = self.sweep.as_mut().filter(|v| v.id == p.id && v.running()) {
+                v.points = p.points;
+                v.measuring_hz = p.measuring_hz;
+            }
         }
     }
 

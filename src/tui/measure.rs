@@ -13,15 +13,18 @@ use std::path::Path;
 
 use serde::Serialize;
 
+use crossbeam_channel::Sender;
+
 use crate::control::{Frame, LoopContext, Procedure, ProcedureStatus};
 use crate::experiment::settling::{stop_time, SettlingResult};
 use crate::experiment::sustained::SustainedResult;
+use crate::experiment::sweep::{Sweep, SweepPoint, SweepResult};
 use crate::experiment::{ActuatorUse, Signal};
 use crate::headless::cases::{
-    case_procedure, signal_of_criterion, Case, CaseKind, DEFAULT_RECORD_S, DEFAULT_SETTLING_EXCITE_S,
-    DEFAULT_STOP_PHASES, DEFAULT_SUSTAINED_EXCITE_S,
+    case_procedure, signal_of_criterion, sweep_procedure, Case, CaseKind, DEFAULT_RECORD_S,
+    DEFAULT_SETTLING_EXCITE_S, DEFAULT_STOP_PHASES, DEFAULT_SUSTAINED_EXCITE_S,
 };
-use crate::measure::{percent_decrease, SettlingDetector, SpreadStats};
+use crate::measure::{half_power, percent_decrease, HalfPower, ResponseKind, SettlingDetector, SpreadStats};
 use crate::profile::{Excitation, ExperimentKind, MeasureOn, Profile};
 
 /// The profile's settling experiment, as the TUI runs it.
@@ -51,11 +54,25 @@ pub struct SustainedSetup {
     pub reference: Option<(String, Vec<[f64; 2]>)>,
 }
 
+/// The profile's sweep experiment (stepped sine), as the TUI runs it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepSetup {
+    pub experiment: usize,
+    pub name: String,
+    pub start_hz: f64,
+    pub stop_hz: f64,
+    /// Steps of the coarse grid, and the most points with the refinement.
+    pub steps: usize,
+    pub max_points: usize,
+    pub dwell_s: f64,
+}
+
 /// What the measurement keys can run on this profile.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct MeasureSetup {
     pub settling: Option<SettlingSetup>,
     pub sustained: Option<SustainedSetup>,
+    pub sweep: Option<SweepSetup>,
     /// Sensor volts per metre of relative tip at the first mode, Kp 0: turns
     /// a band in metres into volts on a real bench.
     pub sensor_v_per_m: Option<f64>,
@@ -101,6 +118,28 @@ impl MeasureSetup {
                         reference,
                     });
                 }
+                ExperimentKind::Sweep if out.sweep.is_none() => {
+                    let (start_hz, stop_hz, steps, dwell_s) = match e.excitation {
+                        Excitation::SteppedSine { start_hz, stop_hz, steps, dwell_s, .. }
+                        | Excitation::RobotCircleSweep { start_hz, stop_hz, steps, dwell_s, .. } => {
+                            (start_hz, stop_hz, steps, dwell_s)
+                        }
+                        _ => continue,
+                    };
+                    out.sweep = Some(SweepSetup {
+                        experiment: i,
+                        name: e.name.clone(),
+                        start_hz,
+                        stop_hz,
+                        steps,
+                        // As headless: the grid alone when the bound is not above it.
+                        max_points: e
+                            .max_points
+                            .unwrap_or(steps + crate::headless::cases::DEFAULT_REFINE_POINTS)
+                            .max(steps),
+                        dwell_s,
+                    });
+                }
                 _ => {}
             }
         }
@@ -134,14 +173,17 @@ pub enum Request {
     /// Real bench: the operator says the excitation has stopped now; control
     /// on at `kp`, settling on the sensor reading against `band_v`.
     StoppedNow { kp: f64, band_v: f64, record_s: f64, limit_v: f64 },
+    /// The profile's stepped-sine sweep at `kp`; `id` tags its live points.
+    Sweep { experiment: usize, kp: f64, id: u64 },
 }
 
 impl Request {
     pub fn kp(&self) -> f64 {
         match *self {
-            Request::Settling { kp, .. } | Request::Sustained { kp, .. } | Request::StoppedNow { kp, .. } => {
-                kp
-            }
+            Request::Settling { kp, .. }
+            | Request::Sustained { kp, .. }
+            | Request::StoppedNow { kp, .. }
+            | Request::Sweep { kp, .. } => kp,
         }
     }
 
@@ -162,6 +204,9 @@ impl Request {
                 reference_only: false,
                 csv_rate_hz: None,
             }),
+            Request::Sweep { experiment, kp, .. } => {
+                Some(Case { experiment, kp, kind: CaseKind::Sweep, reference_only: false, csv_rate_hz: None })
+            }
             Request::StoppedNow { .. } => None,
         }
     }
@@ -179,6 +224,137 @@ pub fn build_procedure(
             Ok(Box::new(ManualStop::new(kp, band_v, record_s, limit_v)?))
         }
         (None, _) => Err("no procedure for this request".into()),
+    }
+}
+
+/// A sweep's points so far, sent by [`LiveSweep`] from the control thread
+/// whenever a step closes or a new one starts.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepProgress {
+    /// The [`Request::Sweep`] id.
+    pub id: u64,
+    pub points: Vec<SweepPoint>,
+    pub measuring_hz: Option<f64>,
+}
+
+/// As [`build_procedure`], with a sweep's points sent to `live` as they
+/// arrive (the same sweep: headless's, unboxed, watched after each frame).
+pub fn build_procedure_live(
+    profile: &Profile,
+    base_dir: &Path,
+    request: Request,
+    live: &Sender<SweepProgress>,
+) -> Result<Box<dyn Procedure>, String> {
+    match (request.case(), request) {
+        (Some(case), Request::Sweep { id, .. }) => Ok(Box::new(LiveSweep {
+            inner: sweep_procedure(profile, &case, base_dir)?,
+            id,
+            seen: (0, None),
+            live: live.clone(),
+        })),
+        _ => build_procedure(profile, base_dir, request),
+    }
+}
+
+/// Headless's sweep, unchanged, plus a copy of its points to the UI each
+/// time they change. `try_send`: the control thread never waits on the UI
+/// (a full channel skips an update; the next one carries every point).
+pub struct LiveSweep {
+    inner: Sweep,
+    id: u64,
+    /// (points, step frequency) last sent.
+    seen: (usize, Option<f64>),
+    live: Sender<SweepProgress>,
+}
+
+impl LiveSweep {
+    fn publish(&mut self) {
+        let now = (self.inner.points().len(), self.inner.measuring_hz());
+        if now != self.seen {
+            self.seen = now;
+            let _ = self.live.try_send(SweepProgress {
+                id: self.id,
+                points: self.inner.points().to_vec(),
+                measuring_hz: now.1,
+            });
+        }
+    }
+}
+
+impl Procedure for LiveSweep {
+    fn name(&self) -> &str {
+        self.inner.name()
+    }
+
+    fn on_start(&mut self, ctx: &mut LoopContext<'_>) -> ProcedureStatus {
+        let s = self.inner.on_start(ctx);
+        self.publish();
+        s
+    }
+
+    fn on_frame(&mut self, frame: &Frame, ctx: &mut LoopContext<'_>) -> ProcedureStatus {
+        let s = self.inner.on_frame(frame, ctx);
+        if s == ProcedureStatus::Running {
+            self.publish();
+        }
+        s
+    }
+
+    fn time_limit_s(&self) -> Option<f64> {
+        self.inner.time_limit_s()
+    }
+}
+
+/// The sweep on the FRF screen: its points as they arrive, then its result.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepView {
+    pub id: u64,
+    pub kp: f64,
+    pub points: Vec<SweepPoint>,
+    pub measuring_hz: Option<f64>,
+    /// Points of the grid, and the most with the refinement.
+    pub grid: usize,
+    pub max_points: usize,
+    pub result: Option<SweepResult>,
+    /// Why it ended without a result.
+    pub aborted: Option<String>,
+}
+
+impl SweepView {
+    pub fn new(id: u64, kp: f64, setup: &SweepSetup) -> Self {
+        Self {
+            id,
+            kp,
+            points: Vec::new(),
+            measuring_hz: None,
+            grid: setup.steps,
+            max_points: setup.max_points,
+            result: None,
+            aborted: None,
+        }
+    }
+
+    pub fn running(&self) -> bool {
+        self.result.is_none() && self.aborted.is_none()
+    }
+
+    /// The half-power analysis of |tip/base|: the result's once done, else
+    /// the same analysis on the points so far (`None` while the peak is not
+    /// bracketed).
+    pub fn half_power(&self) -> Option<HalfPower> {
+        if let Some(r) = &self.result {
+            return r.half_power;
+        }
+        let curve: Vec<(f64, f64)> = self.points.iter().map(|p| (p.frequency_hz, p.tip_over_base)).collect();
+        half_power(&curve).ok()
+    }
+
+    /// f_n from the half-power peak (base-excited, absolute tip over base).
+    pub fn natural_hz(&self) -> Option<f64> {
+        match &self.result {
+            Some(r) => r.natural_frequency_hz,
+            None => self.half_power().map(|h| h.natural_hz(ResponseKind::AbsoluteTransmissibility)),
+        }
     }
 }
 
@@ -272,6 +448,8 @@ pub enum MeasureState {
     Decaying,
     /// Sustained: the measurement window.
     Recording,
+    /// A stepped-sine sweep stepping through its frequencies.
+    Sweeping,
     Done(String),
     Aborted(String),
 }
@@ -283,13 +461,20 @@ impl MeasureState {
             MeasureState::Exciting => "EXCITING",
             MeasureState::Decaying => "DECAYING",
             MeasureState::Recording => "MEASURING",
+            MeasureState::Sweeping => "SWEEPING",
             MeasureState::Done(_) => "DONE",
             MeasureState::Aborted(_) => "ABORTED",
         }
     }
 
     pub fn running(&self) -> bool {
-        matches!(self, MeasureState::Exciting | MeasureState::Decaying | MeasureState::Recording)
+        matches!(
+            self,
+            MeasureState::Exciting
+                | MeasureState::Decaying
+                | MeasureState::Recording
+                | MeasureState::Sweeping
+        )
     }
 }
 
@@ -345,6 +530,11 @@ impl Measurement {
             }
             Request::StoppedNow { band_v, record_s, .. } => {
                 (MeasureState::Decaying, now_s, now_s + record_s, Signal::SensorVoltage, Some(band_v))
+            }
+            Request::Sweep { .. } => {
+                // The grid's end (the refinement adds steps after it).
+                let grid_s = setup.sweep.as_ref().map_or(0.0, |s| s.steps as f64 * s.dwell_s);
+                (MeasureState::Sweeping, now_s, now_s + grid_s, Signal::RelativeTip, None)
             }
         };
         Self {

@@ -7,10 +7,13 @@ use ratatui::crossterm::event::KeyEvent;
 
 use super::app::{App, Mode, Screen, SweepMode, ACTUATOR_0, SENSOR_0, SENSOR_1, TRACES, WINDOWS_S};
 use super::keymap::{action, Action};
-use super::measure::{decrease_entry, settling_entry, MeasureState, Measurement, Request};
+use super::measure::{
+    decrease_entry, settling_entry, HistoryEntry, MeasureState, Measurement, Request, SweepView,
+};
 use crate::control::Telemetry;
 use crate::experiment::settling::SettlingResult;
 use crate::experiment::sustained::SustainedResult;
+use crate::experiment::sweep::SweepResult;
 use crate::experiment::Signal;
 
 #[derive(Debug, Clone, PartialEq)]
@@ -91,6 +94,7 @@ fn on_telemetry(app: &mut App, t: Telemetry) -> Vec<Effect> {
                 m.push(&f);
             }
             app.latest = Some(f);
+            app.drain_live();
         }
         Telemetry::Stats(s) => app.stats = Some(s),
         Telemetry::Rejected { command, reason } => app.error(format!("{command} refused: {reason}")),
@@ -99,6 +103,9 @@ fn on_telemetry(app: &mut App, t: Telemetry) -> Vec<Effect> {
             if let Some(m) = app.measure.as_mut().filter(|m| m.state.running()) {
                 m.state = MeasureState::Aborted(why.clone());
                 m.then = None;
+            }
+            if let Some(v) = app.sweep.as_mut().filter(|v| v.running()) {
+                v.aborted = Some(why.clone());
             }
             app.warn(format!("{name}: {why}; nothing added to the history"));
         }
@@ -127,6 +134,9 @@ fn abort_shown(app: &mut App, why: &str) {
         m.state = MeasureState::Aborted(why.to_string());
         m.then = None;
     }
+    if let Some(v) = app.sweep.as_mut().filter(|v| v.running()) {
+        v.aborted = Some(why.to_string());
+    }
 }
 
 fn signal_text(signal: Signal, band: Option<f64>) -> String {
@@ -140,6 +150,7 @@ fn signal_text(signal: Signal, band: Option<f64>) -> String {
 
 /// A procedure's result: into the history while its measurement runs.
 fn on_result(app: &mut App, name: String, value: serde_json::Value) -> Vec<Effect> {
+    app.drain_live();
     let now = app.latest.map_or(0.0, |f| f.time_s);
     let Some(m) = app.measure.as_mut().filter(|m| m.state.running()) else {
         app.info(format!("{name} finished (not a measurement on screen: not in the history)"));
@@ -192,9 +203,45 @@ fn on_result(app: &mut App, name: String, value: serde_json::Value) -> Vec<Effec
             app.history.push(entry);
             app.info(text);
         }
+        Some(Request::Sweep { id, .. }) => {
+            let Ok(r) = serde_json::from_value::<SweepResult>(value.clone()) else {
+                m.state = MeasureState::Aborted(format!("{name}: unreadable result"));
+                return Vec::new();
+            };
+            let text = sweep_text(&r);
+            m.state = MeasureState::Done(text.clone());
+            app.history.push(HistoryEntry {
+                kind: "sweep",
+                kp: r.kp,
+                stop_phase_rad: None,
+                value: r.half_power.map(|h| h.damping_ratio),
+                on: "|tip / base|, half-power damping ratio".into(),
+                time_s: now,
+                result: value,
+            });
+            if let Some(v) = app.sweep.as_mut().filter(|v| v.id == id) {
+                v.points = r.points.clone();
+                v.measuring_hz = None;
+                v.result = Some(r);
+            }
+            app.info(text);
+        }
         None => {}
     }
     Vec::new()
+}
+
+/// A sweep's result in words: the half-power f_n and ζ, and whether the band was resolved.
+pub fn sweep_text(r: &SweepResult) -> String {
+    let hp = match (r.half_power, r.natural_frequency_hz) {
+        (Some(h), Some(f)) => format!("f_n {f:.3} Hz, damping {:.4} (half-power)", h.damping_ratio),
+        _ => format!("no half-power damping: {}", r.half_power_problem.as_deref().unwrap_or("?")),
+    };
+    let res = match &r.resolution_problem {
+        None => "peak resolved".to_string(),
+        Some(why) => format!("NOT resolved: {why}"),
+    };
+    format!("sweep at Kp {}: {} points, {hp}; {res}", fmt_kp(r.kp), r.points.len())
 }
 
 fn on_action(app: &mut App, a: Action) -> Vec<Effect> {
@@ -308,6 +355,7 @@ fn on_action(app: &mut App, a: Action) -> Vec<Effect> {
         Action::StartSettling => return start_settling(app),
         Action::StoppedNow => return stopped_now(app),
         Action::StartDecrease => return start_decrease(app),
+        Action::StartSweep => return start_sweep(app),
         Action::NextStopPhase => {
             let n = app.config.measure.settling.as_ref().map_or(1, |s| s.stop_phases.max(1));
             app.stop_phase = (app.stop_phase + 1) % n;
@@ -560,6 +608,40 @@ fn start_decrease(app: &mut App) -> Vec<Effect> {
         None => format!("percentage decrease at Kp {}", fmt_kp(kp)),
     });
     vec![Effect::StartMeasurement(first)]
+}
+
+fn start_sweep(app: &mut App) -> Vec<Effect> {
+    if busy(app) {
+        return Vec::new();
+    }
+    let Some(s) = app.config.measure.sweep.clone() else {
+        app.warn("the profile has no sweep experiment (a stepped_sine or robot_circle_sweep)");
+        return Vec::new();
+    };
+    if !app.config.simulated {
+        app.warn("the stepped-sine sweep needs the simulated bench (it drives the base and reads the laser tip); on a real bench the shaker is external: the FRF screen shows the model");
+        return Vec::new();
+    }
+    let kp = app.kp_applied;
+    let id = app.next_sweep_id;
+    app.next_sweep_id += 1;
+    let request = Request::Sweep { experiment: s.experiment, kp, id };
+    let now = app.latest.map_or(0.0, |f| f.time_s);
+    app.measure = Some(Measurement::new(request, &app.config.measure, now, None));
+    app.sweep = Some(SweepView::new(id, kp, &s));
+    app.excitation_on = None;
+    app.motion_on = None;
+    app.screen = Screen::Frf;
+    app.info(format!(
+        "sweep at Kp {}: {} steps {:.2}..{:.2} Hz, {:.0} s each, refined up to {} points; c aborts",
+        fmt_kp(kp),
+        s.steps,
+        s.start_hz,
+        s.stop_hz,
+        s.dwell_s,
+        s.max_points
+    ));
+    vec![Effect::StartMeasurement(request)]
 }
 
 /// A changed frequency or level restarts a running sine with it.

@@ -14,7 +14,7 @@ use avc_tui::excitation::Sine;
 use avc_tui::model::build::build_model;
 use avc_tui::profile::load_profile;
 use avc_tui::profile::{resolve_profile_path, Profile};
-use avc_tui::tui::measure::{build_procedure, MeasureSetup};
+use avc_tui::tui::measure::{build_procedure_live, MeasureSetup};
 use avc_tui::tui::record::Files;
 use avc_tui::tui::{update, App, Config, Effect, Message, Predictor, Theme};
 use ratatui::backend::TestBackend;
@@ -61,6 +61,14 @@ pub fn stats() -> LoopStatsSnapshot {
 impl Harness {
     pub fn new(theme: Theme, size: (u16, u16)) -> Self {
         let profile = load_profile("bench_shaker").expect("bench_shaker loads");
+        Self::with_profile(profile, theme, size)
+    }
+
+    /// On any shipped profile (possibly changed in memory: its files resolve
+    /// from the shipped profile's directory).
+    pub fn with_profile(profile: Profile, theme: Theme, size: (u16, u16)) -> Self {
+        let kp_max = profile.experiments.iter().flat_map(|e| e.kp.iter().copied()).fold(3040.0, f64::max);
+        let motions = profile.experiments.iter().map(|e| e.name.clone()).collect();
         let model = build_model(&profile).expect("model builds");
         let lp = ControlLoop::simulated(&model, &profile).expect("loop builds");
         let predictor = Predictor::new(
@@ -79,9 +87,9 @@ impl Harness {
             sample_rate_hz: profile.controller.sample_rate_hz,
             actuator_limit_v: profile.controller.actuator_limit_v,
             kp_initial: profile.controller.kp,
-            kp_max: 3040.0,
+            kp_max,
             excitation: (model.first().frequency_hz, 7.04e-5),
-            motions: vec!["settling".into(), "decrease".into()],
+            motions,
             dead_man_s: 1.0,
             fps: 15.0,
             theme,
@@ -90,7 +98,7 @@ impl Harness {
         let mut app = App::new(config, predictor, size);
         update(&mut app, Message::Resize(size.0, size.1));
         update(&mut app, Message::Telemetry(Telemetry::Stats(stats())));
-        let base_dir = resolve_profile_path("bench_shaker")
+        let base_dir = resolve_profile_path(&profile.name)
             .expect("profile path")
             .parent()
             .expect("profile dir")
@@ -157,7 +165,9 @@ impl Harness {
         match e {
             Effect::StartMeasurement(r) => {
                 assert!(self.procedure.is_none(), "one procedure at a time");
-                let mut p = build_procedure(&self.profile, &self.base_dir, r).expect("procedure builds");
+                let live = self.app.live_sender();
+                let mut p =
+                    build_procedure_live(&self.profile, &self.base_dir, r, &live).expect("procedure builds");
                 let status = p.on_start(&mut self.lp.context());
                 self.procedure = Some(p);
                 self.procedure_status(status);

@@ -2,16 +2,80 @@
 //! (tip over base, and sensor volts per metre of base) in dB and, when
 //! there is room, phase, on a logarithmic frequency axis (ratatui's `Chart`
 //! is linear: x is `log10(f)`, labelled in Hz). Kp 0 is the faint reference.
+//! A stepped-sine sweep's measured points go over the curves as they arrive
+//! (a poor fit marked apart), with the half-power f_n and damping once the
+//! peak is bracketed. A measured phase (wrapped, ±180°) is drawn at the turn
+//! nearest the curve's unwrapped phase at its frequency.
 
 use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::style::Style;
 use ratatui::symbols::Marker;
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Axis, Chart, Dataset, GraphType, Paragraph};
 use ratatui::Frame;
 
 use super::style;
+use crate::experiment::sweep::SweepPoint;
 use crate::tui::app::App;
 use crate::tui::update::{fmt_kp, fmt_limit};
+
+/// A measured point whose fit explains less than this fraction of the
+/// variance is drawn as a poor fit.
+pub const POOR_FIT: f64 = 0.95;
+
+/// Which quantity of a measured point a chart shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Of {
+    TipDb,
+    TipPhase,
+    SensorDb,
+    SensorPhase,
+}
+
+fn db(x: f64) -> f64 {
+    20.0 * x.max(1e-300).log10()
+}
+
+/// `phase` (deg) moved by whole turns to the nearest of `reference`.
+fn nearest_turn(phase: f64, reference: f64) -> f64 {
+    if !reference.is_finite() {
+        return phase;
+    }
+    phase + 360.0 * ((reference - phase) / 360.0).round()
+}
+
+/// `values` on the grid `xs` (ascending), linearly at `x`.
+fn at(xs: &[f64], values: &[f64], x: f64) -> f64 {
+    let i = xs.partition_point(|&v| v < x).clamp(1, xs.len().saturating_sub(1).max(1));
+    match (xs.get(i - 1), xs.get(i), values.get(i - 1), values.get(i)) {
+        (Some(&x0), Some(&x1), Some(&y0), Some(&y1)) if x1 > x0 => y0 + (y1 - y0) * (x - x0) / (x1 - x0),
+        _ => values.first().copied().unwrap_or(f64::NAN),
+    }
+}
+
+/// The measured points of a chart, (log10 f, value): good fits, poor fits.
+fn measured(points: &[SweepPoint], of: Of, xs: &[f64], curve: &[f64]) -> (Vec<(f64, f64)>, Vec<(f64, f64)>) {
+    let mut good = Vec::new();
+    let mut poor = Vec::new();
+    for p in points {
+        let x = p.frequency_hz.log10();
+        let y = match of {
+            Of::TipDb => db(p.tip_over_base),
+            Of::SensorDb => db(p.sensor_volts_per_m),
+            Of::TipPhase => nearest_turn(p.tip_phase_deg, at(xs, curve, x)),
+            Of::SensorPhase => nearest_turn(p.sensor_phase_deg, at(xs, curve, x)),
+        };
+        if !y.is_finite() {
+            continue;
+        }
+        if p.goodness >= POOR_FIT {
+            good.push((x, y));
+        } else {
+            poor.push((x, y));
+        }
+    }
+    (good, poor)
+}
 
 /// Rows from which the phase charts are drawn too.
 pub const PHASE_FROM_ROWS: u16 = 30;
@@ -26,23 +90,40 @@ fn fmt_hz(f: f64) -> String {
     }
 }
 
-fn chart(frame: &mut Frame, area: Rect, app: &App, title: &str, at: &[f64], open: &[f64], unit: &str) {
+#[allow(clippy::too_many_arguments)]
+fn chart(
+    frame: &mut Frame,
+    area: Rect,
+    app: &App,
+    title: &str,
+    at_kp: &[f64],
+    open: &[f64],
+    unit: &str,
+    of: Of,
+) {
     let theme = app.config.theme;
     let c = &app.frf;
     let xs: Vec<f64> = c.frequencies_hz.iter().map(|f| f.log10()).collect();
     let cur: Vec<(f64, f64)> =
-        xs.iter().copied().zip(at.iter().copied()).filter(|p| p.1.is_finite()).collect();
+        xs.iter().copied().zip(at_kp.iter().copied()).filter(|p| p.1.is_finite()).collect();
     let refp: Vec<(f64, f64)> =
         xs.iter().copied().zip(open.iter().copied()).filter(|p| p.1.is_finite()).collect();
+    let (x0, x1) = (xs.first().copied().unwrap_or(0.0), xs.last().copied().unwrap_or(1.0));
+    let (good, poor) = match &app.sweep {
+        Some(v) => measured(&v.points, of, &xs, at_kp),
+        None => (Vec::new(), Vec::new()),
+    };
+    let in_range = |p: &&(f64, f64)| p.0 >= x0 && p.0 <= x1;
     let (lo, hi) = cur
         .iter()
         .chain(&refp)
+        .chain(good.iter().filter(in_range))
+        .chain(poor.iter().filter(in_range))
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
     let (lo, hi) = if lo.is_finite() && hi > lo { (lo, hi) } else { (-1.0, 1.0) };
     let pad = 0.05 * (hi - lo);
-    let (x0, x1) = (xs.first().copied().unwrap_or(0.0), xs.last().copied().unwrap_or(1.0));
     let marker = if theme.braille { Marker::Braille } else { Marker::Dot };
-    let sets = vec![
+    let mut sets = vec![
         Dataset::default()
             .name("Kp 0")
             .marker(marker)
@@ -56,6 +137,27 @@ fn chart(frame: &mut Frame, area: Rect, app: &App, title: &str, at: &[f64], open
             .style(style::trace(theme, 4))
             .data(&cur),
     ];
+    // Measured points last: drawn over the curves.
+    if !good.is_empty() {
+        sets.push(
+            Dataset::default()
+                .name("measured")
+                .marker(Marker::Dot)
+                .graph_type(GraphType::Scatter)
+                .style(style::good(theme))
+                .data(&good),
+        );
+    }
+    if !poor.is_empty() {
+        sets.push(
+            Dataset::default()
+                .name("poor fit")
+                .marker(Marker::Dot)
+                .graph_type(GraphType::Scatter)
+                .style(style::warning(theme))
+                .data(&poor),
+        );
+    }
     let xl: Vec<Line> =
         [0.0, 0.5, 1.0].iter().map(|k| Line::raw(fmt_hz(10f64.powf(x0 + k * (x1 - x0))))).collect();
     let [t, body] = Layout::vertical([Constraint::Length(1), Constraint::Min(0)]).areas(area);
@@ -75,10 +177,66 @@ fn chart(frame: &mut Frame, area: Rect, app: &App, title: &str, at: &[f64], open
     frame.render_widget(ch, body);
 }
 
+/// The sweep's lines: progress and goodness, then the half-power analysis.
+fn sweep_lines(app: &App) -> Vec<Line<'static>> {
+    let theme = app.config.theme;
+    let Some(v) = &app.sweep else { return Vec::new() };
+    let worst = v.points.iter().map(|p| p.goodness).fold(f64::INFINITY, f64::min);
+    let mut progress = vec![Span::styled(
+        format!(
+            "measured Kp {}: {} points (grid {}, up to {})",
+            fmt_kp(v.kp),
+            v.points.len(),
+            v.grid,
+            v.max_points
+        ),
+        style::good(theme),
+    )];
+    if worst.is_finite() {
+        let s = if worst < POOR_FIT { style::warning(theme) } else { Style::new() };
+        progress.push(Span::styled(format!("  worst fit {worst:.4}"), s));
+    }
+    if let (true, Some(f)) = (v.running(), v.measuring_hz) {
+        progress.push(Span::raw(format!("  now {f:.3} Hz")));
+    }
+    if v.kp != app.frf.kp {
+        progress.push(Span::styled(format!("  (curves at Kp {})", fmt_kp(app.frf.kp)), style::dim(theme)));
+    }
+    let hp = match (v.half_power(), v.natural_hz()) {
+        (Some(h), Some(f)) => {
+            let state = match (&v.result, &v.aborted) {
+                (Some(r), _) if r.resolved => " peak resolved".to_string(),
+                (Some(r), _) => format!(" NOT resolved: {}", r.resolution_problem.as_deref().unwrap_or("?")),
+                (None, Some(_)) => " (from the points before the abort)".to_string(),
+                (None, None) => " (estimate so far)".to_string(),
+            };
+            let st = match &v.result {
+                Some(r) if r.resolved => style::good(theme),
+                Some(_) => style::warning(theme),
+                None => Style::new(),
+            };
+            Line::styled(format!("half-power f_n {f:.3} Hz  damping {:.4}{state}", h.damping_ratio), st)
+        }
+        _ => match (&v.result, &v.aborted) {
+            (Some(r), _) => Line::styled(
+                format!("no half-power damping: {}", r.half_power_problem.as_deref().unwrap_or("?")),
+                style::warning(theme),
+            ),
+            (None, Some(why)) => Line::styled(format!("sweep ABORTED: {why}"), style::warning(theme)),
+            (None, None) => Line::styled("half-power: the peak is not bracketed yet", style::dim(theme)),
+        },
+    };
+    let mut lines = vec![Line::from(progress), hp];
+    if let (Some(why), Some(_)) = (&v.aborted, v.half_power()) {
+        lines.push(Line::styled(format!("sweep ABORTED: {why}"), style::warning(theme)));
+    }
+    lines
+}
+
 pub fn render(frame: &mut Frame, area: Rect, app: &App) {
     let theme = app.config.theme;
     let c = &app.frf;
-    let head = vec![
+    let mut head = vec![
         Line::from(style::title_line(theme, "FRF: model, sampled loop (one-sample delay)", area.width)),
         Line::from(vec![
             Span::styled(format!("Kp {} bright", fmt_kp(c.kp)), style::trace(theme, 4)),
@@ -96,13 +254,32 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App) {
             )
         },
     ];
-    let [h, body] = Layout::vertical([Constraint::Length(3), Constraint::Min(0)]).areas(area);
+    head.extend(sweep_lines(app));
+    let [h, body] = Layout::vertical([Constraint::Length(head.len() as u16), Constraint::Min(0)]).areas(area);
     frame.render_widget(Paragraph::new(head), h);
     if area.height >= PHASE_FROM_ROWS {
         let [a, b, cc, d] = Layout::vertical([Constraint::Ratio(1, 4); 4]).areas(body);
-        chart(frame, a, app, "|tip / base| dB", &c.at_kp.tip_db, &c.open.tip_db, "dB");
-        chart(frame, b, app, "phase tip / base deg", &c.at_kp.tip_phase_deg, &c.open.tip_phase_deg, "deg");
-        chart(frame, cc, app, "|sensor / base| dB re 1 V/m", &c.at_kp.sensor_db, &c.open.sensor_db, "dB");
+        chart(frame, a, app, "|tip / base| dB", &c.at_kp.tip_db, &c.open.tip_db, "dB", Of::TipDb);
+        chart(
+            frame,
+            b,
+            app,
+            "phase tip / base deg",
+            &c.at_kp.tip_phase_deg,
+            &c.open.tip_phase_deg,
+            "deg",
+            Of::TipPhase,
+        );
+        chart(
+            frame,
+            cc,
+            app,
+            "|sensor / base| dB re 1 V/m",
+            &c.at_kp.sensor_db,
+            &c.open.sensor_db,
+            "dB",
+            Of::SensorDb,
+        );
         chart(
             frame,
             d,
@@ -111,6 +288,7 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App) {
             &c.at_kp.sensor_phase_deg,
             &c.open.sensor_phase_deg,
             "deg",
+            Of::SensorPhase,
         );
     } else {
         let [a, b] = Layout::vertical([Constraint::Ratio(1, 2); 2]).areas(body);
@@ -122,7 +300,17 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App) {
             &c.at_kp.tip_db,
             &c.open.tip_db,
             "dB",
+            Of::TipDb,
         );
-        chart(frame, b, app, "|sensor / base| dB re 1 V/m", &c.at_kp.sensor_db, &c.open.sensor_db, "dB");
+        chart(
+            frame,
+            b,
+            app,
+            "|sensor / base| dB re 1 V/m",
+            &c.at_kp.sensor_db,
+            &c.open.sensor_db,
+            "dB",
+            Of::SensorDb,
+        );
     }
 }

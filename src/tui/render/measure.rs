@@ -67,6 +67,7 @@ pub fn render_measurement(frame: &mut Frame, area: Rect, app: &App) {
             format!("settling Kp {} (stopped by the operator)", fmt_kp(kp))
         }
         Some(Request::Sustained { kp, .. }) => format!("steady amplitude Kp {}", fmt_kp(kp)),
+        Some(Request::Sweep { kp, .. }) => format!("stepped-sine sweep Kp {} (FRF screen: 3)", fmt_kp(kp)),
         None => format!("settling Kp {} on the sensor reading", fmt_kp(app.kp_applied)),
     };
     let now = app.latest.map_or(m.started_s, |f| f.time_s);
@@ -98,6 +99,16 @@ pub fn render_measurement(frame: &mut Frame, area: Rect, app: &App) {
         MeasureState::Recording => {
             format!("window until t = {:.1} s (now {:.1} s)", m.end_s - m.started_s, now - m.started_s)
         }
+        MeasureState::Sweeping => match &app.sweep {
+            Some(v) => format!(
+                "{} of {}..{} points; now {}",
+                v.points.len(),
+                v.grid,
+                v.max_points,
+                v.measuring_hz.map_or("choosing the next step".into(), |f| format!("at {f:.3} Hz"))
+            ),
+            None => "stepping".into(),
+        },
         MeasureState::Done(text) => format!("RESULT: {text}"),
         MeasureState::Aborted(why) => format!("{why}: bench safe, history unchanged"),
     };
