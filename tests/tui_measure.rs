@@ -6,6 +6,7 @@
 
 mod tui_harness;
 
+use avc_tui::bench::Bench;
 use avc_tui::experiment::settling::SettlingResult;
 use avc_tui::headless::cases::{run_one, Case, CaseKind, CaseOutcome};
 use avc_tui::measure::SpreadStats;
@@ -165,4 +166,47 @@ fn percentage_decrease_from_the_tui_matches_headless() {
     assert!(
         matches!(effects.as_slice(), [Effect::StartMeasurement(Request::Sustained { kp, .. })] if *kp == 120.0)
     );
+}
+
+#[test]
+fn real_bench_the_end_of_an_external_motion_is_detected_from_the_envelope() {
+    // The harness's bench is simulated, but the UI is told it is real: the
+    // keys cannot drive the base, so the "external shaker" is set on the
+    // loop directly, as an operator's shaker would move the base.
+    let mut h = Harness::new(COLOR, (80, 24));
+    h.app.config.simulated = false;
+    let sine = avc_tui::excitation::Sine::new(3.59, 7.04e-5).expect("sine");
+    h.lp.bench_mut().set_base_motion(Some(Box::new(sine))).expect("shaker on");
+    h.run(10.0);
+    assert!(h.key(KeyCode::Char('S')).is_empty(), "armed as trigger: nothing sent yet");
+    assert_eq!(h.app.measure.as_ref().map(|m| m.state.clone()), Some(MeasureState::WaitingTrigger));
+    // The shaker keeps going: no detection in 20 s of steady forcing.
+    h.run(20.0);
+    assert_eq!(h.app.measure.as_ref().map(|m| m.state.clone()), Some(MeasureState::WaitingTrigger));
+    assert!(!h.effects.iter().any(|e| matches!(e, Effect::StartMeasurement(_))));
+    // The operator stops the shaker at t = 30 s; the free decay (ζ = 0.0058)
+    // loses 7 % per two-period block: detected 3 to 5 blocks (1.7..2.8 s) later.
+    h.lp.bench_mut().set_base_motion(None).expect("shaker off");
+    let stop_s = h.lp.time_s();
+    let mut waited = 0.0;
+    while h.app.measure.as_ref().is_some_and(|m| m.state == MeasureState::WaitingTrigger) && waited < 5.0 {
+        h.run(0.1);
+        waited += 0.1;
+    }
+    let started: Vec<_> = h.effects.iter().filter(|e| matches!(e, Effect::StartMeasurement(_))).collect();
+    assert!(
+        matches!(started.as_slice(), [Effect::StartMeasurement(Request::StoppedNow { kp, .. })] if *kp == 120.0),
+        "{started:?}"
+    );
+    let m = h.app.measure.as_ref().expect("measurement");
+    assert_eq!(m.state, MeasureState::Decaying);
+    let delay = m.started_s - stop_s;
+    assert!(delay > 1.0 && delay < 2.9, "detected {delay} s after the stop");
+    assert!(h.app.notice.as_ref().is_some_and(|n| n.text.contains("DETECTED")));
+    // Control is on and the settling is timed on the sensor reading.
+    assert!(h.lp.controller().is_armed());
+    h.run_until_done(40.0);
+    assert_eq!(h.app.history.len(), 1);
+    assert!(h.app.history[0].on.contains("sensor reading"), "{}", h.app.history[0].on);
+    assert!(h.app.history[0].value.is_some(), "settles under control");
 }

@@ -499,6 +499,10 @@ pub struct Measurement {
     pub envelope: Vec<(f64, f64)>,
     /// Sustained at a gain: the Kp 0 run comes first, then this gain.
     pub then: Option<Request>,
+    /// Armed as a trigger: finds the end of the external motion from the envelope.
+    pub trigger: Option<super::trigger::MotionEnd>,
+    /// The trigger fired on this frame (taken by `update`).
+    pub detected: Option<super::trigger::Detected>,
 }
 
 impl Measurement {
@@ -547,11 +551,14 @@ impl Measurement {
             band,
             envelope: Vec::new(),
             then,
+            trigger: None,
+            detected: None,
         }
     }
 
-    /// Armed as a trigger on a real bench (nothing sent yet).
-    pub fn waiting(band_v: f64, now_s: f64) -> Self {
+    /// Armed as a trigger on a real bench (nothing sent yet); the end of the
+    /// motion is looked for in blocks of two periods of `mode_hz`.
+    pub fn waiting(band_v: f64, now_s: f64, mode_hz: f64) -> Self {
         Self {
             request: None,
             state: MeasureState::WaitingTrigger,
@@ -562,6 +569,8 @@ impl Measurement {
             band: Some(band_v),
             envelope: Vec::new(),
             then: None,
+            trigger: super::trigger::MotionEnd::for_mode(mode_hz, band_v),
+            detected: None,
         }
     }
 
@@ -569,6 +578,13 @@ impl Measurement {
     pub fn push(&mut self, frame: &Frame) {
         if !self.state.running() && self.state != MeasureState::WaitingTrigger {
             return;
+        }
+        if let (Some(d), Some(v)) = (self.trigger.as_mut(), Signal::SensorVoltage.value(frame)) {
+            if self.state == MeasureState::WaitingTrigger {
+                if let Some(hit) = d.push(frame.time_s, v) {
+                    self.detected = Some(hit);
+                }
+            }
         }
         if let Some(v) = self.signal.value(frame) {
             let rel = (frame.time_s - self.started_s).max(0.0);

@@ -23,6 +23,7 @@ pub mod predict;
 pub mod record;
 pub mod render;
 pub mod run;
+pub mod trigger;
 pub mod update;
 
 pub use app::{App, Config, Theme};

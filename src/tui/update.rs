@@ -95,6 +95,16 @@ fn on_telemetry(app: &mut App, t: Telemetry) -> Vec<Effect> {
             }
             app.latest = Some(f);
             app.drain_live();
+            if let Some(hit) = app.measure.as_mut().and_then(|m| m.detected.take()) {
+                let effects = stopped_now(app);
+                app.info(format!(
+                    "motion end DETECTED from the envelope (block peak {:.3} V, driven {:.3} V): control on at Kp {}",
+                    hit.now,
+                    hit.driven,
+                    fmt_kp(app.kp_applied)
+                ));
+                return effects;
+            }
         }
         Telemetry::Stats(s) => app.stats = Some(s),
         Telemetry::Rejected { command, reason } => app.error(format!("{command} refused: {reason}")),
@@ -531,10 +541,11 @@ fn start_settling(app: &mut App) -> Vec<Effect> {
             app.warn("no band in volts for this profile's settling criterion");
             return Vec::new();
         };
-        app.measure = Some(Measurement::waiting(band_v, app.latest.map_or(0.0, |f| f.time_s)));
+        let now = app.latest.map_or(0.0, |f| f.time_s);
+        app.measure = Some(Measurement::waiting(band_v, now, app.config.excitation.0));
         app.screen = Screen::Measure;
         app.warn(format!(
-            "settling at Kp {} ARMED AS TRIGGER: stop the shaker (or let the robot's motion end), press n the moment it has stopped; c cancels",
+            "settling at Kp {} ARMED AS TRIGGER: stop the shaker (or let the robot's motion end): the envelope's end is detected, or press n the moment it has stopped; c cancels",
             fmt_kp(kp)
         ));
         return Vec::new();

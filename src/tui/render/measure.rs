@@ -76,9 +76,12 @@ pub fn render_measurement(frame: &mut Frame, area: Rect, app: &App) {
         Span::raw(format!(" {what}")),
     ]));
     let detail = match &m.state {
-        MeasureState::WaitingTrigger => {
-            "ARMED AS TRIGGER: stop the shaker / let the robot stop, then press n".to_string()
-        }
+        MeasureState::WaitingTrigger => match m.trigger.as_ref().map(|d| d.driven_level()) {
+            Some(level) if level > 0.0 => format!(
+                "ARMED AS TRIGGER: the envelope's fall ends it (driven {level:.3} V), or n when stopped"
+            ),
+            _ => "ARMED AS TRIGGER: stop the shaker / let the robot stop, then press n".to_string(),
+        },
         MeasureState::Exciting => format!(
             "base excited; {} at t = {:.2} s (now {:.2} s)",
             if matches!(m.request, Some(Request::Sustained { .. })) {
