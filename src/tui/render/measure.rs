@@ -77,9 +77,7 @@ pub fn render_measurement(frame: &mut Frame, area: Rect, app: &App) {
     ]));
     let detail = match &m.state {
         MeasureState::WaitingTrigger => match m.trigger.as_ref().map(|d| d.driven_level()) {
-            Some(level) if level > 0.0 => format!(
-                "ARMED AS TRIGGER: the envelope's fall ends it (driven {level:.3} V), or n when stopped"
-            ),
+            Some(level) if level > 0.0 => format!("TRIGGER: envelope's fall or n ends it; {level:.2} V"),
             _ => "ARMED AS TRIGGER: stop the shaker / let the robot stop, then press n".to_string(),
         },
         MeasureState::Exciting => format!(
