@@ -119,6 +119,16 @@ pub struct RunArgs {
     /// last actuator command at exit to this file, which must not exist yet.
     #[arg(long, value_name = "FILE")]
     pub actuator_log: Option<PathBuf>,
+    /// Terminal UI: where recordings (R) and the run log go (default: the
+    /// current directory). Created if missing; files are only ever created
+    /// new, never overwritten.
+    #[arg(long, value_name = "DIR")]
+    pub record_dir: Option<PathBuf>,
+    /// Terminal UI, simulated bench: the headless result whose settling
+    /// times the settling-vs-Kp plot shows as the prediction (default:
+    /// out/<profile>, when it holds a complete result of the same profile).
+    #[arg(long, value_name = "DIR")]
+    pub prediction: Option<PathBuf>,
 }
 
 /// The bench behind the loop.

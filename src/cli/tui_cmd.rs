@@ -56,6 +56,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     if !(args.dead_man_s.is_finite() && (0.1..=60.0).contains(&args.dead_man_s)) {
         return Err(UsageError(format!("--dead-man-s {}: give seconds in 0.1..=60", args.dead_man_s)).into());
     }
+    let files = files_and_prediction(args, &profile)?;
     let path = resolve_profile_path(name)?;
     let dir = path.parent().map_or_else(|| PathBuf::from("."), Path::to_path_buf);
     let model = build_model(&profile)?;
@@ -69,13 +70,72 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         profile.controller.actuator_limit_v,
     )?;
     if let Some(bench) = hardware {
-        return with_log(bench, false, &dir, &profile, &model, predictor, args);
+        return with_log(bench, false, &dir, &profile, &model, predictor, args, files);
     }
     let bench = SimBench::with_chain(&model, chain, profile.controller.sample_rate_hz)?;
-    with_log(bench, true, &dir, &profile, &model, predictor, args)
+    with_log(bench, true, &dir, &profile, &model, predictor, args, files)
+}
+
+/// Where the TUI's files go, and the headless prediction of settling vs Kp.
+struct Files {
+    record_dir: PathBuf,
+    prediction: Option<avc_tui::tui::headless_result::HeadlessSettling>,
+    /// Why the default directory gave none.
+    note: Option<String>,
+}
+
+/// `--record-dir` (created if missing) and `--prediction` (or the default
+/// `out/<profile>`), checked before anything starts: a bad one exits 2.
+fn files_and_prediction(args: &RunArgs, profile: &Profile) -> anyhow::Result<Files> {
+    let record_dir = args.record_dir.clone().unwrap_or_else(|| PathBuf::from("."));
+    std::fs::create_dir_all(&record_dir).map_err(|e| {
+        UsageError(format!("--record-dir {}: cannot create it: {e} (give a directory)", record_dir.display()))
+    })?;
+    if !record_dir.is_dir() {
+        return Err(UsageError(format!("--record-dir {}: not a directory", record_dir.display())).into());
+    }
+    let settling = profile.experiments.iter().find(|e| e.kind == avc_tui::profile::ExperimentKind::Settling);
+    let simulated = args.backend == Backend::Sim;
+    let load = |dir: &Path| match settling {
+        Some(e) => avc_tui::tui::headless_result::load(dir, &profile.name, &e.name),
+        None => Err("the profile has no settling experiment".into()),
+    };
+    let (prediction, note) = match (&args.prediction, simulated) {
+        (Some(_), false) => {
+            return Err(UsageError(
+                "--prediction: the headless prediction is of the simulated bench; not with --backend rpi"
+                    .into(),
+            )
+            .into())
+        }
+        (Some(dir), true) => match load(dir) {
+            Ok(p) => (Some(p), None),
+            Err(e) => return Err(UsageError(format!("--prediction {}: {e}", dir.display())).into()),
+        },
+        (None, true) if settling.is_some() => {
+            let dir = Path::new("out").join(&profile.name);
+            if dir.exists() {
+                match load(&dir) {
+                    Ok(p) => (Some(p), None),
+                    Err(e) => (None, Some(e)),
+                }
+            } else {
+                let name = &profile.name;
+                (
+                    None,
+                    Some(format!(
+                        "run `avc-tui --headless --profile {name}` (out/{name}) or give --prediction DIR"
+                    )),
+                )
+            }
+        }
+        (None, _) => (None, None),
+    };
+    Ok(Files { record_dir, prediction, note })
 }
 
 /// Start the UI on `bench`, wrapped in the actuator log when one is asked for.
+#[allow(clippy::too_many_arguments)]
 fn with_log<B: Bench + 'static>(
     bench: B,
     simulated: bool,
@@ -84,6 +144,7 @@ fn with_log<B: Bench + 'static>(
     model: &ModalModel,
     predictor: Predictor,
     args: &RunArgs,
+    files: Files,
 ) -> anyhow::Result<()> {
     match &args.actuator_log {
         Some(path) => {
@@ -93,9 +154,9 @@ fn with_log<B: Bench + 'static>(
                     path.display()
                 ))
             })?;
-            start(logged, simulated, dir, profile, model, predictor, args)
+            start(logged, simulated, dir, profile, model, predictor, args, files)
         }
-        None => start(bench, simulated, dir, profile, model, predictor, args),
+        None => start(bench, simulated, dir, profile, model, predictor, args, files),
     }
 }
 
@@ -147,6 +208,7 @@ fn profile_motions(profile: &Profile, base_dir: &Path) -> Vec<(String, MotionFac
     out
 }
 
+#[allow(clippy::too_many_arguments)]
 fn start<B: Bench + 'static>(
     bench: B,
     simulated: bool,
@@ -155,6 +217,7 @@ fn start<B: Bench + 'static>(
     model: &ModalModel,
     predictor: Predictor,
     args: &RunArgs,
+    files: Files,
 ) -> anyhow::Result<()> {
     let rate = profile.controller.sample_rate_hz;
     let backend = bench.describe();
@@ -185,12 +248,13 @@ fn start<B: Bench + 'static>(
         ..SpawnOptions::default()
     };
     let handle = lp.spawn(options)?;
-    let app = App::new(config, predictor, (80, 24));
+    let mut app = App::new(config, predictor, (80, 24));
+    (app.headless, app.headless_note) = (files.prediction, files.note);
     let (measured, dir, live) = (profile.clone(), path_dir.to_path_buf(), app.live_sender());
     let factories = Factories {
         motions: motions.into_iter().map(|(_, make)| make).collect(),
         procedure: Some(Box::new(move |r| build_procedure_live(&measured, &dir, r, &live))),
-        files_dir: PathBuf::from("."),
+        files_dir: files.record_dir,
     };
     let outcome = run_tui(app, handle, factories)?;
     // After a hang-up there may be no terminal left to tell: ignore write errors.

@@ -225,6 +225,8 @@ pub enum Screen {
     Measure,
     /// The model's closed-loop FRF at the selected gain.
     Frf,
+    /// Settling time against Kp: the table and the plot.
+    History,
 }
 
 /// A recording in progress, as the screen shows it.
@@ -285,6 +287,10 @@ pub struct App {
     pub sweep: Option<SweepView>,
     /// The id the next sweep request gets.
     pub next_sweep_id: u64,
+    /// The headless prediction of settling against Kp for this profile, if loaded.
+    pub headless: Option<super::headless_result::HeadlessSettling>,
+    /// Why none is shown (the default directory's problem), if one was looked for.
+    pub headless_note: Option<String>,
     /// A sweep's live points, from its procedure on the control thread.
     live_tx: crossbeam_channel::Sender<SweepProgress>,
     live_rx: crossbeam_channel::Receiver<SweepProgress>,
@@ -330,6 +336,8 @@ impl App {
             frf,
             sweep: None,
             next_sweep_id: 1,
+            headless: None,
+            headless_note: None,
             live_tx,
             live_rx,
         }

@@ -73,7 +73,7 @@ pub const HELP: &[(&str, &str)] = &[
     ("e", "stepped-sine sweep at the applied Kp: points over the FRF"),
     ("c", "abort the measurement: bench safe, history unchanged"),
     ("R", "record live data to a new CSV / stop recording"),
-    ("Tab  1 2 3", "screens: live / measurement & history / FRF"),
+    ("Tab  1 2 3 4", "screens: live / measurement / FRF / settling vs Kp"),
     ("?", "this help (Esc closes)"),
     ("q", "quit (asks while armed); Ctrl-C quits at once"),
 ];
@@ -144,6 +144,7 @@ pub fn action(mode: &Mode, help: bool, key: KeyEvent) -> Option<Action> {
         KeyCode::Char('1') => Action::ShowScreen(Screen::Live),
         KeyCode::Char('2') => Action::ShowScreen(Screen::Measure),
         KeyCode::Char('3') => Action::ShowScreen(Screen::Frf),
+        KeyCode::Char('4') => Action::ShowScreen(Screen::History),
         KeyCode::Char('q') => Action::Quit,
         KeyCode::Esc => Action::Cancel,
         _ => return None,

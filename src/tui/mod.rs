@@ -17,6 +17,7 @@ pub mod actuator_log;
 pub mod app;
 pub mod fold;
 pub mod frf;
+pub mod headless_result;
 pub mod keymap;
 pub mod measure;
 pub mod predict;

@@ -403,7 +403,8 @@ fn on_action(app: &mut App, a: Action) -> Vec<Effect> {
             app.screen = match app.screen {
                 Screen::Live => Screen::Measure,
                 Screen::Measure => Screen::Frf,
-                Screen::Frf => Screen::Live,
+                Screen::Frf => Screen::History,
+                Screen::History => Screen::Live,
             };
         }
         Action::ShowScreen(s) => app.screen = s,

@@ -29,7 +29,10 @@ pub fn hint_text(app: &App) -> &'static str {
             "S settle o phase n stopped-now P decrease c abort R rec d disarm Tab screen ? q"
         }
         Mode::Normal if app.screen == Screen::Frf => {
-            "+/-[] Kp k type Enter apply  Tab/1 2 3 screens  R rec  d disarm  ? help  q quit"
+            "+/-[] Kp k type Enter apply  e sweep c abort  Tab/1-4 screens  R rec  d disarm ? q"
+        }
+        Mode::Normal if app.screen == Screen::History => {
+            "S settle o phase P decrease  Tab/1-4 screens  R rec  d disarm  ? help  q quit"
         }
         Mode::Normal => "a arm d disarm +/-[] Kp k type Enter apply x/s sine Space freeze ? help q quit",
     }

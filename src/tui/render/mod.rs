@@ -24,6 +24,7 @@ pub mod hint;
 pub mod measure;
 pub mod readouts;
 pub mod scope;
+pub mod settling_plot;
 pub mod status;
 pub mod style;
 
@@ -110,10 +111,27 @@ pub fn render(frame: &mut Frame, app: &App) {
             measure::render_history(frame, bottom, app);
         }
         Screen::Frf => frf::render(frame, left, app),
+        Screen::History if left.width >= 70 => {
+            let [table, _gap, plot] =
+                Layout::horizontal([Constraint::Length(36), Constraint::Length(1), Constraint::Min(0)])
+                    .areas(left);
+            measure::render_history(frame, table, app);
+            settling_plot::render(frame, plot, app);
+        }
+        Screen::History => {
+            let [table, plot] =
+                Layout::vertical([Constraint::Percentage(40), Constraint::Min(0)]).areas(left);
+            measure::render_history(frame, table, app);
+            settling_plot::render(frame, plot, app);
+        }
     }
     gain::render(frame, a.gain, app);
     if app.screen == Screen::Measure && area.height >= 40 {
-        measure::render_history(frame, right_rest, app);
+        // The table, and the plot under it.
+        let [table, plot] =
+            Layout::vertical([Constraint::Percentage(45), Constraint::Min(0)]).areas(right_rest);
+        measure::render_history(frame, table, app);
+        settling_plot::render(frame, plot, app);
     } else {
         status::render_excitation(frame, a.excitation, app);
         status::render_health(frame, a.health, app);
