@@ -161,3 +161,54 @@ fn the_sweep_key_explains_itself_where_it_cannot_run() {
     assert!(h.app.notice.as_ref().is_some_and(|n| n.text.contains("needs the simulated bench")));
     assert!(h.app.measure.is_none() && h.app.sweep.is_none());
 }
+
+#[test]
+fn snapshots_sweep_in_progress_with_points_then_done_with_half_power_damping() {
+    use ratatui::style::{Color, Modifier};
+    use tui_harness::{find, text};
+    let mut h = Harness::with_profile(short_sweep(), COLOR, (120, 40));
+    apply_kp(&mut h, "520");
+    h.key(KeyCode::Char('e'));
+    h.run(44.5); // five grid steps in
+    let s = h.render(120, 40);
+    insta::assert_snapshot!("sweep_in_progress_120x40", s.backend());
+    let buf = s.backend().buffer();
+    let screen = text(buf);
+    assert!(screen.contains("measured Kp 520: 5 of 10..20 pts, now 3.889 Hz"), "the sixth step: {screen}");
+    // The measured points are dots over the curves. On this Pi chain the
+    // sensor reading is half-wave and clipped (Kp 520 is near the relay
+    // gain 574): its sine fit explains little of the variance, so every
+    // point so far is a POOR fit: yellow half blocks (a good fit is a green dot).
+    let poor = buf.content().iter().filter(|c| c.symbol() == "▄" && c.fg == Color::Yellow).count();
+    assert!(poor >= 5 * 2, "{poor} poor-fit marks");
+    assert!(screen.contains("5 POOR"), "{screen}");
+    let (x, y) = find(buf, "worst fit").expect("fit line");
+    assert_eq!((buf[(x, y)].fg, buf[(x, y)].bg), (Color::Black, Color::Yellow));
+    let (x, y) = find(buf, "measured Kp 520").expect("progress line");
+    assert_eq!(buf[(x, y)].fg, Color::Green);
+    assert!(buf[(x, y)].modifier.contains(Modifier::BOLD));
+    let small = h.render(80, 24);
+    insta::assert_snapshot!("sweep_in_progress_80x24", small.backend());
+    assert!(text(small.backend().buffer()).contains("measured Kp 520"));
+
+    h.run_until_done(400.0);
+    let s = h.render(120, 40);
+    insta::assert_snapshot!("sweep_done_with_half_power_120x40", s.backend());
+    let buf = s.backend().buffer();
+    let screen = text(buf);
+    let r = h.app.sweep.as_ref().and_then(|v| v.result.clone()).expect("result");
+    let hp = r.half_power.expect("half-power");
+    let line = format!(
+        "half-power f_n {:.3} Hz damping {:.4}",
+        r.natural_frequency_hz.expect("f_n"),
+        hp.damping_ratio
+    );
+    assert!(screen.contains(&line), "{line} in\n{screen}");
+    let (x, y) = find(buf, "half-power f_n").expect("half-power line");
+    // Resolved: the good style; not resolved: the warning style (black on yellow).
+    let expect = if r.resolved { Color::Green } else { Color::Black };
+    assert_eq!(buf[(x, y)].fg, expect, "resolved {}: {screen}", r.resolved);
+    let marks = buf.content().iter().filter(|c| c.symbol() == "▄" && c.fg == Color::Yellow).count()
+        + buf.content().iter().filter(|c| c.symbol() == "•" && c.fg == Color::Green).count();
+    assert!(marks >= 2 * r.points.len().min(10), "{marks} marks");
+}

@@ -23,6 +23,19 @@ use crate::tui::update::{fmt_kp, fmt_limit};
 /// variance is drawn as a poor fit.
 pub const POOR_FIT: f64 = 0.95;
 
+/// Marks of measured points: a good fit, a poor one.
+pub const MARK_GOOD: &str = "•";
+pub const MARK_POOR: &str = "▄";
+
+/// A poor fit's mark (a chart colours only the mark: no background).
+fn poor_style(theme: crate::tui::app::Theme) -> Style {
+    if theme.color {
+        Style::new().fg(ratatui::style::Color::Yellow).add_modifier(ratatui::style::Modifier::BOLD)
+    } else {
+        Style::new().add_modifier(ratatui::style::Modifier::BOLD)
+    }
+}
+
 /// Which quantity of a measured point a chart shows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Of {
@@ -59,6 +72,14 @@ fn measured(points: &[SweepPoint], of: Of, xs: &[f64], curve: &[f64]) -> (Vec<(f
     let mut poor = Vec::new();
     for p in points {
         let x = p.frequency_hz.log10();
+        // No reading at all (under the chain's smallest reading): no dB, no phase.
+        let magnitude = match of {
+            Of::TipDb | Of::TipPhase => p.tip_over_base,
+            Of::SensorDb | Of::SensorPhase => p.sensor_volts_per_m,
+        };
+        if !(magnitude > 0.0) {
+            continue;
+        }
         let y = match of {
             Of::TipDb => db(p.tip_over_base),
             Of::SensorDb => db(p.sensor_volts_per_m),
@@ -152,9 +173,9 @@ fn chart(
         sets.push(
             Dataset::default()
                 .name("poor fit")
-                .marker(Marker::Dot)
+                .marker(Marker::Bar)
                 .graph_type(GraphType::Scatter)
-                .style(style::warning(theme))
+                .style(poor_style(theme))
                 .data(&poor),
         );
     }
@@ -177,58 +198,62 @@ fn chart(
     frame.render_widget(ch, body);
 }
 
-/// The sweep's lines: progress and goodness, then the half-power analysis.
+/// The sweep's lines: progress, the worst fit, the half-power analysis, and
+/// why it is not resolved or was aborted.
 fn sweep_lines(app: &App) -> Vec<Line<'static>> {
     let theme = app.config.theme;
     let Some(v) = &app.sweep else { return Vec::new() };
-    let worst = v.points.iter().map(|p| p.goodness).fold(f64::INFINITY, f64::min);
     let mut progress = vec![Span::styled(
-        format!(
-            "measured Kp {}: {} points (grid {}, up to {})",
-            fmt_kp(v.kp),
-            v.points.len(),
-            v.grid,
-            v.max_points
-        ),
+        format!("measured Kp {}: {} of {}..{} pts", fmt_kp(v.kp), v.points.len(), v.grid, v.max_points),
         style::good(theme),
     )];
-    if worst.is_finite() {
-        let s = if worst < POOR_FIT { style::warning(theme) } else { Style::new() };
-        progress.push(Span::styled(format!("  worst fit {worst:.4}"), s));
-    }
     if let (true, Some(f)) = (v.running(), v.measuring_hz) {
-        progress.push(Span::raw(format!("  now {f:.3} Hz")));
+        progress.push(Span::raw(format!(", now {f:.3} Hz")));
     }
     if v.kp != app.frf.kp {
-        progress.push(Span::styled(format!("  (curves at Kp {})", fmt_kp(app.frf.kp)), style::dim(theme)));
+        progress.push(Span::styled(format!(" (curves at Kp {})", fmt_kp(app.frf.kp)), style::dim(theme)));
     }
-    let hp = match (v.half_power(), v.natural_hz()) {
+    let worst = v.points.iter().map(|p| p.goodness).fold(f64::INFINITY, f64::min);
+    let fit = if !worst.is_finite() {
+        Line::styled("fit: no point yet", style::dim(theme))
+    } else if worst < POOR_FIT {
+        let poor = v.points.iter().filter(|p| p.goodness < POOR_FIT).count();
+        Line::styled(
+            format!("worst fit {worst:.4} (tip/sensor): {poor} POOR, marked {MARK_POOR}"),
+            style::warning(theme),
+        )
+    } else {
+        Line::raw(format!("worst fit {worst:.4} (tip/sensor, variance explained)"))
+    };
+    let mut lines = vec![Line::from(progress), fit];
+    let problem = match (&v.result, &v.aborted) {
+        (Some(r), _) if !r.resolved => r.resolution_problem.clone().map(|w| format!("NOT resolved: {w}")),
+        (_, Some(why)) => Some(format!("sweep ABORTED: {why}")),
+        _ => None,
+    };
+    match (v.half_power(), v.natural_hz()) {
         (Some(h), Some(f)) => {
-            let state = match (&v.result, &v.aborted) {
-                (Some(r), _) if r.resolved => " peak resolved".to_string(),
-                (Some(r), _) => format!(" NOT resolved: {}", r.resolution_problem.as_deref().unwrap_or("?")),
-                (None, Some(_)) => " (from the points before the abort)".to_string(),
-                (None, None) => " (estimate so far)".to_string(),
+            let (state, st) = match (&v.result, &v.aborted) {
+                (Some(r), _) if r.resolved => ("resolved", style::good(theme)),
+                (Some(_), _) => ("NOT resolved", style::warning(theme)),
+                (None, Some(_)) => ("before the abort", Style::new()),
+                (None, None) => ("so far", Style::new()),
             };
-            let st = match &v.result {
-                Some(r) if r.resolved => style::good(theme),
-                Some(_) => style::warning(theme),
-                None => Style::new(),
-            };
-            Line::styled(format!("half-power f_n {f:.3} Hz  damping {:.4}{state}", h.damping_ratio), st)
+            lines.push(Line::styled(
+                format!("half-power f_n {f:.3} Hz damping {:.4} {state}", h.damping_ratio),
+                st,
+            ));
         }
-        _ => match (&v.result, &v.aborted) {
-            (Some(r), _) => Line::styled(
+        _ => lines.push(match &v.result {
+            Some(r) => Line::styled(
                 format!("no half-power damping: {}", r.half_power_problem.as_deref().unwrap_or("?")),
                 style::warning(theme),
             ),
-            (None, Some(why)) => Line::styled(format!("sweep ABORTED: {why}"), style::warning(theme)),
-            (None, None) => Line::styled("half-power: the peak is not bracketed yet", style::dim(theme)),
-        },
-    };
-    let mut lines = vec![Line::from(progress), hp];
-    if let (Some(why), Some(_)) = (&v.aborted, v.half_power()) {
-        lines.push(Line::styled(format!("sweep ABORTED: {why}"), style::warning(theme)));
+            None => Line::styled("half-power: the peak is not bracketed yet", style::dim(theme)),
+        }),
+    }
+    if let Some(p) = problem {
+        lines.push(Line::styled(p, style::warning(theme)));
     }
     lines
 }
