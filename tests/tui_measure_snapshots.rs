@@ -155,3 +155,49 @@ fn recording_on_shows_the_file_and_writes_the_headless_header() {
     h.key(KeyCode::Char('R'));
     assert_eq!(std::fs::read_to_string(&path).expect("csv"), csv, "the first file is untouched");
 }
+
+#[test]
+fn settling_plot_with_reference_points_and_the_headless_prediction() {
+    use avc_tui::tui::headless_result::{HeadlessSettling, PredictedPoint};
+    use ratatui::style::Color;
+    let mut h = Harness::new(COLOR, (120, 40));
+    // A headless prediction as `--prediction DIR` loads it (values made up
+    // for the picture: Kp 0 22 s, Kp 120 3 s, Kp 3040 2 s).
+    let point =
+        |kp: f64, s: f64| PredictedPoint { kp, mean_s: Some(s), min_s: None, max_s: None, unsettled: 0 };
+    h.app.headless = Some(HeadlessSettling {
+        dir: "out/bench_shaker".into(),
+        experiment: "settling".into(),
+        points: vec![point(0.0, 22.0), point(120.0, 3.0), point(3040.0, 2.0)],
+    });
+    // Two stop phases at Kp 120: a mean and a spread.
+    h.key(KeyCode::Char('S'));
+    h.run_until_done(120.0);
+    h.key(KeyCode::Char('S'));
+    h.run_until_done(120.0);
+    assert_eq!(h.app.history.len(), 2);
+    h.key(KeyCode::Char('4'));
+    assert_eq!(h.app.screen, Screen::History);
+    let s = h.render(120, 40);
+    insta::assert_snapshot!("settling_plot_with_reference_and_prediction_120x40", s.backend());
+    let buf = s.backend().buffer();
+    let screen = text(buf);
+    assert!(
+        screen.contains("Settling time vs Kp (s)") && screen.contains("headless: out/bench_shaker"),
+        "{screen}"
+    );
+    assert!(screen.contains("0 |"), "the Kp 0 slot of the log axis: {screen}");
+    // Paper Fig 5's three points: light-red half blocks (0, 120 and 3040).
+    let paper = buf.content().iter().filter(|c| c.symbol() == "▄" && c.fg == Color::LightRed).count();
+    assert!(paper >= 3, "{paper} reference marks");
+    // The mean at Kp 120: a green block; the headless line in light magenta.
+    assert!(buf.content().iter().any(|c| c.symbol() == "█" && c.fg == Color::Green));
+    let line = buf.content().iter().filter(|c| c.fg == Color::LightMagenta).count();
+    assert!(line > 10, "{line} cells of the headless line");
+    // The table beside it has the mean of the two.
+    assert!(screen.contains("120      2"), "{screen}");
+    let small = h.render(80, 24);
+    insta::assert_snapshot!("settling_plot_with_reference_and_prediction_80x24", small.backend());
+    let small_text = text(small.backend().buffer());
+    assert!(small_text.contains("Settling time vs Kp"), "{small_text}");
+}

@@ -154,8 +154,8 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App) {
         * 1.1;
 
     let mut legend = vec![
-        Span::styled(format!("{MARK_RESULT} this run "), style::trace(theme, 0)),
-        Span::styled(format!("{MARK_MEAN} mean, | min..max "), style::good(theme)),
+        Span::styled(format!("{MARK_RESULT} run "), style::trace(theme, 0)),
+        Span::styled(format!("{MARK_MEAN} mean | range "), style::good(theme)),
     ];
     if reference.is_some() {
         legend.push(Span::styled(format!("{MARK_REFERENCE} paper "), reference_style(theme)));
@@ -208,14 +208,7 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App) {
                 .data(&refs),
         );
     }
-    sets.push(
-        Dataset::default()
-            .name("mean")
-            .marker(Marker::Block)
-            .graph_type(GraphType::Scatter)
-            .style(style::good(theme))
-            .data(&means),
-    );
+    // The mean last: on top of the results it is the mean of.
     sets.push(
         Dataset::default()
             .name("this run")
@@ -223,6 +216,14 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App) {
             .graph_type(GraphType::Scatter)
             .style(style::trace(theme, 0))
             .data(&dots),
+    );
+    sets.push(
+        Dataset::default()
+            .name("mean")
+            .marker(Marker::Block)
+            .graph_type(GraphType::Scatter)
+            .style(style::good(theme))
+            .data(&means),
     );
     let xl: Vec<Line> = axis.labels(3).into_iter().map(Line::raw).collect();
     let chart = Chart::new(sets)
