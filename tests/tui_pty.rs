@@ -1,167 +1,15 @@
 //! End to end: the real binary in a pseudo-terminal (portable-pty), its
-//! screen read back through a vt100 parser. Every wait is on screen content
-//! or on the process, with a bounded deadline; no fixed sleeps.
+//! screen read back through a vt100 parser ([`common::Tui`], shared with the
+//! fail-safe matrix). Every wait is on screen content or on the process,
+//! with a bounded deadline; no fixed sleeps.
 
-use std::io::{Read, Write};
+mod common;
+
+use std::ffi::OsStr;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use crossbeam_channel::{Receiver, RecvTimeoutError};
-use portable_pty::{native_pty_system, Child, CommandBuilder, MasterPty, PtySize};
-
-const ROWS: u16 = 40;
-const COLS: u16 = 120;
-/// Generous: the machine is shared and the binary is a debug build.
-const DEADLINE: Duration = Duration::from_secs(60);
-
-struct Tui {
-    parser: vt100::Parser,
-    raw: Vec<u8>,
-    out: Receiver<Vec<u8>>,
-    writer: Box<dyn Write + Send>,
-    child: Box<dyn Child + Send + Sync>,
-    _master: Box<dyn MasterPty + Send>,
-    eof: bool,
-}
-
-impl Tui {
-    fn start(log: &Path) -> Self {
-        Self::start_in(log, Path::new(env!("CARGO_MANIFEST_DIR")))
-    }
-
-    /// Started in `cwd` (where recordings and the run log go), the profile by its path.
-    fn start_in(log: &Path, cwd: &Path) -> Self {
-        let pty = native_pty_system()
-            .openpty(PtySize { rows: ROWS, cols: COLS, pixel_width: 0, pixel_height: 0 })
-            .expect("open a pty");
-        let mut cmd = CommandBuilder::new(env!("CARGO_BIN_EXE_avc-tui"));
-        let profile = Path::new(env!("CARGO_MANIFEST_DIR")).join("profiles/bench_shaker.toml");
-        cmd.arg("--profile");
-        cmd.arg(profile);
-        cmd.arg("--actuator-log");
-        cmd.arg(log);
-        cmd.cwd(cwd);
-        cmd.env("TERM", "xterm-256color");
-        cmd.env("NO_COLOR", "1");
-        let child = pty.slave.spawn_command(cmd).expect("spawn avc-tui");
-        drop(pty.slave);
-        let mut reader = pty.master.try_clone_reader().expect("reader");
-        let writer = pty.master.take_writer().expect("writer");
-        let (tx, out) = crossbeam_channel::unbounded();
-        std::thread::spawn(move || {
-            let mut buf = [0u8; 8192];
-            loop {
-                match reader.read(&mut buf) {
-                    Ok(0) | Err(_) => return,
-                    Ok(n) => {
-                        if tx.send(buf[..n].to_vec()).is_err() {
-                            return;
-                        }
-                    }
-                }
-            }
-        });
-        Self {
-            parser: vt100::Parser::new(ROWS, COLS, 0),
-            raw: Vec::new(),
-            out,
-            writer,
-            child,
-            _master: pty.master,
-            eof: false,
-        }
-    }
-
-    fn screen(&self) -> String {
-        self.parser.screen().contents()
-    }
-
-    /// Feed output until `pred` holds on the screen; panics with the screen at the deadline.
-    fn wait_for(&mut self, what: &str, pred: impl Fn(&str) -> bool) -> String {
-        let end = Instant::now() + DEADLINE;
-        loop {
-            let s = self.screen();
-            if pred(&s) {
-                return s;
-            }
-            let left = end.saturating_duration_since(Instant::now());
-            match self.out.recv_timeout(left) {
-                Ok(chunk) => {
-                    self.parser.process(&chunk);
-                    self.raw.extend_from_slice(&chunk);
-                }
-                Err(RecvTimeoutError::Timeout) => panic!("timed out waiting for {what}; screen:\n{s}"),
-                Err(RecvTimeoutError::Disconnected) => {
-                    panic!("the program ended while waiting for {what}; screen:\n{s}")
-                }
-            }
-        }
-    }
-
-    fn wait_text(&mut self, text: &str) -> String {
-        self.wait_for(text, |s| s.contains(text))
-    }
-
-    fn send(&mut self, keys: &str) {
-        self.writer.write_all(keys.as_bytes()).expect("write keys");
-        self.writer.flush().expect("flush");
-    }
-
-    /// Read the rest of the output until the pty closes.
-    fn drain(&mut self) {
-        let end = Instant::now() + DEADLINE;
-        while !self.eof {
-            match self.out.recv_timeout(end.saturating_duration_since(Instant::now())) {
-                Ok(chunk) => {
-                    self.parser.process(&chunk);
-                    self.raw.extend_from_slice(&chunk);
-                }
-                Err(RecvTimeoutError::Disconnected) => self.eof = true,
-                Err(RecvTimeoutError::Timeout) => panic!("the pty did not close"),
-            }
-        }
-    }
-
-    /// Wait for the process to end within `limit`; its exit code.
-    fn wait_exit(&mut self, limit: Duration) -> portable_pty::ExitStatus {
-        let end = Instant::now() + limit;
-        loop {
-            if let Some(status) = self.child.try_wait().expect("try_wait") {
-                return status;
-            }
-            if Instant::now() >= end {
-                let _ = self.child.kill();
-                panic!("avc-tui did not exit within {limit:?}; screen:\n{}", self.screen());
-            }
-            // Output keeps coming while the process runs; take it as the pacing.
-            match self.out.recv_timeout(Duration::from_millis(10)) {
-                Ok(chunk) => {
-                    self.parser.process(&chunk);
-                    self.raw.extend_from_slice(&chunk);
-                }
-                Err(RecvTimeoutError::Disconnected) => self.eof = true,
-                Err(RecvTimeoutError::Timeout) => {}
-            }
-        }
-    }
-
-    fn restored(&self) -> bool {
-        let raw = String::from_utf8_lossy(&self.raw);
-        let entered = raw.rfind("\x1b[?1049h").expect("the alternate screen was entered");
-        let rest = &raw[entered..];
-        rest.contains("\x1b[?1049l") && rest.contains("\x1b[?25h")
-    }
-}
-
-/// The value in column `col` (0: now, 1: peak, 2: RMS) of a readout row.
-fn readout(screen: &str, row: &str, col: usize) -> Option<f64> {
-    let line = screen.lines().find(|l| l.starts_with(row))?;
-    line[row.len()..].split_whitespace().nth(col)?.parse().ok()
-}
-
-fn log_lines(path: &Path) -> Vec<String> {
-    std::fs::read_to_string(path).expect("actuator log").lines().map(String::from).collect()
-}
+use common::{log_lines, readout, Tui, DEADLINE};
 
 /// Kp typed and applied, armed, the sine started: the traces move.
 fn arm_and_excite(t: &mut Tui) {
@@ -212,7 +60,14 @@ fn operate_the_shaker_bench_and_quit() {
 fn start_a_settling_measurement_record_and_abort() {
     let dir = tempfile::tempdir().expect("tempdir");
     let log = dir.path().join("actuators.log");
-    let mut t = Tui::start_in(&log, dir.path());
+    let mut t = Tui::start_args(&[
+        OsStr::new("--profile"),
+        OsStr::new("bench_shaker"),
+        OsStr::new("--actuator-log"),
+        log.as_os_str(),
+        OsStr::new("--record-dir"),
+        dir.path().as_os_str(),
+    ]);
     t.wait_for("the first loop statistics", |s| s.contains("DISARMED") && s.contains("rate 1"));
     // S: the measurement screen, exciting (a whole settling run takes 80 s
     // of real time: its result through the update path is tests/tui_measure.rs).
@@ -328,4 +183,94 @@ fn refusals_exit_2_with_a_message() {
         assert_eq!(out.status.code(), Some(2));
         assert!(String::from_utf8_lossy(&out.stderr).contains("/dev/spidev0.0"));
     }
+}
+
+/// bench_shaker with a short settling experiment (4 s of excitation, 6 s of
+/// record: about 10 s of real time instead of 80), written to `dir`.
+fn short_settling_profile(dir: &Path) -> std::path::PathBuf {
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("profiles/bench_shaker.toml");
+    let text = std::fs::read_to_string(shipped).expect("bench_shaker.toml");
+    let long = "excite_s = 40.0\nrecord_s = 40.0\n";
+    assert_eq!(text.matches(long).count(), 1, "the settling experiment's times");
+    let path = dir.join("bench_shaker.toml");
+    std::fs::write(&path, text.replace(long, "excite_s = 4.0\nrecord_s = 6.0\n")).expect("write profile");
+    path
+}
+
+/// The settling time of "RESULT: settled in T s at Kp 120" on the screen.
+fn shown_settling(screen: &str) -> Option<f64> {
+    let line = screen.lines().find(|l| l.contains("RESULT: settled in "))?;
+    let rest = line.split("RESULT: settled in ").nth(1)?;
+    let (value, tail) = rest.split_once(' ')?;
+    tail.starts_with("s at Kp 120").then(|| value.parse().ok()).flatten()
+}
+
+#[test]
+fn settle_to_a_result_on_screen_while_recording_into_the_record_dir() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let log = dir.path().join("actuators.log");
+    let profile = short_settling_profile(dir.path());
+    // Created by the program: it does not exist yet.
+    let rec = dir.path().join("records/today");
+    let mut t = Tui::start_args(&[
+        OsStr::new("--profile"),
+        profile.as_os_str(),
+        OsStr::new("--actuator-log"),
+        log.as_os_str(),
+        OsStr::new("--record-dir"),
+        rec.as_os_str(),
+    ]);
+    t.wait_for("the first loop statistics", |s| s.contains("DISARMED") && s.contains("rate 1"));
+    t.send("R");
+    t.wait_for("a flushed recording (at least once a second)", |s| {
+        s.lines().any(|l| l.contains("REC avc-bench_shaker-") && !l.contains(".csv 0 B"))
+    });
+    t.send("S");
+    t.wait_for("the measurement to excite", |s| s.contains("EXCITING") && s.contains("settling Kp 120"));
+    // The whole measurement: excite, stop, control on, the result on screen.
+    // (A screen redrawn part way shows the old line's tail: wait for the whole result.)
+    let s = t.wait_for("the settling result", |s| shown_settling(s).is_some());
+    let shown = shown_settling(&s).expect("result");
+    t.send("R");
+    t.wait_text("recording stopped");
+    // Disarmed at the end of the measurement: q quits without asking.
+    t.send("q");
+    let status = t.wait_exit(DEADLINE);
+    t.drain();
+    assert!(status.success(), "exit status {status:?}");
+    assert!(t.restored());
+    let files: Vec<_> = std::fs::read_dir(&rec)
+        .expect("record dir created")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .collect();
+    let csv: Vec<_> = files.iter().filter(|p| p.extension().is_some_and(|x| x == "csv")).collect();
+    assert_eq!(csv.len(), 1, "{files:?}");
+    let text = std::fs::read_to_string(csv[0]).expect("csv");
+    let header: Vec<String> = avc_tui::headless::cases::CSV_COLUMNS.iter().map(|c| c.header()).collect();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some(header.join(",").as_str()), "the headless header");
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| {
+            l.split(',').map(|f| if f.is_empty() { f64::NAN } else { f.parse().expect("a number") }).collect()
+        })
+        .collect();
+    // Recorded through the whole measurement (500 frames/s for over 10 s).
+    assert!(rows.len() > 2500, "{} rows", rows.len());
+    assert!(rows.iter().all(|r| r.len() == header.len()));
+    assert!(rows.windows(2).all(|w| w[1][0] > w[0][0]), "time increases");
+    // The run log holds the result shown, with its gain and profile.
+    let logs: Vec<_> = files.iter().filter(|p| p.extension().is_some_and(|x| x == "jsonl")).collect();
+    assert_eq!(logs.len(), 1, "{files:?}");
+    let entries: Vec<serde_json::Value> = std::fs::read_to_string(logs[0])
+        .expect("run log")
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("a JSON line"))
+        .collect();
+    assert_eq!(entries.len(), 1, "{entries:?}");
+    assert_eq!(entries[0]["kind"], "settling");
+    assert_eq!(entries[0]["kp"], 120.0);
+    assert_eq!(entries[0]["profile"], "bench_shaker");
+    let logged = entries[0]["value"].as_f64().expect("a settling time");
+    assert!((logged - shown).abs() < 0.0005 + 1e-9, "logged {logged} vs shown {shown}");
+    assert!(logged > 0.0 && logged < 6.0, "{logged}");
 }

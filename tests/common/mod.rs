@@ -43,12 +43,21 @@ impl Tui {
 
     /// The same with another profile (a name or a path).
     pub fn start_with(profile: &str, log: &Path) -> Self {
+        Self::start_args(&[
+            "--profile".as_ref(),
+            profile.as_ref(),
+            "--actuator-log".as_ref(),
+            log.as_os_str(),
+        ])
+    }
+
+    /// `avc-tui ARGS` in a 120×40 pty, started in the crate's directory.
+    pub fn start_args(args: &[&std::ffi::OsStr]) -> Self {
         let pty = native_pty_system()
             .openpty(PtySize { rows: ROWS, cols: COLS, pixel_width: 0, pixel_height: 0 })
             .expect("open a pty");
         let mut cmd = CommandBuilder::new(env!("CARGO_BIN_EXE_avc-tui"));
-        cmd.args(["--profile", profile, "--actuator-log"]);
-        cmd.arg(log);
+        cmd.args(args);
         cmd.cwd(env!("CARGO_MANIFEST_DIR"));
         cmd.env("TERM", "xterm-256color");
         cmd.env("NO_COLOR", "1");
