@@ -82,5 +82,82 @@ fn frf_redraw(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, render, frf_redraw);
+/// The same with a finished sweep's 40 measured points over the curves
+/// (the half-power analysis of the result shown), and the settling-vs-Kp
+/// plot screen with 16 results, the paper's points and a headless prediction.
+fn overlays(c: &mut Criterion) {
+    use avc_tui::experiment::sweep::SweepPoint;
+    use avc_tui::tui::headless_result::{HeadlessSettling, PredictedPoint};
+    use avc_tui::tui::measure::{HistoryEntry, SweepSetup, SweepView};
+    let braille = Theme { color: true, braille: true };
+    let mut app = live_app(braille, (120, 40));
+    app.screen = avc_tui::tui::app::Screen::Frf;
+    // Points on the model's Kp 520 curve, 2.5..5 Hz.
+    let points: Vec<SweepPoint> = (0..40)
+        .map(|i| {
+            let f = 2.5 + 2.5 * f64::from(i) / 39.0;
+            let r = app.predictor.response(520.0, f);
+            SweepPoint {
+                frequency_hz: f,
+                tip_over_base: r.tip_over_base.norm(),
+                tip_phase_deg: r.tip_over_base.arg().to_degrees(),
+                sensor_volts_per_m: r.sensor_volts_per_m.norm(),
+                sensor_phase_deg: r.sensor_volts_per_m.arg().to_degrees(),
+                goodness: if i % 5 == 0 { 0.5 } else { 0.999 },
+                refined: i > 21,
+                reading_clipped: false,
+            }
+        })
+        .collect();
+    let setup = SweepSetup {
+        experiment: 0,
+        name: "frf".into(),
+        start_hz: 2.5,
+        stop_hz: 5.0,
+        steps: 22,
+        max_points: 40,
+        dwell_s: 36.0,
+    };
+    let mut view = SweepView::new(1, 520.0, &setup);
+    view.points = points;
+    app.sweep = Some(view);
+    let mut term = Terminal::new(TestBackend::new(120, 40)).expect("terminal");
+    let mut k = 0u32;
+    c.bench_function("frf_new_kp_and_render_with_40_sweep_points_120x40", |b| {
+        b.iter(|| {
+            k = (k + 1) % 100;
+            app.kp_selected = 10.0 * f64::from(k + 1);
+            app.repredict();
+            term.draw(|f| avc_tui::tui::render::render(f, &app)).expect("draw");
+        })
+    });
+    app.screen = avc_tui::tui::app::Screen::History;
+    app.config.measure =
+        avc_tui::tui::measure::MeasureSetup::from_profile(&load_profile("bench_shaker").expect("profile"));
+    for i in 0..16 {
+        app.history.push(HistoryEntry {
+            kind: "settling",
+            kp: [0.0, 120.0, 520.0, 3040.0][i % 4],
+            stop_phase_rad: None,
+            value: Some(2.0 + 0.1 * i as f64),
+            on: "|tip - base|".into(),
+            time_s: i as f64,
+            result: serde_json::Value::Null,
+        });
+    }
+    let point =
+        |kp: f64, s: f64| PredictedPoint { kp, mean_s: Some(s), min_s: None, max_s: None, unsettled: 0 };
+    app.headless = Some(HeadlessSettling {
+        dir: "out/bench_shaker".into(),
+        experiment: "settling".into(),
+        points: vec![point(0.0, 22.0), point(120.0, 3.0), point(520.0, 2.5), point(3040.0, 2.0)],
+    });
+    c.bench_function("settling_plot_screen_120x40", |b| {
+        b.iter(|| {
+            term.draw(|f| avc_tui::tui::render::render(f, &app)).expect("draw");
+        })
+    });
+}
+
+criterion_group!(benches, render, frf_redraw, overlays);
 criterion_main!(benches);
