@@ -66,8 +66,11 @@ fn at(xs: &[f64], values: &[f64], x: f64) -> f64 {
     }
 }
 
+/// Chart points, (x, y).
+type Points = Vec<(f64, f64)>;
+
 /// The measured points of a chart, (log10 f, value): good fits, poor fits.
-fn measured(points: &[SweepPoint], of: Of, xs: &[f64], curve: &[f64]) -> (Vec<(f64, f64)>, Vec<(f64, f64)>) {
+fn measured(points: &[SweepPoint], of: Of, xs: &[f64], curve: &[f64]) -> (Points, Points) {
     let mut good = Vec::new();
     let mut poor = Vec::new();
     for p in points {
@@ -77,7 +80,7 @@ fn measured(points: &[SweepPoint], of: Of, xs: &[f64], curve: &[f64]) -> (Vec<(f
             Of::TipDb | Of::TipPhase => p.tip_over_base,
             Of::SensorDb | Of::SensorPhase => p.sensor_volts_per_m,
         };
-        if !(magnitude > 0.0) {
+        if magnitude.is_nan() || magnitude <= 0.0 {
             continue;
         }
         let y = match of {
