@@ -274,3 +274,31 @@ fn settle_to_a_result_on_screen_while_recording_into_the_record_dir() {
     assert!((logged - shown).abs() < 0.0005 + 1e-9, "logged {logged} vs shown {shown}");
     assert!(logged > 0.0 && logged < 6.0, "{logged}");
 }
+
+#[test]
+fn a_bad_record_dir_or_prediction_exits_2_naming_it_before_the_ui_starts() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = dir.path().join("a-file");
+    std::fs::write(&file, "not a directory").expect("write");
+    let empty = dir.path().join("empty");
+    std::fs::create_dir(&empty).expect("mkdir");
+    for (flag, value, says) in [
+        ("--record-dir", &file, "--record-dir"),
+        ("--record-dir", &file.join("below"), "cannot create it"),
+        ("--prediction", &empty, "not a headless result directory"),
+    ] {
+        let mut t = Tui::start_args(&[
+            OsStr::new("--profile"),
+            OsStr::new("bench_shaker"),
+            OsStr::new(flag),
+            value.as_os_str(),
+        ]);
+        let status = t.wait_exit(DEADLINE);
+        t.drain();
+        assert_eq!(status.exit_code(), 2, "{flag} {}: {status:?}", value.display());
+        let out = String::from_utf8_lossy(&t.raw).to_string();
+        assert!(out.contains(flag) && out.contains(says), "{flag}: {out}");
+        assert!(!out.contains("\x1b[?1049h"), "{flag}: refused before the terminal UI started");
+    }
+    assert_eq!(std::fs::read_to_string(&file).expect("file"), "not a directory", "left as it was");
+}
