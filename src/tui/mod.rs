@@ -17,12 +17,14 @@ pub mod actuator_log;
 pub mod app;
 pub mod fold;
 pub mod frf;
+pub mod headless_result;
 pub mod keymap;
 pub mod measure;
 pub mod predict;
 pub mod record;
 pub mod render;
 pub mod run;
+pub mod trigger;
 pub mod update;
 
 pub use app::{App, Config, Theme};
