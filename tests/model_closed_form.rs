@@ -215,3 +215,142 @@ fn moment_pair_static_tip_deflection_from_modes() {
     let one = modal_sum(&six, 1);
     assert!(one > 0.9 * exact && one < exact * 1.1, "one mode: {one}");
 }
+
+/// The frequency equation of the uniform cantilever whose tip mass `mt` has a
+/// rotary inertia `jt` (Laura, Pombo and Susemihl 1974; Blevins, "Formulas for
+/// natural frequency and mode shape", table 8-1), in x = βL with
+/// μ = Mt/(ρAL) and j = Jt/(ρAL³):
+///
+/// ```text
+/// 1 + cos x cosh x + μ x (cos x sinh x − sin x cosh x)
+///   − j x³ (sin x cosh x + cos x sinh x) + μ j x⁴ (1 − cos x cosh x) = 0
+/// ```
+///
+/// It is twice the determinant of the free-end conditions
+/// `EI w''(L) = Jt ω² w'(L)` and `EI w'''(L) = −Mt ω² w(L)` on
+/// `w = A(cosh βy − cos βy) + B(sinh βy − sin βy)`, and has the right limits:
+/// j = 0 is the tip-mass equation above; j → ∞ gives `tan x + tanh x = 0`
+/// (clamped–sliding, x₁ = 2.3650); μ, j → ∞ gives `cos x cosh x = 1`
+/// (clamped–clamped, x₁ = 4.7300).
+fn frequency_equation_with_inertia(x: f64, mt: f64, jt: f64) -> f64 {
+    let mu = mt / (RHO_A * L);
+    let j = jt / (RHO_A * L.powi(3));
+    let (c, s, ch, sh) = (x.cos(), x.sin(), x.cosh(), x.sinh());
+    1.0 + c * ch + mu * x * (c * sh - s * ch) - j * x.powi(3) * (s * ch + c * sh)
+        + mu * j * x.powi(4) * (1.0 - c * ch)
+}
+
+/// Twice the free-end determinant, written from the boundary conditions
+/// directly (the check that the closed form above is transcribed right).
+fn free_end_determinant(x: f64, mt: f64, jt: f64) -> f64 {
+    let mu = mt / (RHO_A * L);
+    let j = jt / (RHO_A * L.powi(3));
+    let (c, s, ch, sh) = (x.cos(), x.sin(), x.cosh(), x.sinh());
+    // w/β⁰, w'/β, w''/β², w'''/β³ at y = L for the A and B terms.
+    let w = [(ch - c, sh - s), (sh + s, ch - c), (ch + c, sh + s), (sh - s, ch + c)];
+    let moment = (w[2].0 - j * x.powi(3) * w[1].0, w[2].1 - j * x.powi(3) * w[1].1);
+    let shear = (w[3].0 + mu * x * w[0].0, w[3].1 + mu * x * w[0].1);
+    0.5 * (moment.0 * shear.1 - moment.1 * shear.0)
+}
+
+/// The first `count` roots of `f` by a sign-change scan and bisection.
+fn roots_of(f: impl Fn(f64) -> f64, count: usize) -> Vec<f64> {
+    let mut out = Vec::new();
+    let step = 1e-3;
+    let mut x = 0.05;
+    while out.len() < count {
+        let (mut a, mut b) = (x, x + step);
+        if f(a).signum() != f(b).signum() {
+            for _ in 0..200 {
+                let m = 0.5 * (a + b);
+                if f(a).signum() == f(m).signum() {
+                    a = m;
+                } else {
+                    b = m;
+                }
+            }
+            out.push(0.5 * (a + b));
+        }
+        x += step;
+        assert!(x < 50.0, "roots not found");
+    }
+    out
+}
+
+#[test]
+fn rotary_inertia_closed_form_is_the_free_end_determinant_and_has_its_limits() {
+    for (mt, jt) in [(0.0, 0.0), (MT, 0.0), (MT, 2e-5), (0.005, 1e-4)] {
+        for x in [0.7, 1.3, 2.9, 5.5] {
+            let (a, b) = (frequency_equation_with_inertia(x, mt, jt), free_end_determinant(x, mt, jt));
+            assert!((a - b).abs() <= 1e-12 * a.abs().max(1.0), "x {x}, Mt {mt}, Jt {jt}: {a} vs {b}");
+        }
+    }
+    // j = 0 is the tip-mass equation of the tests above.
+    for x in [0.7, 1.3, 2.9] {
+        assert_eq!(frequency_equation_with_inertia(x, MT, 0.0), frequency_equation(x, MT));
+    }
+    // A huge inertia (j = 10⁴) and no mass: the first root is the inertia
+    // turning on the beam's rotational stiffness EI/L (ω² = EI/(L Jt), so
+    // x⁴ = 1/j = 10⁻⁴), the next is clamped–sliding, tan x + tanh x = 0,
+    // x = 2.36502 (every table).
+    let big = roots_of(|x| frequency_equation_with_inertia(x, 0.0, 1e4 * RHO_A * L.powi(3)), 2);
+    assert!((big[0] / 0.1 - 1.0).abs() < 1e-4, "{big:?}");
+    assert!((big[1] - 2.365020).abs() < 1e-4, "{big:?}");
+}
+
+#[test]
+fn uniform_cantilever_with_tip_rotary_inertia_matches_closed_form() {
+    // ρAL³ = 0.042876·0.272³ = 8.628e-4 kg·m². The 12 g camera, about 3 cm
+    // across, has Jt ≈ Mt a²/6 ≈ 2e-6 kg·m² (j ≈ 0.002); the larger values
+    // make the inertia's effect on modes 1 and 2 unmistakable.
+    for jt in [2e-6, 2e-5, 1e-4] {
+        let r = roots_of(|x| frequency_equation_with_inertia(x, MT, jt), 2);
+        let without = roots(MT, 2);
+        // Rotary inertia lowers every frequency.
+        assert!(r[0] < without[0] && r[1] < without[1], "Jt {jt}: {r:?} vs {without:?}");
+        let layout = BeamLayout::uniform(L, EI, RHO_A, MT).with_tip_inertia(jt);
+        let fe = FeModes::solve(&layout, 80, 3).unwrap();
+        for n in 0..2 {
+            let exact = omega(r[n]);
+            let rel = (fe.omega(n).unwrap() / exact - 1.0).abs();
+            assert!(
+                rel < 1e-6,
+                "Jt {jt}, mode {}: FE {} vs exact {exact} ({rel:e})",
+                n + 1,
+                fe.omega(n).unwrap()
+            );
+        }
+    }
+    // Mode 2 moves far more than mode 1 (its tip slope is larger): at Jt = 1e-4,
+    // βL₁ falls from 1.2407 to 1.1823 (−4.7 %), βL₂ from 4.0286 to 2.4356 (−40 %).
+    let r = roots_of(|x| frequency_equation_with_inertia(x, MT, 1e-4), 2);
+    assert!((r[0] - 1.1823006).abs() < 1e-6 && (r[1] - 2.4356078).abs() < 1e-6, "{r:?}");
+}
+
+#[test]
+fn zero_rotary_inertia_reproduces_the_point_mass_exactly() {
+    let point = FeModes::solve(&BeamLayout::uniform(L, EI, RHO_A, MT), 40, 4).unwrap();
+    let zero = FeModes::solve(&BeamLayout::uniform(L, EI, RHO_A, MT).with_tip_inertia(0.0), 40, 4).unwrap();
+    assert_eq!(point, zero);
+    // A shipped profile: an explicit `tip_inertia_kg_m2 = 0` builds the same
+    // model, bit for bit, as the profile without the key.
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("profiles/bench_shaker.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(!text.contains("tip_inertia_kg_m2"));
+    let with_zero = text.replacen("tip_mass_kg", "tip_inertia_kg_m2 = 0.0\ntip_mass_kg", 1);
+    let mut a = avc_tui::profile::load::parse_profile(&text, &path).unwrap();
+    let mut b = avc_tui::profile::load::parse_profile(&with_zero, &path).unwrap();
+    (a.model.modes, b.model.modes) = (3, 3);
+    assert_eq!(b.link.tip_inertia_kg_m2, 0.0);
+    let (ma, mb) =
+        (avc_tui::model::build::build_model(&a).unwrap(), avc_tui::model::build::build_model(&b).unwrap());
+    assert_eq!(ma, mb);
+    // And a non-zero one changes it (the field reaches the FE).
+    let with_j = text.replacen("tip_mass_kg", "tip_inertia_kg_m2 = 2e-6\ntip_mass_kg", 1);
+    let mut c = avc_tui::profile::load::parse_profile(&with_j, &path).unwrap();
+    c.model.modes = 3;
+    let mc = avc_tui::model::build::build_model(&c).unwrap();
+    // (The profile calibrates mode 1's frequency, so compare mode 2 against it.)
+    let ratio = |m: &avc_tui::model::ModalModel| m.modes[1].frequency_hz / m.modes[0].frequency_hz;
+    assert!(ratio(&mc) < ratio(&ma), "{} vs {}", ratio(&mc), ratio(&ma));
+}

@@ -6,7 +6,7 @@ use clap::Args;
 
 use avc_tui::model::build::build_model;
 use avc_tui::model::frf::{linear_grid, Lambda};
-use avc_tui::model::report::ModelReport;
+use avc_tui::model::report::{ModelReport, TipLoad};
 use avc_tui::profile::load_profile;
 
 use super::{print_out, UsageError};
@@ -102,7 +102,11 @@ pub fn run(args: &ModelArgs) -> anyhow::Result<()> {
                 Some(Lambda { re, img })
             }
         };
-    let report = ModelReport::new(&model, profile.controller.sample_rate_hz, &args.kp, &freqs, lambda)?;
+    let mut report = ModelReport::new(&model, profile.controller.sample_rate_hz, &args.kp, &freqs, lambda)?;
+    report.tip = Some(TipLoad {
+        tip_mass_kg: profile.link.tip_mass_kg,
+        tip_inertia_kg_m2: profile.link.tip_inertia_kg_m2,
+    });
     if args.json {
         print_out(&(avc_tui::report::json::to_string_pretty(&report)? + "\n"))
     } else {
@@ -123,6 +127,9 @@ fn render(name: &str, r: &ModelReport) -> String {
         "  Table 2 dimensions alone give {:.3} Hz; EI scaled by {:.4} to match the calibration",
         c.uncalibrated_first_mode_hz, c.stiffness_scale
     );
+    if let Some(t) = r.tip {
+        let _ = writeln!(s, "  tip mass {} kg, rotary inertia {} kg·m²", t.tip_mass_kg, t.tip_inertia_kg_m2);
+    }
     let _ = writeln!(s, "  sensor corner {:.3} Hz\n", r.sensor_corner_hz);
     let _ = writeln!(
         s,

@@ -43,6 +43,8 @@ pub enum FeError {
     Length(f64),
     #[error("tip mass {0} kg must be zero or positive")]
     TipMass(f64),
+    #[error("tip rotary inertia {0} kg·m² must be zero or positive")]
+    TipInertia(f64),
     #[error(
         "section at y = {y_m} m has EI = {bending_stiffness_n_m2} N·m² and ρA = {mass_per_length_kg_m} kg/m; \
          both must be positive (check the link and patch dimensions, moduli and densities)"
@@ -93,6 +95,8 @@ pub struct BeamLayout {
     /// ρA of the bare link, kg/m.
     pub mass_per_length_kg_m: f64,
     pub tip_mass_kg: f64,
+    /// Rotary inertia of the tip mass on the tip's rotation dof, kg·m².
+    pub tip_inertia_kg_m2: f64,
     pub additions: Vec<SectionAddition>,
     pub required_nodes_m: Vec<f64>,
 }
@@ -110,9 +114,17 @@ impl BeamLayout {
             bending_stiffness_n_m2,
             mass_per_length_kg_m,
             tip_mass_kg,
+            tip_inertia_kg_m2: 0.0,
             additions: Vec::new(),
             required_nodes_m: Vec::new(),
         }
+    }
+
+    /// Gives the tip mass a rotary inertia `j`, kg·m² (on the tip node's
+    /// rotation: `J θ̈(L)` in the moment balance at the free end).
+    pub fn with_tip_inertia(mut self, j: f64) -> Self {
+        self.tip_inertia_kg_m2 = j;
+        self
     }
 
     /// Adds a section change over its span (the mesh gets nodes at its edges).
@@ -136,7 +148,8 @@ impl BeamLayout {
             link.youngs_modulus_pa * link.width_m * h.powi(3) / 12.0,
             link.density_kg_m3 * link.width_m * h,
             link.tip_mass_kg,
-        );
+        )
+        .with_tip_inertia(link.tip_inertia_kg_m2);
         for patch in patches {
             let (a, b) = active_span(patch);
             layout = layout.with_addition(patch_pair_section(h, patch)).with_node(a).with_node(b);
@@ -162,6 +175,9 @@ impl BeamLayout {
         }
         if !(self.tip_mass_kg.is_finite() && self.tip_mass_kg >= 0.0) {
             return Err(FeError::TipMass(self.tip_mass_kg));
+        }
+        if !(self.tip_inertia_kg_m2.is_finite() && self.tip_inertia_kg_m2 >= 0.0) {
+            return Err(FeError::TipInertia(self.tip_inertia_kg_m2));
         }
         for a in &self.additions {
             if !(0.0 <= a.start_m && a.start_m < a.end_m && a.end_m <= l) {
@@ -344,7 +360,7 @@ impl FeModes {
         if modes > free {
             return Err(FeError::TooManyModes { requested: modes, available: free });
         }
-        let (k, m) = assemble(&elements, layout.tip_mass_kg);
+        let (k, m) = assemble(&elements, layout.tip_mass_kg, layout.tip_inertia_kg_m2);
         let (omega_sq, free_shapes) = lowest_modes(k, &m, modes)?;
         let shapes = free_shapes
             .into_iter()
@@ -458,7 +474,7 @@ impl FeModes {
 }
 
 /// Global stiffness and mass on the free dofs (node 0 clamped).
-fn assemble(elements: &[Element], tip_mass_kg: f64) -> (DMatrix<f64>, DMatrix<f64>) {
+fn assemble(elements: &[Element], tip_mass_kg: f64, tip_inertia_kg_m2: f64) -> (DMatrix<f64>, DMatrix<f64>) {
     let free = 2 * elements.len();
     let mut k = DMatrix::zeros(free, free);
     let mut m = DMatrix::zeros(free, free);
@@ -475,6 +491,7 @@ fn assemble(elements: &[Element], tip_mass_kg: f64) -> (DMatrix<f64>, DMatrix<f6
         }
     }
     m[(free - 2, free - 2)] += tip_mass_kg;
+    m[(free - 1, free - 1)] += tip_inertia_kg_m2;
     (k, m)
 }
 

@@ -5,7 +5,7 @@
 //! the control rate with its one-sample delay ([`sampled`]).
 //!
 //! Units are SI throughout. Modes are mass-normalised
-//! (`∫ρAφ² dy + Mt φ(L)² = 1`), so `φ` is in 1/√kg and the modal coordinate
+//! (`∫ρAφ² dy + Mt φ(L)² + Jt φ'(L)² = 1`), so `φ` is in 1/√kg and the modal coordinate
 //! `P` in m·√kg. Per mode (docs/model.md §3):
 //!
 //! ```text

@@ -64,9 +64,20 @@ pub struct Stability {
     pub poles: Vec<PoleRow>,
 }
 
+/// The tip load the modes were solved with (from the profile's link).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TipLoad {
+    pub tip_mass_kg: f64,
+    /// Rotary inertia of the tip mass, kg·m² (0: a point mass).
+    pub tip_inertia_kg_m2: f64,
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ModelReport {
     pub natural_frequency_hz: f64,
+    /// Set by callers that know the profile (`avc-tui model`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tip: Option<TipLoad>,
     pub sensor_corner_hz: f64,
     pub calibration: CalibrationReport,
     pub modes: Vec<Mode>,
@@ -134,6 +145,7 @@ impl ModelReport {
         }
         Ok(Self {
             natural_frequency_hz: model.first().frequency_hz,
+            tip: None,
             sensor_corner_hz: model.sensor_corner_rad_s / (2.0 * std::f64::consts::PI),
             calibration: model.calibration,
             modes: model.modes.clone(),

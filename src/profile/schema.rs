@@ -45,6 +45,10 @@ pub struct Link {
     pub youngs_modulus_pa: f64,
     /// The camera at the tip, kg (Eq 1: `+Mt δ(y − L)`).
     pub tip_mass_kg: f64,
+    /// Rotary inertia of the tip mass about its centre, on the tip's
+    /// rotation (a camera has one), kg·m²; 0 (the default) is a point mass.
+    #[serde(default)]
+    pub tip_inertia_kg_m2: f64,
     /// Viscous modal damping ratio per mode, lowest first. Modes beyond the
     /// list reuse its last entry. May be replaced by `[calibration.damping]`.
     pub damping_ratios: Vec<f64>,

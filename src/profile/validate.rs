@@ -266,6 +266,15 @@ fn link(c: &mut Checker, l: &Link) {
         "kg",
         "a load a flexible link carries at its tip (the camera: 0.012 kg)",
     );
+    // The camera's is about 2e-6 kg·m² (12 g, 3 cm across); 0.1 kg·m² is
+    // the largest tip load above (10 kg) with a radius of gyration of 10 cm.
+    c.between(
+        "link.tip_inertia_kg_m2",
+        l.tip_inertia_kg_m2,
+        (0.0, 0.1),
+        "kg·m²",
+        "the rotary inertia of a tip load, 0 for a point mass (a 12 g camera: about 2e-6 kg·m²)",
+    );
     if l.damping_ratios.is_empty() {
         c.problem(
             "link.damping_ratios",
