@@ -18,6 +18,7 @@ use avc_tui::identify::{
     fit, free_decay, gamma_v, line_fit, model_tip_over_base, stepped_frf, FitOptions, FitReport,
     IdentifyError, MeasuredFrf, Params, Recording, SensorSignal, StepSchedule,
 };
+use avc_tui::identify::{schedule_run, InsertedSource};
 use avc_tui::model::build::build_model;
 use avc_tui::profile::load::parse_profile;
 use avc_tui::profile::{resolve_profile_path, Excitation, ExperimentKind, Profile};
@@ -62,6 +63,11 @@ pub struct FitArgs {
     /// logarithmic-decrement ζ is printed beside the fit as a cross-check.
     #[arg(long = "decay", value_name = "PATH")]
     pub decays: Vec<PathBuf>,
+    /// The run's summary.json, for the steps an adaptive sweep inserted
+    /// after its grid (default: a summary.json beside each recording, if
+    /// any; without one their frequencies are measured from the base).
+    #[arg(long, value_name = "FILE")]
+    pub summary: Option<PathBuf>,
     /// Also plot measured against fitted |tip/base| as SVG.
     #[arg(long, value_name = "FILE")]
     pub svg: Option<PathBuf>,
@@ -90,7 +96,8 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
     for spec in &args.recordings {
         let (path, kp) = recording_spec(spec)?;
         let rec = Recording::from_file(&path).map_err(bad)?;
-        frfs.push(stepped_frf(&rec, &schedule, kp, Some(sensor)).map_err(bad)?);
+        let ran = ran_schedule(&profile, args, &schedule, &rec, kp)?;
+        frfs.push(stepped_frf(&rec, &ran, kp, Some(sensor)).map_err(bad)?);
     }
     let mut decays = Vec::new();
     for path in &args.decays {
@@ -212,6 +219,47 @@ fn schedule(profile: &Profile, name: Option<&str>) -> anyhow::Result<StepSchedul
         ))
         .into()),
     }
+}
+
+/// The schedule the sweep that wrote `rec` ran: the profile's grid and the
+/// steps an adaptive sweep inserted after it ([`schedule_run`]).
+fn ran_schedule(
+    profile: &Profile,
+    args: &FitArgs,
+    grid: &StepSchedule,
+    rec: &Recording,
+    kp: f64,
+) -> anyhow::Result<StepSchedule> {
+    let experiment = profile
+        .experiments
+        .iter()
+        .find(|e| {
+            e.kind == ExperimentKind::Sweep
+                && matches!(e.excitation, Excitation::SteppedSine { .. })
+                && args.experiment.as_deref().map_or(true, |n| e.name == n)
+        })
+        .map(|e| e.name.clone())
+        .unwrap_or_default();
+    let period = 1.0 / profile.controller.sample_rate_hz;
+    let (ran, source) = schedule_run(grid, rec, &experiment, kp, period, args.summary.as_deref())
+        .map_err(|e| UsageError(e.to_string()))?;
+    match source {
+        InsertedSource::None => {}
+        InsertedSource::Summary(p) => outln!(
+            "{}: {} grid steps and {} inserted by the adaptive sweep (frequencies from {})",
+            rec.path.display(),
+            ran.frequencies_hz.len(),
+            ran.inserted.len(),
+            p.display()
+        ),
+        InsertedSource::Measured => outln!(
+            "{}: {} grid steps and {} inserted by the adaptive sweep (frequencies measured from the base)",
+            rec.path.display(),
+            ran.frequencies_hz.len(),
+            ran.inserted.len()
+        ),
+    }
+    Ok(ran)
 }
 
 /// `PATH@KP`, or `PATH` with `_kp<K>` in its file stem.

@@ -22,7 +22,9 @@ use serde::Serialize;
 
 use super::recording::{Recording, SensorSignal};
 use super::IdentifyError;
-use crate::measure::{half_power, log_decrement, DecayFit, FrfFit, HalfPower, PeakTracker, ResponseKind};
+use crate::measure::{
+    half_power, log_decrement, DecayFit, FrfFit, HalfPower, PeakTracker, ResponseKind, SineFit,
+};
 
 /// The stepped-sine schedule of a recording: step `k` holds
 /// `frequencies_hz[k]` over `[t0 + k·dwell, t0 + (k+1)·dwell)` and its first
@@ -34,7 +36,22 @@ pub struct StepSchedule {
     pub dwell_s: f64,
     pub settle_s: f64,
     pub t0_s: f64,
+    /// Steps an adaptive sweep inserted after the grid, in the order it ran
+    /// them (see [`StepSchedule::with_inserted_steps`]).
+    pub inserted: Vec<InsertedStep>,
 }
+
+/// One step an adaptive sweep inserted after its grid: its frequency and the
+/// window of the recording that is fitted (after its settling time).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct InsertedStep {
+    pub frequency_hz: f64,
+    pub from_s: f64,
+    pub to_s: f64,
+}
+
+/// An inserted step's base must fit a sine at its frequency at least this well.
+pub const MIN_INSERTED_GOODNESS: f64 = 0.9;
 
 impl StepSchedule {
     /// `steps` frequencies evenly from `start_hz` to `stop_hz` (as the profile's
@@ -63,8 +80,147 @@ impl StepSchedule {
             let df = (stop_hz - start_hz) / (steps - 1) as f64;
             (0..steps).map(|i| start_hz + df * i as f64).collect()
         };
-        Ok(StepSchedule { frequencies_hz, dwell_s, settle_s, t0_s: 0.0 })
+        Ok(StepSchedule { frequencies_hz, dwell_s, settle_s, t0_s: 0.0, inserted: Vec::new() })
     }
+
+    /// End of the grid, s.
+    pub fn grid_end_s(&self) -> f64 {
+        self.t0_s + self.dwell_s * self.frequencies_hz.len() as f64
+    }
+
+    /// The schedule an adaptive sweep actually ran (headless `sweep` with
+    /// `max_points` above `steps`, the default): the grid, then one step of
+    /// `dwell_s` after another ([`crate::experiment::sweep`]), each a new
+    /// motion from rest started at the first control tick after the previous
+    /// step ended — so step `k` starts up to `k + 1` control periods after
+    /// `grid_end + k·dwell`, and its fitted window is taken from
+    /// `grid_end + k·dwell + settle + (k + 1)·period` to `grid_end + (k + 1)·dwell`
+    /// (inside the step whatever the lag).
+    ///
+    /// The number of inserted steps is what the recording holds after the
+    /// grid. Their frequencies come from `candidates` (the refined points of
+    /// the run's `summary.json`, in any order) when given: each step takes the
+    /// unused candidate its base fits best. Without candidates, each step's
+    /// frequency is measured from its base motion (the frequency whose sine fit
+    /// explains the base best, from a zero-crossing start). Either way a step
+    /// whose base is not a sine at its frequency (goodness below
+    /// [`MIN_INSERTED_GOODNESS`]) is an error naming the time.
+    pub fn with_inserted_steps(
+        mut self,
+        rec: &Recording,
+        candidates: Option<&[f64]>,
+        control_period_s: f64,
+    ) -> Result<StepSchedule, IdentifyError> {
+        let analysis = |problem: String| IdentifyError::Analysis { path: rec.path.clone(), problem };
+        if !(control_period_s.is_finite() && control_period_s > 0.0) {
+            return Err(IdentifyError::Input(format!("control period {control_period_s} s must be > 0")));
+        }
+        let grid_end = self.grid_end_s();
+        let dt = rec.duration_s() / (rec.len().max(2) - 1) as f64;
+        let last = rec.time_s.last().copied().unwrap_or(f64::NEG_INFINITY);
+        let after = last + 1.5 * dt - grid_end;
+        let count = if after > 0.0 { (after / self.dwell_s).floor() as usize } else { 0 };
+        if let Some(c) = candidates {
+            if c.len() != count {
+                return Err(analysis(format!(
+                    "the recording holds {count} inserted step(s) of {} s after the grid (which ends at {grid_end} s;                      the recording ends at {last} s), but the summary lists {} refined point(s): the recording                      and the summary are not of the same run",
+                    self.dwell_s,
+                    c.len()
+                )));
+            }
+        }
+        let mut unused: Vec<f64> = candidates.map(<[f64]>::to_vec).unwrap_or_default();
+        self.inserted.clear();
+        for k in 0..count {
+            let start = grid_end + k as f64 * self.dwell_s;
+            let from = start + self.settle_s + (k + 1) as f64 * control_period_s;
+            let to = start + self.dwell_s;
+            let window: Vec<(f64, f64)> = rec
+                .time_s
+                .iter()
+                .zip(&rec.base_m)
+                .filter(|(t, _)| (from..to).contains(*t))
+                .map(|(&t, &b)| (t, b))
+                .collect();
+            if window.len() < 8 {
+                return Err(analysis(format!(
+                    "inserted step {k} ({from:.3}–{to:.3} s) has {} samples after settling: record faster",
+                    window.len()
+                )));
+            }
+            let (f, g) = if candidates.is_some() {
+                let (i, g) = unused
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &f)| (i, sine_goodness(&window, f)))
+                    .max_by(|a, b| a.1.total_cmp(&b.1))
+                    .expect("as many candidates as steps");
+                (unused.swap_remove(i), g)
+            } else {
+                measured_frequency(&window).ok_or_else(|| {
+                    analysis(format!("inserted step {k} ({from:.3}–{to:.3} s): the base does not oscillate"))
+                })?
+            };
+            if !(g >= MIN_INSERTED_GOODNESS) {
+                return Err(analysis(format!(
+                    "inserted step {k} ({from:.3}–{to:.3} s): the base fits a sine at {f} Hz with goodness {g:.3} only                      (below {MIN_INSERTED_GOODNESS}): not the adaptive sweep this schedule expects"
+                )));
+            }
+            self.inserted.push(InsertedStep { frequency_hz: f, from_s: from, to_s: to });
+        }
+        Ok(self)
+    }
+}
+
+/// Goodness of a least-squares sine at `f_hz` through `(t, x)` samples.
+fn sine_goodness(samples: &[(f64, f64)], f_hz: f64) -> f64 {
+    let Ok(mut fit) = SineFit::new(f_hz) else { return 0.0 };
+    for &(t, x) in samples {
+        fit.push(t, x);
+    }
+    fit.estimate().map(|e| e.goodness).unwrap_or(0.0)
+}
+
+/// The frequency of a sampled sine, with the goodness of the fit there: the
+/// mean spacing of its upward mean crossings (interpolated), then the best
+/// sine fit by golden-section search within ±2 % of that. None with fewer
+/// than two crossings.
+fn measured_frequency(samples: &[(f64, f64)]) -> Option<(f64, f64)> {
+    let mean = samples.iter().map(|s| s.1).sum::<f64>() / samples.len() as f64;
+    let crossings: Vec<f64> = samples
+        .windows(2)
+        .filter(|w| w[0].1 - mean < 0.0 && w[1].1 - mean >= 0.0)
+        .map(|w| {
+            let (a, b) = (w[0].1 - mean, w[1].1 - mean);
+            w[0].0 + (w[1].0 - w[0].0) * (-a) / (b - a)
+        })
+        .collect();
+    if crossings.len() < 2 {
+        return None;
+    }
+    let f0 = (crossings.len() - 1) as f64 / (crossings[crossings.len() - 1] - crossings[0]);
+    let (mut a, mut b) = (0.98 * f0, 1.02 * f0);
+    let phi = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut c, mut d) = (b - phi * (b - a), a + phi * (b - a));
+    let (mut gc, mut gd) = (sine_goodness(samples, c), sine_goodness(samples, d));
+    for _ in 0..80 {
+        if gc > gd {
+            b = d;
+            (d, gd) = (c, gc);
+            c = b - phi * (b - a);
+            gc = sine_goodness(samples, c);
+        } else {
+            a = c;
+            (c, gc) = (d, gd);
+            d = a + phi * (b - a);
+            gd = sine_goodness(samples, d);
+        }
+        if b - a < 1e-10 * f0 {
+            break;
+        }
+    }
+    let f = 0.5 * (a + b);
+    Some((f, sine_goodness(samples, f)))
 }
 
 /// One measured FRF point.
@@ -126,7 +282,7 @@ pub fn stepped_frf(
 ) -> Result<MeasuredFrf, IdentifyError> {
     let sensor_v = sensor.map(|s| rec.sensor_v(s)).transpose()?;
     let analysis = |problem: String| IdentifyError::Analysis { path: rec.path.clone(), problem };
-    let needed = schedule.t0_s + schedule.dwell_s * schedule.frequencies_hz.len() as f64;
+    let needed = schedule.inserted.last().map_or(schedule.grid_end_s(), |s| s.to_s);
     let last = rec.time_s.last().copied().unwrap_or(f64::NEG_INFINITY);
     // The last sample is one sample period before the end of the last dwell.
     let dt = rec.duration_s() / (rec.len().max(2) - 1) as f64;
@@ -137,11 +293,20 @@ pub fn stepped_frf(
             schedule.dwell_s
         )));
     }
-    let mut points = Vec::with_capacity(schedule.frequencies_hz.len());
+    // The grid's windows, then the inserted steps' (in time order).
+    let windows: Vec<(f64, f64, f64)> = schedule
+        .frequencies_hz
+        .iter()
+        .enumerate()
+        .map(|(k, &f)| {
+            let start = schedule.t0_s + k as f64 * schedule.dwell_s;
+            (f, start + schedule.settle_s, start + schedule.dwell_s)
+        })
+        .chain(schedule.inserted.iter().map(|s| (s.frequency_hz, s.from_s, s.to_s)))
+        .collect();
+    let mut points = Vec::with_capacity(windows.len());
     let mut i = 0usize;
-    for (k, &f) in schedule.frequencies_hz.iter().enumerate() {
-        let start = schedule.t0_s + k as f64 * schedule.dwell_s;
-        let (from, to) = (start + schedule.settle_s, start + schedule.dwell_s);
+    for (k, &(f, from, to)) in windows.iter().enumerate() {
         let mut tip = FrfFit::new(f).map_err(|e| analysis(e.to_string()))?;
         let mut sen = FrfFit::new(f).map_err(|e| analysis(e.to_string()))?;
         while i < rec.len() && rec.time_s[i] < from {
@@ -188,6 +353,13 @@ pub fn stepped_frf(
             goodness,
             samples: tip.samples(),
         });
+    }
+    points.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
+    if let Some(w) = points.windows(2).find(|w| w[1].frequency_hz <= w[0].frequency_hz * (1.0 + 1e-9)) {
+        return Err(analysis(format!(
+            "two steps at {} Hz: a frequency must be measured once (is the schedule the one the sweep ran?)",
+            w[0].frequency_hz
+        )));
     }
     let mags: Vec<(f64, f64)> = points.iter().map(|p| (p.frequency_hz, p.tip_over_base.norm())).collect();
     let (half_power, half_power_problem) = match half_power(&mags) {

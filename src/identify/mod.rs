@@ -15,18 +15,20 @@
 pub mod estimate;
 pub mod fit;
 pub mod recording;
+pub mod summary;
 
 use std::path::PathBuf;
 
 pub use estimate::{
-    free_decay, gamma_v, line_fit, stepped_frf, DecayEstimate, LineFit, MeasuredFrf, MeasuredPoint,
-    StepSchedule,
+    free_decay, gamma_v, line_fit, stepped_frf, DecayEstimate, InsertedStep, LineFit, MeasuredFrf,
+    MeasuredPoint, StepSchedule,
 };
 pub use fit::{
     fit, fit_circuit, identifiability, model_tip_over_base, CaseResidual, CircuitFit, FitOptions, FitReport,
     Params,
 };
 pub use recording::{Recording, SensorSignal, KNOWN_COLUMNS, MIN_ROWS};
+pub use summary::{schedule_run, InsertedSource, SweepRun};
 
 /// Why an identification could not be made. Recording problems name the
 /// file and line (`file:line: problem`), analysis problems the file.
