@@ -9,16 +9,24 @@
 //! - [`fit`]: the sensor circuit (corner, sensitivity) and the first mode and
 //!   ζ₁ by the paper's Eq 25 over several Kp cases, with residuals per case,
 //!   uncertainties and identifiability warnings.
+//! - [`lambda`]: the λ_RE, λ_IMG weights of Eq 24 from the measured sensor
+//!   voltages over several Kp cases.
+//! - [`chirp`]: the FRF and its coherence per bin from a chirp recording.
+//! - [`summary`]: the schedule an adaptive stepped sine ran, from the run's
+//!   `summary.json`.
 //!
 //! Pure: nothing here prints or writes files.
 
+pub mod chirp;
 pub mod estimate;
 pub mod fit;
+pub mod lambda;
 pub mod recording;
 pub mod summary;
 
 use std::path::PathBuf;
 
+pub use chirp::{chirp_frf, ChirpOptions};
 pub use estimate::{
     free_decay, gamma_v, line_fit, stepped_frf, DecayEstimate, InsertedStep, LineFit, MeasuredFrf,
     MeasuredPoint, StepSchedule,
@@ -27,6 +35,7 @@ pub use fit::{
     fit, fit_circuit, identifiability, model_tip_over_base, CaseResidual, CircuitFit, FitOptions, FitReport,
     Params,
 };
+pub use lambda::{fit_lambda, LambdaCase, LambdaFit};
 pub use recording::{Recording, SensorSignal, KNOWN_COLUMNS, MIN_ROWS};
 pub use summary::{schedule_run, InsertedSource, SweepRun};
 

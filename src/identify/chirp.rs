@@ -1,0 +1,213 @@
+//! The FRF of a chirp (swept-sine) recording, with its coherence per bin.
+//!
+//! A chirp passes through every frequency once, so the FRF comes from the
+//! Fourier transforms of the whole record: `H = Σ Y X* / Σ |X|²` (the H1
+//! estimator), its coherence `γ² = |Σ Y X*|² / (Σ |X|² Σ |Y|²)`, the sums
+//! over `m` adjacent DFT bins (a Daniell average). One point is given per
+//! block of `m` bins, so the points are independent. The relative standard
+//! error of |H| is `√((1 − γ²)/(2 m γ²))` (Bendat and Piersol's random error of
+//! a frequency-response magnitude with `m` averages).
+//!
+//! Before the transform each channel has the straight line through its first
+//! and last samples removed: a chirp's base ends at rest away from zero and
+//! the tip with it, and the jump that the transform's periodic wrap would
+//! see there would leak into every bin. The record must cover the chirp and
+//! the free decay after it (the response must have died away), and be evenly
+//! sampled (checked: the transform assumes it).
+//!
+//! The DFT is evaluated only at the bins inside the band asked for, by a
+//! rotating phasor (`O(N)` per bin, no FFT crate needed).
+//!
+//! What comes out is a [`MeasuredFrf`] like a stepped sine's, so
+//! [`super::fit`] takes it unchanged; each point's `goodness` is the lower of
+//! its coherences and `samples` the number of bins averaged.
+
+use num_complex::Complex64;
+
+use super::estimate::{MeasuredFrf, MeasuredPoint};
+use super::recording::{Recording, SensorSignal};
+use super::IdentifyError;
+use crate::measure::{half_power, ResponseKind};
+
+/// Largest departure of a sample interval from the mean one, relative.
+pub const MAX_SAMPLING_JITTER: f64 = 1e-3;
+
+/// How to estimate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ChirpOptions {
+    /// The band the points are given in, Hz (inside the chirp's sweep).
+    pub from_hz: f64,
+    pub to_hz: f64,
+    /// DFT bins averaged per point (odd or even, ≥ 1).
+    pub bins_per_point: usize,
+}
+
+/// DFT of `x` at bin `k` of an `n`-point record, for a range of bins.
+fn dft_bins(x: &[f64], k0: usize, k1: usize) -> Vec<Complex64> {
+    let n = x.len() as f64;
+    (k0..k1)
+        .map(|k| {
+            let step = Complex64::from_polar(1.0, -std::f64::consts::TAU * k as f64 / n);
+            let mut w = Complex64::new(1.0, 0.0);
+            let mut acc = Complex64::new(0.0, 0.0);
+            for (i, &v) in x.iter().enumerate() {
+                acc += v * w;
+                w *= step;
+                // Renormalise now and then: the recurrence's rounding grows
+                // like i·ε in the modulus.
+                if i % 1024 == 1023 {
+                    w /= w.norm();
+                }
+            }
+            acc
+        })
+        .collect()
+}
+
+/// `x` minus the line through its first and last samples.
+fn detrended(x: &[f64]) -> Vec<f64> {
+    let n = x.len();
+    let (a, b) = (x[0], x[n - 1]);
+    x.iter().enumerate().map(|(i, v)| v - a - (b - a) * i as f64 / (n - 1) as f64).collect()
+}
+
+/// The chirp FRF of `rec` at gain `kp`.
+pub fn chirp_frf(
+    rec: &Recording,
+    kp: f64,
+    sensor: Option<SensorSignal>,
+    options: &ChirpOptions,
+) -> Result<MeasuredFrf, IdentifyError> {
+    let analysis = |problem: String| IdentifyError::Analysis { path: rec.path.clone(), problem };
+    let ChirpOptions { from_hz, to_hz, bins_per_point: m } = *options;
+    if !(from_hz > 0.0 && to_hz > from_hz && to_hz.is_finite() && m >= 1) {
+        return Err(IdentifyError::Input(format!(
+            "chirp band {from_hz}–{to_hz} Hz with {m} bins per point: need 0 < from < to and at least 1 bin"
+        )));
+    }
+    let n = rec.len();
+    let dt = rec.duration_s() / (n - 1) as f64;
+    // Evenly sampled: the transform assumes it.
+    for (i, w) in rec.time_s.windows(2).enumerate() {
+        let step = w[1] - w[0];
+        if (step / dt - 1.0).abs() > MAX_SAMPLING_JITTER {
+            return Err(IdentifyError::Recording {
+                path: rec.path.clone(),
+                line: i + 3,
+                problem: format!(
+                    "time step {step} s differs from the record's mean {dt} s by more than {} %: a chirp's FRF needs \
+                     evenly spaced samples (resample the recording, or record at a fixed rate)",
+                    100.0 * MAX_SAMPLING_JITTER
+                ),
+            });
+        }
+    }
+    let nyquist = 0.5 / dt;
+    if to_hz >= nyquist {
+        return Err(analysis(format!(
+            "the band's top {to_hz} Hz is at or above the recording's Nyquist frequency {nyquist} Hz: record faster"
+        )));
+    }
+    let df = 1.0 / (n as f64 * dt);
+    let k0 = (from_hz / df).ceil() as usize;
+    let k1 = (to_hz / df).floor() as usize + 1;
+    let blocks = k1.saturating_sub(k0) / m;
+    if blocks < 5 {
+        return Err(analysis(format!(
+            "too short for a chirp FRF: {:.1} s gives bins of {df:.4} Hz, so {from_hz}–{to_hz} Hz holds {} point(s) of \
+             {m} bins (at least 5 needed): record a longer chirp (and its decay)",
+            rec.duration_s(),
+            blocks
+        )));
+    }
+    let sensor_v = sensor.map(|s| rec.sensor_v(s)).transpose()?;
+    let k1 = k0 + blocks * m;
+    let x = dft_bins(&detrended(&rec.base_m), k0, k1);
+    let y = dft_bins(&detrended(&rec.tip_m), k0, k1);
+    let r = dft_bins(&detrended(&rec.relative_tip_m), k0, k1);
+    let v = sensor_v.as_ref().map(|v| dft_bins(&detrended(v), k0, k1));
+    let sigma = |g2: f64| ((1.0 - g2).max(0.0) / (2.0 * m as f64 * g2.max(1e-12))).sqrt();
+    // H1 and coherence of output `b` over input `a` for one block.
+    let h1 = |a: &[Complex64], b: &[Complex64]| {
+        let sab: Complex64 = a.iter().zip(b).map(|(a, b)| b * a.conj()).sum();
+        let saa: f64 = a.iter().map(|a| a.norm_sqr()).sum();
+        let sbb: f64 = b.iter().map(|b| b.norm_sqr()).sum();
+        let g2 = if saa > 0.0 && sbb > 0.0 { sab.norm_sqr() / (saa * sbb) } else { 0.0 };
+        (if saa > 0.0 { sab / saa } else { Complex64::new(f64::NAN, f64::NAN) }, g2)
+    };
+    let mut points = Vec::with_capacity(blocks);
+    for b in 0..blocks {
+        let s = b * m..(b + 1) * m;
+        let f = (k0 as f64 + b as f64 * m as f64 + 0.5 * (m as f64 - 1.0)) * df;
+        let (tip, g_tip) = h1(&x[s.clone()], &y[s.clone()]);
+        let (sensor_over_relative, sensor_rel_sigma, sensor_goodness) = match &v {
+            Some(v) => {
+                let (h, g) = h1(&r[s.clone()], &v[s.clone()]);
+                (Some(h), Some(sigma(g)), Some(g))
+            }
+            None => (None, None, None),
+        };
+        if !(tip.re.is_finite() && tip.im.is_finite()) {
+            return Err(analysis(format!(
+                "the base has no motion at {f:.4} Hz: is this a chirp over {from_hz}–{to_hz} Hz?"
+            )));
+        }
+        points.push(MeasuredPoint {
+            frequency_hz: f,
+            tip_over_base: tip,
+            tip_rel_sigma: sigma(g_tip),
+            sensor_over_relative,
+            sensor_rel_sigma,
+            sensor_goodness,
+            goodness: sensor_goodness.map_or(g_tip, |g| g.min(g_tip)),
+            samples: m,
+        });
+    }
+    let mags: Vec<(f64, f64)> = points.iter().map(|p| (p.frequency_hz, p.tip_over_base.norm())).collect();
+    let (half_power, half_power_problem) = match half_power(&mags) {
+        Ok(h) => (Some(h), None),
+        Err(e) => (None, Some(e.to_string())),
+    };
+    let natural_hz = half_power.map(|h| h.natural_hz(ResponseKind::AbsoluteTransmissibility));
+    Ok(MeasuredFrf { source: rec.path.clone(), kp, points, half_power, half_power_problem, natural_hz })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dft_bins_match_the_direct_sum() {
+        let x: Vec<f64> = (0..3000).map(|i| ((i * 7919) % 113) as f64 / 113.0 - 0.5).collect();
+        let n = x.len() as f64;
+        for (k, got) in (40..44).zip(dft_bins(&x, 40, 44)) {
+            let direct: Complex64 = x
+                .iter()
+                .enumerate()
+                .map(|(i, &v)| v * Complex64::from_polar(1.0, -std::f64::consts::TAU * (k * i) as f64 / n))
+                .sum();
+            assert!((got - direct).norm() < 1e-9 * direct.norm().max(1.0), "bin {k}: {got} vs {direct}");
+        }
+    }
+
+    #[test]
+    fn uneven_sampling_and_a_short_record_are_refused() {
+        let mut text = String::from("time_s,base_m,tip_m");
+        for i in 0..200 {
+            let t = if i == 50 { 0.5025 } else { i as f64 * 0.01 };
+            text.push_str(&format!("\n{t},{},{}", (t * 20.0).sin(), (t * 20.0).sin()));
+        }
+        let rec = Recording::parse(&text, std::path::Path::new("c.csv")).expect("valid");
+        let o = ChirpOptions { from_hz: 1.0, to_hz: 5.0, bins_per_point: 1 };
+        let e = chirp_frf(&rec, 0.0, None, &o).expect_err("uneven").to_string();
+        assert!(e.starts_with("c.csv:52:") && e.contains("evenly spaced"), "{e}");
+        let text: String = std::iter::once("time_s,base_m,tip_m".to_string())
+            .chain((0..200).map(|i| format!("{},{},0", i as f64 * 0.01, (i as f64 * 0.2).sin())))
+            .collect::<Vec<_>>()
+            .join("\n");
+        let rec = Recording::parse(&text, std::path::Path::new("c.csv")).expect("valid");
+        let o = ChirpOptions { from_hz: 1.0, to_hz: 2.0, bins_per_point: 3 };
+        let e = chirp_frf(&rec, 0.0, None, &o).expect_err("short").to_string();
+        assert!(e.contains("too short for a chirp FRF"), "{e}");
+    }
+}
