@@ -14,11 +14,11 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use clap::{Args, ValueEnum};
 
+use avc_tui::identify::{chirp_frf, fit_lambda, schedule_run, ChirpOptions, InsertedSource, LambdaFit};
 use avc_tui::identify::{
     fit, free_decay, gamma_v, line_fit, model_tip_over_base, stepped_frf, FitOptions, FitReport,
     IdentifyError, MeasuredFrf, Params, Recording, SensorSignal, StepSchedule,
 };
-use avc_tui::identify::{schedule_run, InsertedSource};
 use avc_tui::model::build::build_model;
 use avc_tui::profile::load::parse_profile;
 use avc_tui::profile::{resolve_profile_path, Excitation, ExperimentKind, Profile};
@@ -47,8 +47,24 @@ pub struct FitArgs {
     /// A stepped-sine recording (the program's CSV format), as PATH or
     /// PATH@KP. Without @KP the gain is read from a `_kp<K>` in the file name
     /// (the headless `<experiment>_kp<K>.csv`). Give one per gain.
-    #[arg(long = "recording", value_name = "PATH[@KP]", required = true)]
+    #[arg(long = "recording", value_name = "PATH[@KP]", required_unless_present = "chirps")]
     pub recordings: Vec<String>,
+    /// A chirp recording (the program's CSV format; a `response` experiment
+    /// with a `chirp` excitation, its decay included), as PATH or PATH@KP:
+    /// its FRF and coherence per bin join the fit like a stepped sine's.
+    #[arg(long = "chirp", value_name = "PATH[@KP]")]
+    pub chirps: Vec<String>,
+    /// The band of the chirp FRFs, Hz (default: the profile's chirp
+    /// experiment's sweep, 10 % of its span in from each end).
+    #[arg(long, value_name = "FROM,TO", value_delimiter = ',', num_args = 2)]
+    pub chirp_band: Option<Vec<f64>>,
+    /// DFT bins averaged per chirp FRF point (the coherence needs at least 2).
+    #[arg(long, value_name = "N", default_value_t = 4)]
+    pub chirp_bins: usize,
+    /// Also fit the λ_RE, λ_IMG weights of Eq 24 to the measured sensor
+    /// voltages (after the other constants), and write them to [model].
+    #[arg(long)]
+    pub lambda: bool,
     /// The profile's sweep experiment whose schedule the recordings follow
     /// (default: the first `sweep` with a `stepped_sine` excitation).
     #[arg(long)]
@@ -84,7 +100,11 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
     if let Some(svg) = &args.svg {
         check_svg(svg)?;
     }
-    let schedule = schedule(&profile, args.experiment.as_deref())?;
+    let schedule = if args.recordings.is_empty() {
+        StepSchedule::linear(1.0, 1.0, 1, 1.0, 0.0)?
+    } else {
+        schedule(&profile, args.experiment.as_deref())?
+    };
     let sensor = match args.sensor {
         SensorArg::Auto => SensorSignal::for_chain(profile.chain.kind_name()),
         SensorArg::True => SensorSignal::True,
@@ -99,6 +119,7 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
         let ran = ran_schedule(&profile, args, &schedule, &rec, kp)?;
         frfs.push(stepped_frf(&rec, &ran, kp, Some(sensor)).map_err(bad)?);
     }
+    frfs.extend(chirp_frfs(&profile, args, sensor)?);
     let mut decays = Vec::new();
     for path in &args.decays {
         let rec = Recording::from_file(path).map_err(bad)?;
@@ -108,8 +129,13 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
     let options =
         FitOptions { delay_s: 1.5 / profile.controller.sample_rate_hz, initial: Params::of_model(&base) };
     let report = fit(&base, &frfs, &options)?;
+    let lambda =
+        if args.lambda { Some(fit_lambda(&base, &report.params, &frfs, options.delay_s)?) } else { None };
 
     print_report(&report, &frfs)?;
+    if let Some(l) = &lambda {
+        print_lambda(l)?;
+    }
     for (path, d) in &decays {
         outln!(
             "Free decay {}: ζ {:.5} (log decrement over {} cycles), {:.5} ± {:.5} (envelope), f_d {:.4} Hz, from {:.2} s",
@@ -122,15 +148,26 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
             d.start_s
         );
     }
-    for w in &report.warnings {
+    for w in report.warnings.iter().chain(lambda.iter().flat_map(|l| &l.warnings)) {
         eprintln!("warning: {w}");
     }
     let text = fitted_profile(&profile_text, &profile, &args.out, &report, &frfs, &profile_path)?;
+    let text = match &lambda {
+        Some(l) => with_lambda(&text, l),
+        None => text,
+    };
     // Read it back: what is written must load and give the fitted constants.
     let check = parse_profile(&text, &args.out).context("the fitted profile does not load (a bug)")?;
     let back = Params::of_model(&build_model(&check)?);
     let close = |a: f64, b: f64| (a / b - 1.0).abs() < 1e-5;
     let p = report.params;
+    if let Some(l) = &lambda {
+        anyhow::ensure!(
+            check.model.lambda_re.is_some_and(|r| close(r, l.lambda_re))
+                && check.model.lambda_img.is_some_and(|i| close(i, l.lambda_img)),
+            "the fitted profile does not carry the fitted λ weights (a bug): not written"
+        );
+    }
     anyhow::ensure!(
         close(back.first_mode_hz, p.first_mode_hz)
             && close(back.zeta1, p.zeta1)
@@ -260,6 +297,119 @@ fn ran_schedule(
         ),
     }
     Ok(ran)
+}
+
+/// The FRFs of the `--chirp` recordings.
+fn chirp_frfs(profile: &Profile, args: &FitArgs, sensor: SensorSignal) -> anyhow::Result<Vec<MeasuredFrf>> {
+    if args.chirps.is_empty() {
+        return Ok(Vec::new());
+    }
+    let (from_hz, to_hz) = match &args.chirp_band {
+        Some(b) => (b[0], b[1]),
+        None => {
+            let band = profile.experiments.iter().find_map(|e| match e.excitation {
+                Excitation::Chirp { start_hz, stop_hz, .. } => {
+                    Some((start_hz.min(stop_hz), start_hz.max(stop_hz)))
+                }
+                _ => None,
+            });
+            let (a, b) = band.ok_or_else(|| {
+                UsageError(format!(
+                    "--chirp: profile \"{}\" has no experiment with a chirp excitation to take the band from: \
+                     give --chirp-band FROM,TO",
+                    profile.name
+                ))
+            })?;
+            (a + 0.1 * (b - a), b - 0.1 * (b - a))
+        }
+    };
+    if args.chirp_bins < 2 {
+        return Err(UsageError(format!(
+            "--chirp-bins {}: the coherence needs at least 2 bins per point",
+            args.chirp_bins
+        ))
+        .into());
+    }
+    let options = ChirpOptions { from_hz, to_hz, bins_per_point: args.chirp_bins };
+    let bad = |e: IdentifyError| anyhow::Error::from(UsageError(e.to_string()));
+    let mut out = Vec::new();
+    for spec in &args.chirps {
+        let (path, kp) = recording_spec(spec)?;
+        let rec = Recording::from_file(&path).map_err(bad)?;
+        let frf = chirp_frf(&rec, kp, Some(sensor), &options).map_err(bad)?;
+        let low: Vec<String> = frf
+            .points
+            .iter()
+            .filter(|p| p.goodness < 0.9)
+            .map(|p| format!("{:.3}", p.frequency_hz))
+            .collect();
+        outln!(
+            "{}: chirp FRF, {} points of {} bins over {from_hz:.3}–{to_hz:.3} Hz; coherence below 0.9 at {}",
+            path.display(),
+            frf.points.len(),
+            args.chirp_bins,
+            if low.is_empty() { "none".to_string() } else { format!("{} Hz", low.join(", ")) }
+        );
+        out.push(frf);
+    }
+    Ok(out)
+}
+
+fn print_lambda(l: &LambdaFit) -> anyhow::Result<()> {
+    outln!(
+        "Eq 24 weights (sensor voltage over {} case(s)): λ_RE {:.4} ± {:.4}, λ_IMG {:.4} ± {:.4} (correlation {:+.2}; the paper: 1.1, 0.8)",
+        l.cases.len(),
+        l.lambda_re,
+        l.lambda_re_sigma,
+        l.lambda_img,
+        l.lambda_img_sigma,
+        l.correlation
+    );
+    for c in &l.cases {
+        outln!(
+            "  Kp {:>8}: rms ln|v/base| residual {:.4} (λ = 1: {:.4}) over {} points",
+            c.kp,
+            c.rms_log_residual,
+            c.rms_log_residual_unweighted,
+            c.points
+        );
+    }
+    Ok(())
+}
+
+/// The profile text with `lambda_re`, `lambda_img` set in its `[model]`
+/// table (which is added when there is none), and a provenance line.
+fn with_lambda(text: &str, l: &LambdaFit) -> String {
+    let lines: Vec<&str> = text.lines().collect();
+    let mut out = String::new();
+    let mut in_model = false;
+    let mut done = false;
+    let fitted = format!(
+        "# λ weights of Eq 24 fitted by avc-tui fit --lambda (± {:.4}, ± {:.4}; correlation {:+.2})\nlambda_re = {}\nlambda_img = {}\n",
+        l.lambda_re_sigma, l.lambda_img_sigma, l.correlation, l.lambda_re, l.lambda_img
+    );
+    for line in &lines {
+        let t = line.trim_start();
+        if t.starts_with('[') {
+            in_model = t.starts_with("[model]");
+            if in_model {
+                out.push_str(line);
+                out.push('\n');
+                out.push_str(&fitted);
+                done = true;
+                continue;
+            }
+        }
+        if in_model && (t.starts_with("lambda_re") || t.starts_with("lambda_img")) {
+            continue;
+        }
+        out.push_str(line);
+        out.push('\n');
+    }
+    if !done {
+        out.push_str(&format!("\n[model]\n{fitted}"));
+    }
+    out
 }
 
 /// `PATH@KP`, or `PATH` with `_kp<K>` in its file stem.
