@@ -278,7 +278,7 @@ fn eq24_weights_are_recovered_from_recordings_at_several_gains() {
     let truth = Lambda { re: 1.1, img: 0.8 };
     let mut seed = 42u64;
     let schedule = StepSchedule::linear(3.0, 4.2, 31, 2.0, 0.0).expect("schedule");
-    let frfs: Vec<_> = [0.0, 100.0, 200.0]
+    let frfs: Vec<_> = [0.0, 10.0, 20.0]
         .iter()
         .map(|&kp| {
             let text = paper_model_recording(kp, truth, &mut seed);
@@ -304,6 +304,48 @@ fn eq24_weights_are_recovered_from_recordings_at_several_gains() {
     // the fit says it had one gain.
     let one = fit_lambda(&model, &params, &frfs[..1], 1.5 / SAMPLE_RATE_HZ).expect("λ fit");
     assert!(one.warnings.iter().any(|w| w.contains("one gain only")), "{:?}", one.warnings);
+    assert!(l.usable);
+
+    // Through the binary: `--lambda` writes the weights into [model].
+    let dir = tempfile::tempdir().expect("tempdir");
+    let plan = "[[experiment]]\nname = \"frf\"\nkind = \"sweep\"\nkp = [0.0, 10.0, 20.0]\nmax_points = 31\n\
+         excitation = { kind = \"stepped_sine\", start_hz = 3.0, stop_hz = 4.2, steps = 31, dwell_s = 2.0, \
+         settle_s = 0.0, amplitude_m = 3.0e-5 }\n";
+    std::fs::write(dir.path().join("truth.toml"), profile_text(plan)).expect("profile");
+    let mut seed = 43u64;
+    let mut cmd = avc_tui();
+    cmd.args(["fit", "--lambda", "--profile"]).arg(dir.path().join("truth.toml"));
+    for kp in [0.0, 10.0, 20.0] {
+        let path = dir.path().join(format!("paper_kp{kp}.csv"));
+        std::fs::write(&path, paper_model_recording(kp, truth, &mut seed)).expect("recording");
+        cmd.arg("--recording").arg(&path);
+    }
+    let out = dir.path().join("fitted.toml");
+    let run = cmd.arg("--out").arg(&out).output().expect("run fit --lambda");
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert!(run.status.success(), "{stdout}{}", String::from_utf8_lossy(&run.stderr));
+    assert!(stdout.contains("Eq 24 weights (sensor voltage over 3 case(s))"), "{stdout}");
+    let text = std::fs::read_to_string(&out).expect("written");
+    let model_table = &text[text.find("\n[model]").expect("a [model] table")..];
+    assert!(model_table.contains("# λ weights of Eq 24 fitted by avc-tui fit --lambda"), "{text}");
+    assert_eq!(text.matches("lambda_re =").count(), 1, "{text}");
+    let fitted = parse_profile(&text, &out).expect("loads");
+    let (re, img) =
+        (fitted.model.lambda_re.expect("λ_RE written"), fitted.model.lambda_img.expect("λ_IMG written"));
+    eprintln!("fit --lambda: λ = ({re}, {img}); stdout:\n{stdout}{}", String::from_utf8_lossy(&run.stderr));
+    assert!(stdout.contains(&format!("λ_RE {re:.4}")), "{stdout}");
+    assert!(stdout.contains(&format!("λ_IMG {img:.4}")), "{stdout}");
+    // The paper's procedure: in this model v/w_rel changes with Kp, so the
+    // high-pass fit of stage 1 is off (its corner comes out near 2.1 Hz); the
+    // circuit is taken from Eq 25 with it free (the tip's response at three
+    // gains), and the weights relative to it are the true ones.
+    assert!(rel(re, 1.1) < 0.01 && rel(img, 0.8) < 0.01, "λ ({re}, {img})");
+    let p = Params::of_model(&build_model(&fitted).expect("model"));
+    assert!(rel(p.corner_hz, TRUE_CORNER_HZ) < 0.01, "{p:?}");
+    assert!(rel(p.volts_per_tip_metre, TRUE_VOLTS_PER_TIP_METRE) < 0.01, "{p:?}");
+    assert!(rel(p.first_mode_hz, TRUE_F1_HZ) < 0.005 && rel(p.zeta1, TRUE_ZETA1) < 0.10, "{p:?}");
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(stderr.contains("from Eq 25 with the circuit free"), "{stderr}");
 }
 
 // ---------------------------------------------------------------------------

@@ -310,8 +310,8 @@ fn uniform_cantilever_with_tip_rotary_inertia_matches_closed_form() {
         assert!(r[0] < without[0] && r[1] < without[1], "Jt {jt}: {r:?} vs {without:?}");
         let layout = BeamLayout::uniform(L, EI, RHO_A, MT).with_tip_inertia(jt);
         let fe = FeModes::solve(&layout, 80, 3).unwrap();
-        for n in 0..2 {
-            let exact = omega(r[n]);
+        for (n, &root) in r.iter().enumerate() {
+            let exact = omega(root);
             let rel = (fe.omega(n).unwrap() / exact - 1.0).abs();
             assert!(
                 rel < 1e-6,

@@ -14,7 +14,9 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use clap::{Args, ValueEnum};
 
-use avc_tui::identify::{chirp_frf, fit_lambda, schedule_run, ChirpOptions, InsertedSource, LambdaFit};
+use avc_tui::identify::{
+    chirp_frf, fit_eq25_with_circuit, fit_lambda, schedule_run, ChirpOptions, InsertedSource, LambdaFit,
+};
 use avc_tui::identify::{
     fit, free_decay, gamma_v, line_fit, model_tip_over_base, stepped_frf, FitOptions, FitReport,
     IdentifyError, MeasuredFrf, Params, Recording, SensorSignal, StepSchedule,
@@ -129,8 +131,8 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
     let options =
         FitOptions { delay_s: 1.5 / profile.controller.sample_rate_hz, initial: Params::of_model(&base) };
     let report = fit(&base, &frfs, &options)?;
-    let lambda =
-        if args.lambda { Some(fit_lambda(&base, &report.params, &frfs, options.delay_s)?) } else { None };
+    let (report, lambda) =
+        if args.lambda { lambda_stage(&base, report, &frfs, options.delay_s)? } else { (report, None) };
 
     print_report(&report, &frfs)?;
     if let Some(l) = &lambda {
@@ -148,10 +150,16 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
             d.start_s
         );
     }
-    for w in report.warnings.iter().chain(lambda.iter().flat_map(|l| &l.warnings)) {
+    for w in &report.warnings {
         eprintln!("warning: {w}");
     }
     let text = fitted_profile(&profile_text, &profile, &args.out, &report, &frfs, &profile_path)?;
+    let lambda = lambda.filter(|l| {
+        if !l.usable {
+            eprintln!("warning: the Eq 24 weights are not written to the profile (see the warnings above)");
+        }
+        l.usable
+    });
     let text = match &lambda {
         Some(l) => with_lambda(&text, l),
         None => text,
@@ -353,6 +361,32 @@ fn chirp_frfs(profile: &Profile, args: &FitArgs, sensor: SensorSignal) -> anyhow
         out.push(frf);
     }
     Ok(out)
+}
+
+/// `--lambda`: the circuit by Eq 25 with it free (the paper's procedure)
+/// when the cases fix it, then the Eq 24 weights relative to it.
+fn lambda_stage(
+    base: &avc_tui::model::ModalModel,
+    report: FitReport,
+    frfs: &[MeasuredFrf],
+    delay_s: f64,
+) -> anyhow::Result<(FitReport, Option<LambdaFit>)> {
+    let paper = fit_eq25_with_circuit(base, frfs, &report.params, delay_s)?;
+    let mut report = if paper.warnings.is_empty() && paper.cases >= 3 {
+        report.with_eq25_circuit(&paper, base, frfs, delay_s)
+    } else {
+        let mut r = report;
+        r.warnings.extend(paper.warnings.iter().cloned());
+        r.warnings.push(format!(
+            "Eq 25 over {} case(s) does not fix the circuit (three gains or more, each with a resonance on the sweep, \
+             are needed): the λ weights are relative to the high-pass fit of v/w_rel",
+            paper.cases
+        ));
+        r
+    };
+    let lambda = fit_lambda(base, &report.params, frfs, delay_s)?;
+    report.warnings.extend(lambda.warnings.iter().cloned());
+    Ok((report, Some(lambda)))
 }
 
 fn print_lambda(l: &LambdaFit) -> anyhow::Result<()> {

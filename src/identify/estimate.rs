@@ -161,7 +161,7 @@ impl StepSchedule {
                     analysis(format!("inserted step {k} ({from:.3}–{to:.3} s): the base does not oscillate"))
                 })?
             };
-            if !(g >= MIN_INSERTED_GOODNESS) {
+            if g.is_nan() || g < MIN_INSERTED_GOODNESS {
                 return Err(analysis(format!(
                     "inserted step {k} ({from:.3}–{to:.3} s): the base fits a sine at {f} Hz with goodness {g:.3} only                      (below {MIN_INSERTED_GOODNESS}): not the adaptive sweep this schedule expects"
                 )));

@@ -424,6 +424,129 @@ pub fn fit(
     })
 }
 
+/// Eq 25 with the sensor circuit free as well: f₁, ζ₁, the corner and `S`
+/// all by the paper's objective over the cases, as the paper found its C and
+/// R (section 3.2). With λ weights in the model the sensor voltage no longer
+/// follows the plain high-pass of stage 1 (its ratio to `w_rel` changes with
+/// Kp), so the circuit that the weights are relative to comes from the tip's
+/// response alone, which is what this fits.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Eq25CircuitFit {
+    pub params: Params,
+    /// Standard errors of f₁, ζ₁, corner and `S` (NaN with fewer than five
+    /// residuals, i.e. fewer than three cases).
+    pub sigmas: [f64; 4],
+    pub objective: f64,
+    pub cases: usize,
+    /// Identifiability warnings: when there are any, the circuit is not fixed
+    /// by the tip's response and this fit should not be used.
+    pub warnings: Vec<String>,
+}
+
+/// [`Eq25CircuitFit`] from `start` (normally [`fit`]'s result).
+pub fn fit_eq25_with_circuit(
+    base: &ModalModel,
+    frfs: &[MeasuredFrf],
+    start: &Params,
+    delay_s: f64,
+) -> Result<Eq25CircuitFit, IdentifyError> {
+    let start_model = start.apply(base);
+    let cases: Vec<(&MeasuredFrf, f64, f64)> = frfs
+        .iter()
+        .filter_map(|frf| frf.half_power.map(|h| (frf, h.peak_hz, h.damping_ratio)))
+        .filter(|(frf, _, _)| {
+            let freqs: Vec<f64> = frf.points.iter().map(|q| q.frequency_hz).collect();
+            model_half_power(&start_model, frf.kp, &freqs, delay_s).is_some()
+        })
+        .collect();
+    if cases.is_empty() {
+        return Err(IdentifyError::Fit("no case for Eq 25 with the circuit free".into()));
+    }
+    let all = |p: &[f64]| Params {
+        first_mode_hz: p[0].exp(),
+        zeta1: p[1].exp(),
+        corner_hz: p[2].exp(),
+        volts_per_tip_metre: p[3].exp(),
+    };
+    let objective =
+        |x: &[f64]| eq25_residuals(base, &cases, &all(x), delay_s).iter().map(|r| r * r).sum::<f64>();
+    let x0 =
+        [start.first_mode_hz.ln(), start.zeta1.ln(), start.corner_hz.ln(), start.volts_per_tip_metre.ln()];
+    let (x1, _, _) = nm_minimise(objective, &x0, 0.1, 1500)?;
+    let (x2, _, _) = nm_minimise(objective, &x1, 0.02, 1500)?;
+    let (x, o, _) = nm_minimise(objective, &x2, 0.005, 1500)?;
+    let id = identifiability(
+        &["first_mode_hz", "zeta1", "corner_hz", "volts_per_tip_metre"],
+        |p| eq25_residuals(base, &cases, &all(p), delay_s),
+        &x,
+    );
+    let params = all(&x);
+    let v = [params.first_mode_hz, params.zeta1, params.corner_hz, params.volts_per_tip_metre];
+    Ok(Eq25CircuitFit {
+        params,
+        sigmas: [0, 1, 2, 3].map(|k| v[k] * id.sigmas[k]),
+        objective: o,
+        cases: cases.len(),
+        warnings: id.warnings.iter().map(|w| format!("Eq 25 with the circuit free: {w}")).collect(),
+    })
+}
+
+impl FitReport {
+    /// This report with the constants of `paper` in place of the stage-1
+    /// circuit and the two-parameter Eq 25: the parameters, their standard
+    /// errors, the objective and the case residuals are recomputed, the
+    /// circuit's RMS residual is that of the new circuit on the measured
+    /// `v/w_rel`, and a note says where the values came from.
+    pub fn with_eq25_circuit(
+        mut self,
+        paper: &Eq25CircuitFit,
+        base: &ModalModel,
+        frfs: &[MeasuredFrf],
+        delay_s: f64,
+    ) -> FitReport {
+        let p = paper.params;
+        let model = p.apply(base);
+        for c in &mut self.cases {
+            let Some(frf) = frfs.iter().find(|f| f.kp == c.kp && f.source.display().to_string() == c.source)
+            else {
+                continue;
+            };
+            let freqs: Vec<f64> = frf.points.iter().map(|q| q.frequency_hz).collect();
+            let (w, z) = model_half_power(&model, frf.kp, &freqs, delay_s).unwrap_or((f64::NAN, f64::NAN));
+            c.fitted_peak_hz = w;
+            c.fitted_zeta = z;
+            c.frequency_residual = w / c.measured_peak_hz - 1.0;
+            c.zeta_residual = z / c.measured_zeta - 1.0;
+        }
+        let sign = self.circuit.sign;
+        let (mut sum, mut n) = (0.0, 0usize);
+        for q in frfs.iter().flat_map(|f| f.points.iter()) {
+            if let (Some(h), Some(g)) = (q.sensor_over_relative, q.sensor_goodness) {
+                if g >= MIN_SENSOR_GOODNESS && h.norm() > 0.0 {
+                    let fit = sign * p.volts_per_tip_metre * high_pass(q.frequency_hz, p.corner_hz);
+                    sum += ((h - fit).norm() / h.norm()).powi(2);
+                    n += 1;
+                }
+            }
+        }
+        self.circuit.corner_hz = p.corner_hz;
+        self.circuit.corner_sigma_hz = paper.sigmas[2];
+        self.circuit.volts_per_tip_metre = p.volts_per_tip_metre;
+        self.circuit.volts_per_tip_metre_sigma = paper.sigmas[3];
+        self.circuit.rms_relative_residual = if n > 0 { (sum / n as f64).sqrt() } else { f64::NAN };
+        self.params = p;
+        self.first_mode_sigma_hz = paper.sigmas[0];
+        self.zeta1_sigma = paper.sigmas[1];
+        self.objective = paper.objective;
+        self.warnings.push(
+            "the circuit, f1 and ζ1 are from Eq 25 with the circuit free (the paper's procedure, for the λ weights \
+             of Eq 24), not from the high-pass fit of v/w_rel"
+                .into(),
+        );
+        self
+    }
+}
+
 /// Local identifiability of a least-squares problem at `x`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Identifiability {

@@ -51,10 +51,22 @@ pub struct LambdaFit {
     pub correlation: f64,
     pub cases: Vec<LambdaCase>,
     pub warnings: Vec<String>,
+    /// Inside the bounds, with finite standard errors and no
+    /// identifiability warning: fit to be written into a profile.
+    pub usable: bool,
 }
 
+/// The weights are searched in this range (the profile's bounds on
+/// `model.lambda_re`, `model.lambda_img`).
+pub const LAMBDA_RANGE: (f64, f64) = (0.1, 10.0);
+
 /// A usable point: frequency, measured |v/base| (V/m) and relative σ.
-fn measured_points(frf: &MeasuredFrf) -> Vec<(f64, f64, f64)> {
+type Point = (f64, f64, f64);
+
+/// A case with its usable points.
+type Case<'a> = (&'a MeasuredFrf, Vec<Point>);
+
+fn measured_points(frf: &MeasuredFrf) -> Vec<Point> {
     frf.points
         .iter()
         .filter_map(|p| {
@@ -76,12 +88,7 @@ fn measured_points(frf: &MeasuredFrf) -> Vec<(f64, f64, f64)> {
 }
 
 /// Eq 24's residuals over every case at `lambda`.
-fn residuals(
-    model: &ModalModel,
-    cases: &[(&MeasuredFrf, Vec<(f64, f64, f64)>)],
-    lambda: Lambda,
-    delay_s: f64,
-) -> Vec<f64> {
+fn residuals(model: &ModalModel, cases: &[Case<'_>], lambda: Lambda, delay_s: f64) -> Vec<f64> {
     cases
         .iter()
         .flat_map(|(frf, pts)| {
@@ -108,7 +115,7 @@ pub fn fit_lambda(
     delay_s: f64,
 ) -> Result<LambdaFit, IdentifyError> {
     let model = params.apply(base);
-    let cases: Vec<(&MeasuredFrf, Vec<(f64, f64, f64)>)> =
+    let cases: Vec<Case<'_>> =
         frfs.iter().map(|f| (f, measured_points(f))).filter(|(_, p)| !p.is_empty()).collect();
     let n_points: usize = cases.iter().map(|c| c.1.len()).sum();
     if n_points < 3 {
@@ -117,21 +124,37 @@ pub fn fit_lambda(
              {MIN_SENSOR_GOODNESS}; the recordings give {n_points}"
         )));
     }
-    let lam = |x: &[f64]| Lambda { re: x[0].exp(), img: x[1].exp() };
+    // ln λ clamped to the range: outside it the objective is flat, so the
+    // simplex comes back, and a weight left at a bound is reported.
+    let (lo, hi) = (LAMBDA_RANGE.0.ln(), LAMBDA_RANGE.1.ln());
+    let lam = |x: &[f64]| Lambda { re: x[0].clamp(lo, hi).exp(), img: x[1].clamp(lo, hi).exp() };
     let ssr = |x: &[f64]| residuals(&model, &cases, lam(x), delay_s).iter().map(|r| r * r).sum::<f64>();
     let (x1, _, _) = nm_minimise(ssr, &[0.0, 0.0], 0.2, 600)?;
     let (x, _, _) = nm_minimise(ssr, &x1, 0.02, 600)?;
+    let x: Vec<f64> = x.iter().map(|v| v.clamp(lo, hi)).collect();
     let lambda = lam(&x);
     let id =
         identifiability(&["lambda_re", "lambda_img"], |p| residuals(&model, &cases, lam(p), delay_s), &x);
     let mut warnings: Vec<String> = id.warnings.iter().map(|w| format!("Eq 24 weights: {w}")).collect();
+    let identifiable = warnings.is_empty();
+    let mut at_bound = false;
+    for (name, v, xv) in [("lambda_re", lambda.re, x[0]), ("lambda_img", lambda.img, x[1])] {
+        if xv <= lo + 1e-6 || xv >= hi - 1e-6 {
+            at_bound = true;
+            warnings.push(format!(
+                "Eq 24 weights: {name} = {v:.4} is at the bound of [{}, {}]: the sensor voltages are not those of \
+                 Eq 24 (a chain that is not linear, like the Pi's relay and dead zone?)",
+                LAMBDA_RANGE.0, LAMBDA_RANGE.1
+            ));
+        }
+    }
     if cases.len() < 2 {
         warnings.push(
             "Eq 24 weights from one gain only: the paper fitted them over several Kp (give recordings at two or more)"
                 .into(),
         );
     }
-    let rms = |l: Lambda, pts: &[(f64, f64, f64)], kp: f64| {
+    let rms = |l: Lambda, pts: &[Point], kp: f64| {
         let sum: f64 = pts
             .iter()
             .map(|&(f, v, _)| {
@@ -159,5 +182,6 @@ pub fn fit_lambda(
         correlation: id.correlation(0, 1),
         cases: rows,
         warnings,
+        usable: identifiable && !at_bound && id.sigmas.iter().all(|s| s.is_finite()),
     })
 }

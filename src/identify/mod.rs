@@ -32,8 +32,8 @@ pub use estimate::{
     MeasuredPoint, StepSchedule,
 };
 pub use fit::{
-    fit, fit_circuit, identifiability, model_tip_over_base, CaseResidual, CircuitFit, FitOptions, FitReport,
-    Params,
+    fit, fit_circuit, fit_eq25_with_circuit, identifiability, model_tip_over_base, CaseResidual, CircuitFit,
+    Eq25CircuitFit, FitOptions, FitReport, Params,
 };
 pub use lambda::{fit_lambda, LambdaCase, LambdaFit};
 pub use recording::{Recording, SensorSignal, KNOWN_COLUMNS, MIN_ROWS};
