@@ -163,7 +163,8 @@ impl StepSchedule {
             };
             if g.is_nan() || g < MIN_INSERTED_GOODNESS {
                 return Err(analysis(format!(
-                    "inserted step {k} ({from:.3}–{to:.3} s): the base fits a sine at {f} Hz with goodness {g:.3} only                      (below {MIN_INSERTED_GOODNESS}): not the adaptive sweep this schedule expects"
+                    "inserted step {k} ({from:.3}–{to:.3} s): the base fits a sine at {f} Hz with goodness {g:.3} only                      (below {MIN_INSERTED_GOODNESS}): this is not a step an adaptive sweep inserted (trim the recording \
+                     to the sweep, or give the run's summary.json)"
                 )));
             }
             self.inserted.push(InsertedStep { frequency_hz: f, from_s: from, to_s: to });

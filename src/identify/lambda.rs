@@ -11,7 +11,13 @@
 //! residual of a point is `(ln|v/base|_model − ln|v/base|_meas)/σ` with `σ`
 //! the point's relative standard error (magnitudes only, as the paper's
 //! Fig 9, so the wiring's sign does not matter). argmin's Nelder–Mead on
-//! `ln λ`, from `(1, 1)`.
+//! `ln λ`, from `(1, 1)`, inside [`LAMBDA_RANGE`] (the profile's bounds); a
+//! weight left at a bound is reported and the fit marked not
+//! [`LambdaFit::usable`].
+//!
+//! Because `v/w_rel` of this model changes with Kp, the circuit should come
+//! from Eq 25 with it free ([`super::fit::fit_eq25_with_circuit`]), as the
+//! paper's did; `avc-tui fit --lambda` does so when three gains fix it.
 //!
 //! Identifiability: the weights multiply the sensor sensitivity `S` in every
 //! term of Eq 24, so `λ` is fixed only relative to the `S` and corner found
