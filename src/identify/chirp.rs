@@ -19,7 +19,7 @@
 //! rotating phasor (`O(N)` per bin, no FFT crate needed).
 //!
 //! What comes out is a [`MeasuredFrf`] like a stepped sine's, so
-//! [`super::fit`] takes it unchanged; each point's `goodness` is the lower of
+//! [`super::fit()`] takes it unchanged; each point's `goodness` is the lower of
 //! its coherences and `samples` the number of bins averaged.
 
 use num_complex::Complex64;
