@@ -42,26 +42,33 @@ pub struct ChirpOptions {
     pub bins_per_point: usize,
 }
 
-/// DFT of `x` at bin `k` of an `n`-point record, for a range of bins.
-fn dft_bins(x: &[f64], k0: usize, k1: usize) -> Vec<Complex64> {
-    let n = x.len() as f64;
-    (k0..k1)
-        .map(|k| {
-            let step = Complex64::from_polar(1.0, -std::f64::consts::TAU * k as f64 / n);
-            let mut w = Complex64::new(1.0, 0.0);
-            let mut acc = Complex64::new(0.0, 0.0);
-            for (i, &v) in x.iter().enumerate() {
-                acc += v * w;
-                w *= step;
-                // Renormalise now and then: the recurrence's rounding grows
-                // like i·ε in the modulus.
-                if i % 1024 == 1023 {
-                    w /= w.norm();
-                }
+/// DFT of each channel (all of one length `n`) at bins `k0..k1` of an
+/// `n`-point record: `out[c][k − k0]`. One rotating phasor per bin serves
+/// every channel.
+fn dft_bins(channels: &[&[f64]], k0: usize, k1: usize) -> Vec<Vec<Complex64>> {
+    let n = channels.first().map_or(0, |c| c.len());
+    let mut out = vec![Vec::with_capacity(k1.saturating_sub(k0)); channels.len()];
+    let mut acc = vec![Complex64::new(0.0, 0.0); channels.len()];
+    for k in k0..k1 {
+        let step = Complex64::from_polar(1.0, -std::f64::consts::TAU * k as f64 / n as f64);
+        let mut w = Complex64::new(1.0, 0.0);
+        acc.iter_mut().for_each(|a| *a = Complex64::new(0.0, 0.0));
+        for i in 0..n {
+            for (a, c) in acc.iter_mut().zip(channels) {
+                *a += c[i] * w;
             }
-            acc
-        })
-        .collect()
+            w *= step;
+            // Renormalise now and then: the recurrence's rounding grows
+            // like i·ε in the modulus.
+            if i % 1024 == 1023 {
+                w /= w.norm();
+            }
+        }
+        for (o, a) in out.iter_mut().zip(&acc) {
+            o.push(*a);
+        }
+    }
+    out
 }
 
 /// `x` minus the line through its first and last samples.
@@ -122,10 +129,18 @@ pub fn chirp_frf(
     }
     let sensor_v = sensor.map(|s| rec.sensor_v(s)).transpose()?;
     let k1 = k0 + blocks * m;
-    let x = dft_bins(&detrended(&rec.base_m), k0, k1);
-    let y = dft_bins(&detrended(&rec.tip_m), k0, k1);
-    let r = dft_bins(&detrended(&rec.relative_tip_m), k0, k1);
-    let v = sensor_v.as_ref().map(|v| dft_bins(&detrended(v), k0, k1));
+    let mut signals = vec![detrended(&rec.base_m), detrended(&rec.tip_m), detrended(&rec.relative_tip_m)];
+    if let Some(v) = &sensor_v {
+        signals.push(detrended(v));
+    }
+    let refs: Vec<&[f64]> = signals.iter().map(Vec::as_slice).collect();
+    let mut spectra = dft_bins(&refs, k0, k1).into_iter();
+    let (x, y, r) = (
+        spectra.next().unwrap_or_default(),
+        spectra.next().unwrap_or_default(),
+        spectra.next().unwrap_or_default(),
+    );
+    let v = spectra.next();
     let sigma = |g2: f64| ((1.0 - g2).max(0.0) / (2.0 * m as f64 * g2.max(1e-12))).sqrt();
     // H1 and coherence of output `b` over input `a` for one block.
     let h1 = |a: &[Complex64], b: &[Complex64]| {
@@ -180,7 +195,10 @@ mod tests {
     fn dft_bins_match_the_direct_sum() {
         let x: Vec<f64> = (0..3000).map(|i| ((i * 7919) % 113) as f64 / 113.0 - 0.5).collect();
         let n = x.len() as f64;
-        for (k, got) in (40..44).zip(dft_bins(&x, 40, 44)) {
+        let twice: Vec<f64> = x.iter().map(|v| 2.0 * v).collect();
+        let both = dft_bins(&[&x, &twice], 40, 44);
+        for ((k, got), got2) in (40..44).zip(both[0].iter().copied()).zip(&both[1]) {
+            assert!((got2 - 2.0 * got).norm() < 1e-12 * got.norm().max(1.0));
             let direct: Complex64 = x
                 .iter()
                 .enumerate()
