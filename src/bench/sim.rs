@@ -254,6 +254,7 @@ impl SimBench {
 
     /// Stop a motion that has reached its end, from the velocity it had just
     /// before the end (its `state` at the end already reports rest).
+    #[cold]
     fn end_motion_if_due(&mut self) -> Result<(), BenchError> {
         let Some(m) = &self.motion else { return Ok(()) };
         if !m.end_tick.is_some_and(|end| self.tick >= end) {
@@ -295,6 +296,50 @@ impl SimBench {
             None => 0.0,
         };
         let u = self.applied[0] - self.applied[1];
+        // One, two and three modes with the sizes known at compile time (the
+        // products unrolled, no bounds checks); the same sums in the same order.
+        match self.dim {
+            3 => self.advance::<3>(u, a_b),
+            5 => self.advance::<5>(u, a_b),
+            7 => self.advance::<7>(u, a_b),
+            _ => self.advance_any(u, a_b),
+        }
+        self.tick += 1;
+        self.last_applied = self.applied;
+        // At the sample instant the motion ends, so that the truth of this
+        // sample and any switch from here on see the base already at rest.
+        let ended = match &self.motion {
+            Some(m) if m.end_tick.is_some_and(|end| self.tick >= end) => self.end_motion_if_due(),
+            _ => Ok(()),
+        };
+        self.base_now = match &mut self.motion {
+            Some(m) => {
+                let mut s = m.motion.state_on_grid(2 * (self.tick - m.start_tick), half_period_s);
+                s.displacement_m += m.offset_m;
+                s
+            }
+            None => BaseState { displacement_m: self.held_base_m, ..BaseState::default() },
+        };
+        ended
+    }
+
+    /// `x ← Φ x + Γ_u u + Γ_a a_b` for a state of `D` entries (`D == self.dim`).
+    #[inline(always)]
+    fn advance<const D: usize>(&mut self, u: f64, a_b: f64) {
+        let x: [f64; D] = self.x.as_slice().try_into().expect("state of the plant's size");
+        let mut next = [0.0; D];
+        for (r, (out, row)) in next.iter_mut().zip(self.phi.chunks_exact(D)).enumerate() {
+            let row: &[f64; D] = row.try_into().expect("rows of the plant's size");
+            let mut acc = self.gamma_u[r] * u + self.gamma_a[r] * a_b;
+            for (p, x) in row.iter().zip(&x) {
+                acc += p * x;
+            }
+            *out = acc;
+        }
+        self.x.copy_from_slice(&next);
+    }
+
+    fn advance_any(&mut self, u: f64, a_b: f64) {
         let dim = self.dim;
         for (r, out) in self.scratch.iter_mut().enumerate() {
             let row = &self.phi[r * dim..(r + 1) * dim];
@@ -305,20 +350,6 @@ impl SimBench {
             *out = acc;
         }
         std::mem::swap(&mut self.x, &mut self.scratch);
-        self.tick += 1;
-        self.last_applied = self.applied;
-        // At the sample instant the motion ends, so that the truth of this
-        // sample and any switch from here on see the base already at rest.
-        let ended = self.end_motion_if_due();
-        self.base_now = match &mut self.motion {
-            Some(m) => {
-                let mut s = m.motion.state_on_grid(2 * (self.tick - m.start_tick), half_period_s);
-                s.displacement_m += m.offset_m;
-                s
-            }
-            None => BaseState { displacement_m: self.held_base_m, ..BaseState::default() },
-        };
-        ended
     }
 
     fn relative_tip_m(&self) -> f64 {

@@ -38,9 +38,15 @@ impl StopRamp {
     fn new(at_s: f64, ramp_s: f64, s: BaseState) -> Self {
         let (d0, v0, a0, tau) = (s.displacement_m, s.velocity_m_s, s.acceleration_m_s2, ramp_s);
         // v(τ) = v0 + a0 τ + 3c3 τ² + 4c4 τ³ = 0 and a(τ) = a0 + 6c3 τ + 12c4 τ² = 0.
-        let c4 = (v0 + a0 * tau / 2.0) / (2.0 * tau.powi(3));
+        // τ³ and τ⁴ correctly rounded (`powf`, at run time or folded): with
+        // `powi` the digits depended on inlining, since `powi` of a constant
+        // folds to the correctly rounded power while at run time it multiplies
+        // (τ = 0.05: 6.250000000000001e-6 against 6.250000000000003e-6 for τ⁴).
+        let tau3 = tau.powf(3.0);
+        let tau4 = tau.powf(4.0);
+        let c4 = (v0 + a0 * tau / 2.0) / (2.0 * tau3);
         let c3 = -(a0 + 12.0 * c4 * tau * tau) / (6.0 * tau);
-        let rest_m = d0 + v0 * tau + a0 * tau * tau / 2.0 + c3 * tau.powi(3) + c4 * tau.powi(4);
+        let rest_m = d0 + v0 * tau + a0 * tau * tau / 2.0 + c3 * tau3 + c4 * tau4;
         Self { at_s, ramp_s, d0, v0, a0, c3, c4, rest_m }
     }
 
@@ -90,9 +96,11 @@ struct Rotor {
 }
 
 impl Rotor {
+    #[inline]
     fn at(&mut self, frequency_hz: f64, i: u64, h: f64) -> (f64, f64) {
         let ahead = i.wrapping_sub(self.i);
-        if self.h != h || i < self.i || ahead > self.left || ahead > 4 {
+        // `ahead` wraps to a huge number when i < self.i.
+        if self.h != h || ahead > self.left.min(4) {
             if self.h != h {
                 (self.step_sin, self.step_cos) = grid_sin_cos(frequency_hz, 1, h);
                 self.h = h;
@@ -119,6 +127,10 @@ pub struct Sine {
     frequency_hz: f64,
     amplitude_m: f64,
     omega: f64,
+    /// `A·ω` and `−A·ω²`, the factors of the velocity and the acceleration
+    /// (rounded as the products `A·ω·c` and `−A·ω·ω·s` round from the left).
+    a_omega: f64,
+    neg_a_omega2: f64,
     stop: Option<StopRamp>,
     /// The grid evaluation's state (a cache: not part of the value).
     rotor: Rotor,
@@ -135,10 +147,13 @@ impl Sine {
     pub fn new(frequency_hz: f64, amplitude_m: f64) -> Result<Self, ExcitationError> {
         check("frequency_hz", frequency_hz, frequency_hz > 0.0, "must be > 0")?;
         check("amplitude_m", amplitude_m, true, "must be finite")?;
+        let omega = std::f64::consts::TAU * frequency_hz;
         Ok(Self {
             frequency_hz,
             amplitude_m,
-            omega: std::f64::consts::TAU * frequency_hz,
+            omega,
+            a_omega: amplitude_m * omega,
+            neg_a_omega2: -amplitude_m * omega * omega,
             stop: None,
             rotor: Rotor::default(),
         })
@@ -158,12 +173,12 @@ impl Sine {
         self.state_from(s, c)
     }
 
+    #[inline]
     fn state_from(&self, s: f64, c: f64) -> BaseState {
-        let a = self.amplitude_m;
         BaseState {
-            displacement_m: a * s,
-            velocity_m_s: a * self.omega * c,
-            acceleration_m_s2: -a * self.omega * self.omega * s,
+            displacement_m: self.amplitude_m * s,
+            velocity_m_s: self.a_omega * c,
+            acceleration_m_s2: self.neg_a_omega2 * s,
         }
     }
 
@@ -201,14 +216,14 @@ impl BaseMotion for Sine {
 
     /// The sine by rotation ([`Rotor`]); the stop ramp as `state`.
     fn state_on_grid(&mut self, i: u64, h: f64) -> BaseState {
-        let t = i as f64 * h;
-        match &self.stop {
-            Some(stop) if t >= stop.at_s => stop.state(t),
-            _ => {
-                let (s, c) = self.rotor.at(self.frequency_hz, i, h);
-                self.state_from(s, c)
+        if let Some(stop) = &self.stop {
+            let t = i as f64 * h;
+            if t >= stop.at_s {
+                return stop.state(t);
             }
         }
+        let (s, c) = self.rotor.at(self.frequency_hz, i, h);
+        self.state_from(s, c)
     }
 }
 

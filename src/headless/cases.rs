@@ -101,8 +101,7 @@ impl BoundedTrace {
 
     /// One sample: time s, relative tip m, sensor reading (channel 0 − 1) V.
     pub fn push(&mut self, time_s: f64, tip_m: f64, sensor_v: f64) {
-        self.tip.push(time_s, tip_m);
-        self.sensor.push(time_s, sensor_v);
+        Decimator::push_pair(&mut self.tip, &mut self.sensor, time_s, tip_m, sensor_v);
     }
 
     /// (time s, relative tip m), decimated.

@@ -654,20 +654,61 @@ fn sibling(path: &Path, tag: &str) -> Result<PathBuf, ReportError> {
     suffixed(path, &format!(".{tag}-{}-{n}", std::process::id()))
 }
 
-/// fsyncs every file under `dir` and the directories themselves.
+/// Threads that fsync a result's files at once (see [`sync_tree`]).
+const SYNC_THREADS: usize = 8;
+
+/// fsyncs every file under `dir`, then the directories themselves. The files
+/// are synced from several threads at once: each `fsync` still returns only
+/// once that file is on the device, but the file system commits concurrent
+/// syncs together (ext4's journal takes them in one transaction), so a result
+/// of 40 files costs about one device flush instead of 40 in a row.
 fn sync_tree(dir: &Path) -> Result<(), ReportError> {
+    let mut files = Vec::new();
+    let mut dirs = Vec::new();
+    list_tree(dir, &mut files, &mut dirs)?;
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let first_error: std::sync::Mutex<Option<ReportError>> = std::sync::Mutex::new(None);
+    let sync_some = || loop {
+        let i = next.fetch_add(1, Ordering::Relaxed);
+        let Some(path) = files.get(i) else { break };
+        if let Err(e) = File::open(path).and_then(|f| f.sync_all()) {
+            if let Ok(mut slot) = first_error.lock() {
+                slot.get_or_insert(ReportError::io("sync", path, e));
+            }
+            next.store(files.len(), Ordering::Relaxed);
+        }
+    };
+    let helpers = SYNC_THREADS.min(files.len()).saturating_sub(1);
+    std::thread::scope(|s| {
+        for _ in 0..helpers {
+            s.spawn(sync_some);
+        }
+        sync_some();
+    });
+    if let Some(e) = first_error.into_inner().unwrap_or_else(|poisoned| poisoned.into_inner()) {
+        return Err(e);
+    }
+    // Deepest first, so a directory is synced after the entries it holds.
+    for d in dirs.iter().rev() {
+        sync_dir(d);
+    }
+    Ok(())
+}
+
+/// Every regular file under `dir`, and `dir` with its subdirectories (parents first).
+fn list_tree(dir: &Path, files: &mut Vec<PathBuf>, dirs: &mut Vec<PathBuf>) -> Result<(), ReportError> {
+    dirs.push(dir.to_path_buf());
     let entries = fs::read_dir(dir).map_err(|e| ReportError::io("list the output directory", dir, e))?;
     for entry in entries {
         let entry = entry.map_err(|e| ReportError::io("list the output directory", dir, e))?;
         let path = entry.path();
         let kind = entry.file_type().map_err(|e| ReportError::io("inspect", &path, e))?;
         if kind.is_dir() {
-            sync_tree(&path)?;
+            list_tree(&path, files, dirs)?;
         } else if kind.is_file() {
-            File::open(&path).and_then(|f| f.sync_all()).map_err(|e| ReportError::io("sync", &path, e))?;
+            files.push(path);
         }
     }
-    sync_dir(dir);
     Ok(())
 }
 

@@ -186,12 +186,40 @@ fn push_number_bytes(line: &mut Vec<u8>, v: f64) {
         line.extend_from_slice(text.strip_suffix(b".0").unwrap_or(text));
     } else if !(1e-5..1e16).contains(&a) {
         line.extend_from_slice(text);
+    } else if let Some((negative, digits)) = below_1e_minus_4(text) {
+        // [1e-5, 1e-4) without parsing: ryu's `0.0000ddd` is `d.dde-5`.
+        if negative {
+            line.push(b'-');
+        }
+        line.push(digits[0]);
+        if digits.len() > 1 {
+            line.push(b'.');
+            line.extend_from_slice(&digits[1..]);
+        }
+        line.extend_from_slice(b"e-5");
     } else {
         let (negative, digits, exp10) = shortest_digits(text);
         if negative {
             line.push(b'-');
         }
         push_exponent_form(line, digits, exp10);
+    }
+}
+
+/// The sign and the significant digits of ryu's text for a magnitude in
+/// [1e-5, 1e-4), `[-]0.0000ddd` (digits without leading or trailing zeros);
+/// `None` for any other text.
+#[inline]
+fn below_1e_minus_4(text: &[u8]) -> Option<(bool, &[u8])> {
+    let (negative, body) = match text {
+        [b'-', rest @ ..] => (true, rest),
+        _ => (false, text),
+    };
+    let digits = body.strip_prefix(b"0.0000")?;
+    match digits {
+        [first, .., last] if *first != b'0' && *last != b'0' => Some((negative, digits)),
+        [only] if *only != b'0' => Some((negative, digits)),
+        _ => None,
     }
 }
 
@@ -341,6 +369,14 @@ mod tests {
             f64::INFINITY,
             f64::NEG_INFINITY,
             std::f64::consts::PI * 1e-12,
+            // [1e-5, 1e-4), ryu's `0.0000ddd`: the base motion's sizes.
+            7.04e-5,
+            -7.04e-5,
+            1e-5,
+            -1e-5,
+            9.999_999_999_999_999e-5,
+            2.5e-5,
+            -3.141_592_653_589_793e-5,
         ];
         for v in values {
             if v == 1_940_511_027_730_999.2 {
@@ -354,6 +390,9 @@ mod tests {
         assert_eq!(ours(100.0), "100");
         assert_eq!(ours(-0.0), "-0");
         assert_eq!(ours(0.00012), "0.00012");
+        assert_eq!(ours(7.04e-5), "7.04e-5");
+        assert_eq!(ours(-1e-5), "-1e-5");
+        assert_eq!(ours(-3.141_592_653_589_793e-5), "-3.141592653589793e-5");
     }
 
     proptest! {

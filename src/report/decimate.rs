@@ -167,6 +167,30 @@ impl Decimator {
             self.current = (k, self.edge(origin, k), self.edge(origin, k + 1));
             k
         };
+        self.record(k, x, y);
+    }
+
+    /// Add one sample to each of two decimators that have seen the same x
+    /// values (the same columns): the same result as `a.push(x, ya)` and
+    /// `b.push(x, yb)`, with the column looked up once when x falls in the
+    /// column of the sample before (nearly always).
+    #[inline]
+    pub fn push_pair(a: &mut Decimator, b: &mut Decimator, x: f64, ya: f64, yb: f64) {
+        if x >= a.current.1 && x < a.current.2 && a.current == b.current {
+            // b would take its fast path with the same column: x lies in
+            // b's cached column too, whose finite edges make x finite.
+            let k = a.current.0;
+            a.record(k, x, ya);
+            b.record(k, x, yb);
+        } else {
+            a.push(x, ya);
+            b.push(x, yb);
+        }
+    }
+
+    /// The sample (x, y) into column `k`.
+    #[inline]
+    fn record(&mut self, k: usize, x: f64, y: f64) {
         let cell = &mut self.cells[k];
         if !y.is_finite() {
             match cell {
