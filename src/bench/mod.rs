@@ -76,6 +76,13 @@ pub trait BaseMotion: Send {
     fn state_on_grid(&mut self, i: u64, h: f64) -> BaseState {
         self.state(i as f64 * h)
     }
+    /// Both grid states of period `j` on the half-period grid `h = T/2`: at
+    /// its middle, `state_on_grid(2j + 1, h)`, and at its end,
+    /// `state_on_grid(2j + 2, h)`, in that order (one call per control tick
+    /// for the simulated bench; the sine overrides it to rotate twice inline).
+    fn period_on_grid(&mut self, j: u64, h: f64) -> (BaseState, BaseState) {
+        (self.state_on_grid(2 * j + 1, h), self.state_on_grid(2 * j + 2, h))
+    }
     /// The velocity the motion has just before it ends by itself (m/s), the
     /// left limit at [`Self::duration_s`]; `None` for a motion without an end.
     /// A bench applies the jump from this velocity to rest at the end, because

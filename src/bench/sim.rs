@@ -281,19 +281,16 @@ impl SimBench {
 
     fn step(&mut self) -> Result<(), BenchError> {
         let half_period_s = 0.5 * self.period_s;
-        let a_b = match &mut self.motion {
+        // Mid-period, (j + ½)·T = (2j + 1)·T/2 on the half-period grid, and the
+        // next sample instant, (2j + 2)·T/2 (used unless the motion ends there).
+        let (a_b, at_sample) = match &mut self.motion {
             Some(m) => {
-                // Mid-period, (j + ½)·T = (2j + 1)·T/2 on the half-period grid.
-                let j = self.tick - m.start_tick;
-                let a = m.motion.state_on_grid(2 * j + 1, half_period_s).acceleration_m_s2;
+                let (mid, end) = m.motion.period_on_grid(self.tick - m.start_tick, half_period_s);
+                let a = mid.acceleration_m_s2;
                 // A motion that returns NaN must not poison the plant.
-                if a.is_finite() {
-                    a
-                } else {
-                    0.0
-                }
+                (if a.is_finite() { a } else { 0.0 }, end)
             }
-            None => 0.0,
+            None => (0.0, BaseState::default()),
         };
         let u = self.applied[0] - self.applied[1];
         // One, two and three modes with the sizes known at compile time (the
@@ -312,9 +309,9 @@ impl SimBench {
             Some(m) if m.end_tick.is_some_and(|end| self.tick >= end) => self.end_motion_if_due(),
             _ => Ok(()),
         };
-        self.base_now = match &mut self.motion {
+        self.base_now = match &self.motion {
             Some(m) => {
-                let mut s = m.motion.state_on_grid(2 * (self.tick - m.start_tick), half_period_s);
+                let mut s = at_sample;
                 s.displacement_m += m.offset_m;
                 s
             }

@@ -22,6 +22,10 @@ use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
 
+/// Bytes buffered before a write to the file: 64 KiB, a system call per
+/// about 400 rows of nine numbers (8 KiB, the default, made one per 50).
+const WRITE_BUFFER_BYTES: usize = 1 << 16;
+
 /// One CSV column: the header reads `name_unit` (just `name` if the unit is empty).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Column<'a> {
@@ -62,7 +66,7 @@ impl CsvWriter<BufWriter<File>> {
         let file = File::create(path).map_err(|e| {
             io::Error::new(e.kind(), format!("could not create CSV file `{}`: {e}", path.display()))
         })?;
-        CsvWriter::from_writer(BufWriter::new(file), columns, path)
+        CsvWriter::from_writer(BufWriter::with_capacity(WRITE_BUFFER_BYTES, file), columns, path)
     }
 
     /// Flushes the buffer. Call it: dropping the writer flushes too, but
