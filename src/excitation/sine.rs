@@ -216,14 +216,18 @@ impl BaseMotion for Sine {
 
     /// The sine by rotation ([`Rotor`]); the stop ramp as `state`.
     fn period_on_grid(&mut self, j: u64, h: f64) -> (BaseState, BaseState) {
-        match self.stop {
-            None => {
-                let (s, c) = self.rotor.at(self.frequency_hz, 2 * j + 1, h);
-                let mid = self.state_from(s, c);
-                let (s, c) = self.rotor.at(self.frequency_hz, 2 * j + 2, h);
-                (mid, self.state_from(s, c))
-            }
-            Some(_) => (self.state_on_grid(2 * j + 1, h), self.state_on_grid(2 * j + 2, h)),
+        // Both instants before the stop (the later one decides): rotations.
+        let rotating = match &self.stop {
+            None => true,
+            Some(stop) => ((2 * j + 2) as f64 * h) < stop.at_s,
+        };
+        if rotating {
+            let (s, c) = self.rotor.at(self.frequency_hz, 2 * j + 1, h);
+            let mid = self.state_from(s, c);
+            let (s, c) = self.rotor.at(self.frequency_hz, 2 * j + 2, h);
+            (mid, self.state_from(s, c))
+        } else {
+            (self.state_on_grid(2 * j + 1, h), self.state_on_grid(2 * j + 2, h))
         }
     }
 

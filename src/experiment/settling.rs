@@ -79,6 +79,8 @@ pub struct Settling {
     spec: SettlingSpec,
     stage: Option<Stage>,
     before_stop: AmplitudeMeter,
+    /// The window of `before_stop`, s.
+    before_stop_window_s: f64,
     actuators: ActuatorUse,
     name: String,
 }
@@ -92,6 +94,7 @@ impl Settling {
         Ok(Self {
             name: format!("settling at Kp {}", spec.kp),
             before_stop: AmplitudeMeter::new(window)?,
+            before_stop_window_s: window,
             stage: None,
             actuators: ActuatorUse::default(),
             spec,
@@ -177,8 +180,14 @@ impl Procedure for Settling {
             None => ProcedureStatus::Failed("settling procedure was not started".into()),
             Some(Stage::Exciting { stop_at_s }) => {
                 let stop_at_s = *stop_at_s;
-                if let Some(x) = signed(self.spec.signal, frame) {
-                    self.before_stop.push(frame.time_s, x);
+                // The amplitude at the stop is the meter's max and min over
+                // its window before the last sample of this stage (at or after
+                // stop − T/2): earlier samples would only be evicted again.
+                let counts_from_s = stop_at_s - self.before_stop_window_s - 2.0 * ctx.period_s();
+                if frame.time_s > counts_from_s {
+                    if let Some(x) = signed(self.spec.signal, frame) {
+                        self.before_stop.push(frame.time_s, x);
+                    }
                 }
                 // The stop falls inside the period that ends at this sample.
                 if frame.time_s + 0.5 * ctx.period_s() >= stop_at_s {
