@@ -334,6 +334,23 @@ mod tests {
     }
 
     #[test]
+    fn a_period_on_the_grid_is_its_two_grid_states_bit_for_bit() {
+        // 1500 Hz periods through a stop at 1 s and its 50 ms ramp, and a sine without a stop.
+        let h = 0.5 / 1500.0;
+        for sine in [
+            Sine::new(3.59, 7.04e-5).expect("valid"),
+            Sine::new(3.59, 7.04e-5).expect("valid").stopping_at(1.0, 0.05).expect("valid"),
+        ] {
+            let (mut by_period, mut by_state) = (sine, sine);
+            for j in 0..2000 {
+                let pair = by_period.period_on_grid(j, h);
+                let single = (by_state.state_on_grid(2 * j + 1, h), by_state.state_on_grid(2 * j + 2, h));
+                assert_eq!(pair, single, "period {j}");
+            }
+        }
+    }
+
+    #[test]
     fn invalid_stop_is_rejected() {
         assert!(Sine::new(1.0, 0.01).unwrap().stopping_at(1.0, 0.0).is_err());
         assert!(Sine::new(0.0, 0.01).is_err());

@@ -407,6 +407,35 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_pair_push_is_two_single_pushes() {
+        // A growing pair through several doublings, with gaps in one signal
+        // only and a non-finite x: the same columns as pushed one by one.
+        let (mut a, mut b) = (Decimator::growing(16, 1e-3), Decimator::growing(16, 1e-3));
+        let (mut a1, mut b1) = (a.clone(), b.clone());
+        for i in 0..1000 {
+            let x = if i == 500 { f64::NAN } else { i as f64 * 1e-3 };
+            let ya = (i as f64 * 0.37).sin();
+            let yb = if i % 97 == 0 { f64::NAN } else { (i as f64 * 0.11).cos() };
+            Decimator::push_pair(&mut a, &mut b, x, ya, yb);
+            a1.push(x, ya);
+            b1.push(x, yb);
+        }
+        assert_eq!((&a, &b), (&a1, &b1));
+        assert!(a.column_width() >= 0.064, "grew: {}", a.column_width());
+        assert_eq!(a.dropped(), 1);
+        // Decimators with different columns (a fixed range): still as one by one.
+        let (mut c, mut d) = (Decimator::with_range(0.0, 1.0, 10), Decimator::growing(10, 0.01));
+        let (mut c1, mut d1) = (c.clone(), d.clone());
+        for i in 0..300 {
+            let x = i as f64 * 0.005;
+            Decimator::push_pair(&mut c, &mut d, x, x, -x);
+            c1.push(x, x);
+            d1.push(x, -x);
+        }
+        assert_eq!((c, d), (c1, d1));
+    }
+
+    #[test]
     fn merging_keeps_order_and_extremes() {
         // Two columns of width 1 then a sample at x = 2.5 forces width 2:
         // samples 0..4 in order with the max at x = 0.5 and the min at x = 1.5.
