@@ -22,6 +22,10 @@ use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
 
+/// Bytes buffered before a write to the file: 64 KiB, a system call per
+/// about 400 rows of nine numbers (8 KiB, the default, made one per 50).
+const WRITE_BUFFER_BYTES: usize = 1 << 16;
+
 /// One CSV column: the header reads `name_unit` (just `name` if the unit is empty).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Column<'a> {
@@ -62,7 +66,7 @@ impl CsvWriter<BufWriter<File>> {
         let file = File::create(path).map_err(|e| {
             io::Error::new(e.kind(), format!("could not create CSV file `{}`: {e}", path.display()))
         })?;
-        CsvWriter::from_writer(BufWriter::new(file), columns, path)
+        CsvWriter::from_writer(BufWriter::with_capacity(WRITE_BUFFER_BYTES, file), columns, path)
     }
 
     /// Flushes the buffer. Call it: dropping the writer flushes too, but
@@ -186,12 +190,40 @@ fn push_number_bytes(line: &mut Vec<u8>, v: f64) {
         line.extend_from_slice(text.strip_suffix(b".0").unwrap_or(text));
     } else if !(1e-5..1e16).contains(&a) {
         line.extend_from_slice(text);
+    } else if let Some((negative, digits)) = below_1e_minus_4(text) {
+        // [1e-5, 1e-4) without parsing: ryu's `0.0000ddd` is `d.dde-5`.
+        if negative {
+            line.push(b'-');
+        }
+        line.push(digits[0]);
+        if digits.len() > 1 {
+            line.push(b'.');
+            line.extend_from_slice(&digits[1..]);
+        }
+        line.extend_from_slice(b"e-5");
     } else {
         let (negative, digits, exp10) = shortest_digits(text);
         if negative {
             line.push(b'-');
         }
         push_exponent_form(line, digits, exp10);
+    }
+}
+
+/// The sign and the significant digits of ryu's text for a magnitude in
+/// [1e-5, 1e-4), `[-]0.0000ddd` (digits without leading or trailing zeros);
+/// `None` for any other text.
+#[inline]
+fn below_1e_minus_4(text: &[u8]) -> Option<(bool, &[u8])> {
+    let (negative, body) = match text {
+        [b'-', rest @ ..] => (true, rest),
+        _ => (false, text),
+    };
+    let digits = body.strip_prefix(b"0.0000")?;
+    match digits {
+        [first, .., last] if *first != b'0' && *last != b'0' => Some((negative, digits)),
+        [only] if *only != b'0' => Some((negative, digits)),
+        _ => None,
     }
 }
 
@@ -341,6 +373,14 @@ mod tests {
             f64::INFINITY,
             f64::NEG_INFINITY,
             std::f64::consts::PI * 1e-12,
+            // [1e-5, 1e-4), ryu's `0.0000ddd`: the base motion's sizes.
+            7.04e-5,
+            -7.04e-5,
+            1e-5,
+            -1e-5,
+            9.999_999_999_999_999e-5,
+            2.5e-5,
+            -3.141_592_653_589_793e-5,
         ];
         for v in values {
             if v == 1_940_511_027_730_999.2 {
@@ -354,6 +394,9 @@ mod tests {
         assert_eq!(ours(100.0), "100");
         assert_eq!(ours(-0.0), "-0");
         assert_eq!(ours(0.00012), "0.00012");
+        assert_eq!(ours(7.04e-5), "7.04e-5");
+        assert_eq!(ours(-1e-5), "-1e-5");
+        assert_eq!(ours(-3.141_592_653_589_793e-5), "-3.141592653589793e-5");
     }
 
     proptest! {

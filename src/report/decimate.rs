@@ -167,6 +167,30 @@ impl Decimator {
             self.current = (k, self.edge(origin, k), self.edge(origin, k + 1));
             k
         };
+        self.record(k, x, y);
+    }
+
+    /// Add one sample to each of two decimators that have seen the same x
+    /// values (the same columns): the same result as `a.push(x, ya)` and
+    /// `b.push(x, yb)`, with the column looked up once when x falls in the
+    /// column of the sample before (nearly always).
+    #[inline]
+    pub fn push_pair(a: &mut Decimator, b: &mut Decimator, x: f64, ya: f64, yb: f64) {
+        if x >= a.current.1 && x < a.current.2 && a.current == b.current {
+            // b would take its fast path with the same column: x lies in
+            // b's cached column too, whose finite edges make x finite.
+            let k = a.current.0;
+            a.record(k, x, ya);
+            b.record(k, x, yb);
+        } else {
+            a.push(x, ya);
+            b.push(x, yb);
+        }
+    }
+
+    /// The sample (x, y) into column `k`.
+    #[inline]
+    fn record(&mut self, k: usize, x: f64, y: f64) {
         let cell = &mut self.cells[k];
         if !y.is_finite() {
             match cell {
@@ -381,6 +405,35 @@ pub fn decimate_sorted(points: &[(f64, f64)], x_lo: f64, x_hi: f64, columns: usi
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_pair_push_is_two_single_pushes() {
+        // A growing pair through several doublings, with gaps in one signal
+        // only and a non-finite x: the same columns as pushed one by one.
+        let (mut a, mut b) = (Decimator::growing(16, 1e-3), Decimator::growing(16, 1e-3));
+        let (mut a1, mut b1) = (a.clone(), b.clone());
+        for i in 0..1000 {
+            let x = if i == 500 { f64::NAN } else { i as f64 * 1e-3 };
+            let ya = (i as f64 * 0.37).sin();
+            let yb = if i % 97 == 0 { f64::NAN } else { (i as f64 * 0.11).cos() };
+            Decimator::push_pair(&mut a, &mut b, x, ya, yb);
+            a1.push(x, ya);
+            b1.push(x, yb);
+        }
+        assert_eq!((&a, &b), (&a1, &b1));
+        assert!(a.column_width() >= 0.064, "grew: {}", a.column_width());
+        assert_eq!(a.dropped(), 1);
+        // Decimators with different columns (a fixed range): still as one by one.
+        let (mut c, mut d) = (Decimator::with_range(0.0, 1.0, 10), Decimator::growing(10, 0.01));
+        let (mut c1, mut d1) = (c.clone(), d.clone());
+        for i in 0..300 {
+            let x = i as f64 * 0.005;
+            Decimator::push_pair(&mut c, &mut d, x, x, -x);
+            c1.push(x, x);
+            d1.push(x, -x);
+        }
+        assert_eq!((c, d), (c1, d1));
+    }
 
     #[test]
     fn merging_keeps_order_and_extremes() {
