@@ -46,7 +46,7 @@ pub struct FitArgs {
     /// A stepped-sine recording (the program's CSV format), as PATH or
     /// PATH@KP. Without @KP the gain is read from a `_kp<K>` in the file name
     /// (the headless `<experiment>_kp<K>.csv`). Give one per gain.
-    #[arg(long = "recording", value_name = "PATH[@KP]", required = true)]
+    #[arg(long = "recording", value_name = "PATH[@KP]", required_unless_present = "figures")]
     pub recordings: Vec<String>,
     /// The profile's sweep experiment whose schedule the recordings follow
     /// (default: the first `sweep` with a `stepped_sine` excitation).
@@ -56,8 +56,8 @@ pub struct FitArgs {
     #[arg(long, value_enum, default_value_t = SensorArg::Auto)]
     pub sensor: SensorArg,
     /// The fitted profile to write (a new file, or one avc-tui wrote).
-    #[arg(long, value_name = "FILE")]
-    pub out: PathBuf,
+    #[arg(long, value_name = "FILE", required_unless_present = "figures")]
+    pub out: Option<PathBuf>,
     /// A free-decay recording (excitation, then the base stops; Kp 0): its
     /// logarithmic-decrement ζ is printed beside the fit as a cross-check.
     #[arg(long = "decay", value_name = "PATH")]
@@ -65,16 +65,23 @@ pub struct FitArgs {
     /// Also plot measured against fitted |tip/base| as SVG.
     #[arg(long, value_name = "FILE")]
     pub svg: Option<PathBuf>,
+    #[command(flatten)]
+    pub figures: super::fit_figures::FiguresArgs,
 }
 
 const SVG_MARK: &str = "<!-- written by avc-tui: fit -->";
 
 pub fn run(args: &FitArgs) -> anyhow::Result<()> {
+    if let Some(figures) = &args.figures.figures {
+        return super::fit_figures::run(args, figures);
+    }
+    let out =
+        args.out.as_ref().ok_or_else(|| UsageError("--out FILE is required with --recording".into()))?;
     let profile_path = resolve_profile_path(&args.profile)?;
     let profile_text = std::fs::read_to_string(&profile_path)
         .with_context(|| format!("reading profile {}", profile_path.display()))?;
     let profile = parse_profile(&profile_text, &profile_path)?;
-    check_out(&args.out)?;
+    check_out(out)?;
     if let Some(svg) = &args.svg {
         check_svg(svg)?;
     }
@@ -118,9 +125,9 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
     for w in &report.warnings {
         eprintln!("warning: {w}");
     }
-    let text = fitted_profile(&profile_text, &profile, &args.out, &report, &frfs, &profile_path)?;
+    let text = fitted_profile(&profile_text, &profile, out, &report, &frfs, &profile_path)?;
     // Read it back: what is written must load and give the fitted constants.
-    let check = parse_profile(&text, &args.out).context("the fitted profile does not load (a bug)")?;
+    let check = parse_profile(&text, out).context("the fitted profile does not load (a bug)")?;
     let back = Params::of_model(&build_model(&check)?);
     let close = |a: f64, b: f64| (a / b - 1.0).abs() < 1e-5;
     let p = report.params;
@@ -134,15 +141,15 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
     if let Some(svg) = &args.svg {
         write_svg(svg, &base, &report, &frfs, options.delay_s)?;
     }
-    write_own_file(&args.out, &text).map_err(output_error)?;
-    outln!("wrote {}", args.out.display());
+    write_own_file(out, &text).map_err(output_error)?;
+    outln!("wrote {}", out.display());
     if let Some(svg) = &args.svg {
         outln!("wrote {}", svg.display());
     }
     Ok(())
 }
 
-fn output_error(e: ReportError) -> anyhow::Error {
+pub(super) fn output_error(e: ReportError) -> anyhow::Error {
     match e {
         ReportError::NotOurs { .. } => UsageError(e.to_string()).into(),
         other => other.into(),
@@ -150,7 +157,7 @@ fn output_error(e: ReportError) -> anyhow::Error {
 }
 
 /// Refuses, before any work, an output that `write_own_file` would refuse.
-fn check_out(path: &Path) -> anyhow::Result<()> {
+pub(super) fn check_out(path: &Path) -> anyhow::Result<()> {
     match std::fs::symlink_metadata(path) {
         Err(_) => Ok(()),
         Ok(m) if m.is_file() => {
@@ -305,7 +312,7 @@ fn print_report(r: &FitReport, frfs: &[MeasuredFrf]) -> anyhow::Result<()> {
 
 /// Civil date (UTC) of a Unix time, `YYYY-MM-DD HH:MM UTC` (Howard Hinnant's
 /// days-from-civil inverse).
-fn utc_now() -> String {
+pub(super) fn utc_now() -> String {
     let secs = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_secs() as i64)

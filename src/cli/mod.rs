@@ -17,6 +17,7 @@ macro_rules! out {
 }
 
 mod fit_cmd;
+mod fit_figures;
 mod headless_cmd;
 mod kinematics_cmd;
 mod model_cmd;

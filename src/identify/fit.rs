@@ -155,7 +155,7 @@ pub struct FitOptions {
     pub initial: Params,
 }
 
-fn nm_minimise<F: Fn(&[f64]) -> f64>(
+pub(crate) fn nm_minimise<F: Fn(&[f64]) -> f64>(
     f: F,
     x0: &[f64],
     step: f64,

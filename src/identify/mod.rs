@@ -9,10 +9,13 @@
 //! - [`fit`]: the sensor circuit (corner, sensitivity) and the first mode and
 //!   ζ₁ by the paper's Eq 25 over several Kp cases, with residuals per case,
 //!   uncertainties and identifiability warnings.
+//! - [`figures`]: where no recording exists, the unknowns fitted to published
+//!   figures by simulating the experiments they come from.
 //!
 //! Pure: nothing here prints or writes files.
 
 pub mod estimate;
+pub mod figures;
 pub mod fit;
 pub mod recording;
 

@@ -1,0 +1,213 @@
+//! Fitting to published figures (`avc-tui fit --figures`): the fit recovers
+//! known constants from figures made by simulation with those constants; a
+//! figure that does not fix a parameter is warned about; bad figures files
+//! are refused with `file:line:` and the field, exit 2, nothing written.
+
+use std::path::Path;
+use std::process::Command;
+
+use avc_tui::identify::figures::{
+    applicable, current_values, evaluate, fit_figures, FigureSet, FiguresOptions, Unknown, Values,
+};
+use avc_tui::profile::load::load_profile;
+use avc_tui::profile::{Excitation, Profile};
+
+fn avc_tui() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_avc-tui"))
+}
+
+/// bench_shaker with a cheaper plan: two stop phases, 30 s of excitation
+/// (4 time constants of the slowest ζ used here), a 2 s steady window.
+fn cheap_shaker() -> Profile {
+    let mut p = load_profile("bench_shaker").expect("bench_shaker");
+    for e in &mut p.experiments {
+        e.excite_s = Some(30.0);
+        match e.excitation {
+            Excitation::Sine { .. } if e.stop_phases.is_some() => {
+                e.stop_phases = Some(2);
+                e.record_s = Some(40.0);
+            }
+            _ => e.record_s = Some(2.0),
+        }
+    }
+    p
+}
+
+/// A figures file with these figures and placeholder values.
+fn figures_text(figs: &[(&str, &str, &str, &str, f64)]) -> String {
+    let mut s = String::new();
+    for (id, quantity, unit, chain, kp) in figs {
+        s.push_str(&format!(
+            "[[figure]]\nid = \"{id}\"\nquantity = \"{quantity}\"\nvalue = 1.0\nunit = \"{unit}\"\n\
+             bench = \"shaker\"\nchain = \"{chain}\"\nkp = {kp:?}\nsource = \"made by simulation in this test\"\n\n"
+        ));
+    }
+    s
+}
+
+/// Figures simulated with `truth`, then a fit from the profile's own values
+/// must give `truth` back.
+#[test]
+fn the_figures_fit_recovers_known_constants_from_simulated_figures() {
+    let profile = cheap_shaker();
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("profiles");
+    let text = figures_text(&[
+        ("f1", "natural_frequency", "Hz", "rpi", 0.0),
+        ("settle0", "settling_time", "s", "rpi", 0.0),
+        ("amp0", "sensor_amplitude", "V", "rpi", 0.0),
+        ("gamma", "gamma_v", "mm/V", "rpi", 0.0),
+        ("corner", "sensor_corner", "Hz", "rpi", 0.0),
+    ]);
+    let placeholder = FigureSet::parse(&text, Path::new("made.toml")).expect("figures parse");
+    let start = current_values(&profile).expect("values");
+    // The truth: every unknown 15–30 % away from the profile's values.
+    let mut truth: Values = start.clone();
+    truth.insert(Unknown::Zeta1, 0.0072);
+    truth.insert(Unknown::BaseAmplitude, 5.6e-5);
+    truth.insert(Unknown::Sensitivity, 1300.0);
+    truth.insert(Unknown::Corner, 3.3);
+    let (figs, _) = applicable(&profile, &placeholder);
+    assert_eq!(figs.len(), 5);
+    let made = evaluate(&profile, &dir, &figs, &truth).expect("simulate the figures");
+    // Independent check of two of them: γ_v = 1/(S·f/√(f² + f_c²)) at 3.59 Hz
+    // = 1/(1300 · 3.59/√(3.59² + 3.3²)) = 1/(1300 · 0.73623) = 1.0449 mm/V.
+    let gamma = made.iter().find(|r| r.id == "gamma").expect("gamma").simulated;
+    assert!((gamma - 1.0449).abs() < 1e-3, "γ_v {gamma}");
+    // The uncontrolled decay from A₀ to the band takes ln(A₀/b)/(ζω); A₀ is
+    // the steady amplitude the sensor figure saw: A₀ = V/(S·0.73623).
+    let amp = made.iter().find(|r| r.id == "amp0").expect("amp").simulated;
+    let a0 = amp / (1300.0 * 0.73623);
+    let t_expected = (a0 / 0.00035).ln() / (0.0072 * std::f64::consts::TAU * 3.59);
+    let settle = made.iter().find(|r| r.id == "settle0").expect("settle").simulated;
+    assert!((settle / t_expected - 1.0).abs() < 0.02, "settling {settle} s vs {t_expected} s");
+
+    let mut with_values = String::new();
+    for (block, r) in text.split("[[figure]]\n").skip(1).zip(&made) {
+        with_values.push_str("[[figure]]\n");
+        with_values.push_str(&block.replace("value = 1.0", &format!("value = {:?}", r.simulated)));
+    }
+    let set = FigureSet::parse(&with_values, Path::new("made.toml")).expect("figures parse");
+    let (figs, _) = applicable(&profile, &set);
+    let free = vec![Unknown::Zeta1, Unknown::BaseAmplitude, Unknown::Sensitivity, Unknown::Corner];
+    let fit =
+        fit_figures(&profile, &dir, &figs, &FiguresOptions { free, start, max_iters: 150 }).expect("fit");
+    for (u, tol) in [
+        (Unknown::Zeta1, 0.02),
+        (Unknown::BaseAmplitude, 0.02),
+        (Unknown::Sensitivity, 0.01),
+        (Unknown::Corner, 0.01),
+    ] {
+        let (got, want) = (fit.values[&u], truth[&u]);
+        assert!((got / want - 1.0).abs() < tol, "{}: {got} vs {want} ({:?})", u.name(), fit.results);
+    }
+    for r in &fit.results {
+        assert!(r.residual.abs() < 0.01, "{}: {:+.3} %", r.id, 100.0 * r.residual);
+    }
+    assert!(fit.warnings.is_empty(), "{:?}", fit.warnings);
+}
+
+/// γ_v alone fixes only S·|jω/(jω + ω_c)|: sensitivity and corner together
+/// are not identifiable from it, and the fit says so.
+#[test]
+fn a_figure_that_fixes_only_a_combination_is_warned_about() {
+    let profile = cheap_shaker();
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("profiles");
+    let text =
+        figures_text(&[("gamma", "gamma_v", "mm/V", "rpi", 0.0)]).replace("value = 1.0", "value = 0.9");
+    let set = FigureSet::parse(&text, Path::new("g.toml")).expect("parse");
+    let (figs, _) = applicable(&profile, &set);
+    let start = current_values(&profile).expect("values");
+    let free = vec![Unknown::Sensitivity, Unknown::Corner];
+    let fit =
+        fit_figures(&profile, &dir, &figs, &FiguresOptions { free, start, max_iters: 100 }).expect("fit");
+    assert!(fit.results[0].residual.abs() < 1e-4, "{:?}", fit.results);
+    let all = fit.warnings.join("\n");
+    assert!(
+        all.contains("volts_per_tip_metre") && all.contains("corner_hz") && all.contains("not identifiable"),
+        "{all}"
+    );
+}
+
+/// A figure for another bench or chain is not used, and says why.
+#[test]
+fn figures_for_another_bench_or_chain_do_not_apply() {
+    let set =
+        FigureSet::from_file(&Path::new(env!("CARGO_MANIFEST_DIR")).join("profiles/data/paper_figures.toml"))
+            .expect("the committed figures load");
+    let dspace = load_profile("bench_dspace").expect("bench_dspace");
+    let (yes, no) = applicable(&dspace, &set);
+    let ids: Vec<&str> = yes.iter().map(|f| f.id.as_str()).collect();
+    assert!(ids.contains(&"settling_uncontrolled") && !ids.contains(&"gamma_v_uncontrolled"), "{ids:?}");
+    assert!(no.iter().any(|(f, why)| f.id == "sensor_amplitude" && why.contains("rpi")), "{no:?}");
+    assert!(
+        no.iter().any(|(f, why)| f.id == "robot_settling_uncontrolled" && why.contains("robot")),
+        "{no:?}"
+    );
+}
+
+const GOOD: &str = "[[figure]]\nid = \"f1\"\nquantity = \"natural_frequency\"\nvalue = 3.59\nunit = \"Hz\"\n\
+                    bench = \"shaker\"\nkp = 0.0\nsource = \"section 3.1\"\n";
+
+/// Each bad file is refused with `file:line:` naming the field, exit 2, and
+/// the --out file is not written.
+#[test]
+fn bad_figures_files_are_refused_with_file_line_and_field() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let cases: [(&str, String, usize, &str); 9] = [
+        ("negative", GOOD.replace("value = 3.59", "value = -3.59"), 4, "figure \"f1\".value"),
+        ("unit", GOOD.replace("unit = \"Hz\"", "unit = \"rad/s\""), 5, "figure \"f1\".unit"),
+        ("bench", GOOD.replace("bench = \"shaker\"", "bench = \"car\""), 6, "figure \"f1\".bench"),
+        ("kp", GOOD.replace("kp = 0.0", "kp = -1.0"), 7, "figure \"f1\".kp"),
+        ("quantity", GOOD.replace("natural_frequency", "speed"), 3, "unknown variant `speed`"),
+        ("unknown field", GOOD.replace("kp = 0.0", "kp = 0.0\ncolour = 1"), 8, "unknown field `colour`"),
+        ("twice", format!("{GOOD}\n{GOOD}"), 11, "\"f1\" is given twice"),
+        ("weight", GOOD.replace("kp = 0.0", "kp = 0.0\nweight = -2.0"), 8, "figure \"f1\".weight"),
+        (
+            "decrease at zero",
+            GOOD.replace("natural_frequency", "percent_decrease")
+                .replace("\"Hz\"", "\"%\"")
+                .replace("3.59", "50.0"),
+            7,
+            "a decrease needs Kp > 0",
+        ),
+    ];
+    for (name, text, line, field) in cases {
+        let path = dir.path().join(format!("{}.toml", name.replace(' ', "_")));
+        std::fs::write(&path, &text).expect("write");
+        let out = dir.path().join("never.toml");
+        let run = avc_tui()
+            .args(["fit", "--profile", "bench_shaker", "--figures"])
+            .arg(&path)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .expect("run avc-tui fit");
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert_eq!(run.status.code(), Some(2), "{name}: {stderr}");
+        let at = format!("{}:{line}:", path.display());
+        assert!(
+            stderr.contains(&at) && stderr.contains(field),
+            "{name}: expected `{at}` and `{field}` in {stderr}"
+        );
+        assert!(!out.exists(), "{name}: nothing may be written");
+    }
+}
+
+/// --out refuses a file avc-tui did not write, before any simulation.
+#[test]
+fn the_figures_fit_does_not_overwrite_a_file_it_did_not_write() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let figures = dir.path().join("f.toml");
+    std::fs::write(&figures, GOOD).expect("write");
+    let out = dir.path().join("mine.toml");
+    std::fs::write(&out, "name = \"mine\"\n").expect("write");
+    let run = avc_tui()
+        .args(["fit", "--profile", "bench_shaker", "--figures"])
+        .arg(&figures)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("run");
+    assert_eq!(run.status.code(), Some(2), "{}", String::from_utf8_lossy(&run.stderr));
+    assert_eq!(std::fs::read_to_string(&out).expect("read"), "name = \"mine\"\n");
+}
