@@ -53,11 +53,13 @@ fn circling_at_resonance_loses_most_of_the_vibration_under_control_and_the_clipp
     assert_eq!(row(200.0).reading_clipped, Some(false));
     // Paper Fig 13: 74.93 % from Kp 200 (on the sensor). On the tip the model
     // loses more: without control the 0.763 m/s² circle drives the tip
-    // ±137 mm (the linear model's resonance, 95 × 1.44 mm of base x motion).
+    // ±38 mm (the linear model's resonance with the fitted robot-mounted
+    // ζ₁ = 0.020547: φ₁(L)Γ₁/(2ζ₁) = 8.4197 × 0.13019 / 0.041094 = 26.67,
+    // times 1.44 mm of base x motion).
     let d = row(200.0).percent_decrease.expect("decrease");
     assert!(d > 70.0, "{d}");
     let tip0 = r0.amplitude.expect("amplitude");
-    assert!(tip0 > 0.1 && tip0 < 0.2, "{tip0}");
+    assert!((tip0 / (26.67 * 1.44e-3) - 1.0).abs() < 0.1, "{tip0}");
     let json: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(dir.path().join("run/summary.json")).expect("summary.json"),
     )
@@ -109,10 +111,11 @@ fn the_robot_frf_settings_resolve_natural_frequency_and_damping_at_every_shipped
         let f_n = r.natural_frequency_hz.expect("f_n");
         let zeta = r.damping_ratio.expect("ζ");
         if r.kp == 0.0 {
-            // Uncontrolled: the calibrated mode, 3.59 Hz, ζ₁ = 0.005764 (the
-            // 4τ settle leaves 2 % of the transient, hence the 5 %).
+            // Uncontrolled: the calibrated mode, 3.59 Hz, and the robot-mounted
+            // ζ₁ = 0.020547 fitted to the paper's robot figures (the settle is
+            // 15τ at this damping; the 5 % is the grid's half-power resolution).
             assert!((f_n / 3.59 - 1.0).abs() < 1e-3, "{f_n}");
-            assert!((zeta / 0.005764 - 1.0).abs() < 0.05, "{zeta}");
+            assert!((zeta / 0.020547 - 1.0).abs() < 0.05, "{zeta}");
             assert!(r.refined_points.expect("refined") > 0, "the 0.25 Hz grid alone cannot");
         } else {
             // Controlled: stiffer and far more damped (the linear model's

@@ -35,8 +35,16 @@ const SETTLE_S: f64 = 4.5;
 fn profile_text(f1: f64, zeta1: f64, corner: f64, vptm: f64, tail: &str) -> String {
     let base = include_str!("../profiles/bench_sweep.toml");
     let head = &base[..base.find("[sensor_circuit]").expect("bench_sweep has [sensor_circuit]")];
-    let head = head
-        .replace("damping_ratios = [0.006, 0.01, 0.01]", &format!("damping_ratios = [{zeta1}, 0.01, 0.01]"));
+    let head: String = head
+        .lines()
+        .map(|l| {
+            if l.starts_with("damping_ratios") {
+                format!("damping_ratios = [{zeta1}, 0.01, 0.01]\n")
+            } else {
+                format!("{l}\n")
+            }
+        })
+        .collect();
     assert!(head.contains(&format!("damping_ratios = [{zeta1}")), "bench_sweep's damping line changed");
     format!(
         "{head}\n[sensor_circuit]\nkind = \"identified\"\ncorner_hz = {corner}\nvolts_per_tip_metre = {vptm}\n\n\
@@ -260,6 +268,10 @@ fn paper_figures_file_is_complete() {
         kp: f64,
         #[serde(default)]
         band_m: Option<f64>,
+        #[serde(default)]
+        chain: Option<String>,
+        #[serde(default)]
+        weight: Option<f64>,
         source: String,
     }
     #[derive(serde::Deserialize)]
@@ -275,9 +287,12 @@ fn paper_figures_file_is_complete() {
         ("decrease_optimal", 89.9),
         ("decrease_converged", 85.4),
         ("gamma_v_uncontrolled", 0.0837),
+        ("sensor_amplitude", 8.0),
+        ("sensor_corner", 2.763),
         ("robot_settling_uncontrolled", 9.04),
         ("robot_settling_controlled", 2.76),
         ("robot_decrease_circle", 74.93),
+        ("robot_sensor_corner", 5.024),
     ];
     assert_eq!(f.figure.len(), expected.len());
     for (fig, (id, value)) in f.figure.iter().zip(expected) {
@@ -286,5 +301,7 @@ fn paper_figures_file_is_complete() {
         assert!(!fig.unit.is_empty() && !fig.source.is_empty() && !fig.quantity.is_empty(), "{id}");
         assert!(fig.bench == "shaker" || fig.bench == "robot", "{id}");
         assert!(fig.kp >= 0.0 && fig.band_m.map_or(true, |b| b > 0.0), "{id}");
+        assert!(fig.chain.as_deref().map_or(true, |c| c == "rpi"), "{id}");
+        assert!(fig.weight.map_or(true, |w| w == 0.0), "{id}: the shipped file weights a figure 1 or 0");
     }
 }
