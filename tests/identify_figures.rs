@@ -211,3 +211,24 @@ fn the_figures_fit_does_not_overwrite_a_file_it_did_not_write() {
     assert_eq!(run.status.code(), Some(2), "{}", String::from_utf8_lossy(&run.stderr));
     assert_eq!(std::fs::read_to_string(&out).expect("read"), "name = \"mine\"\n");
 }
+
+/// The README's table of the paper's figures against the simulation is what
+/// the figures evaluation gives on the committed profiles, row for row.
+#[test]
+fn the_readme_figures_table_is_what_the_committed_profiles_give() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let readme = std::fs::read_to_string(root.join("README.md")).expect("README");
+    let begin = "<!-- figures table: generated, checked by tests/identify_figures.rs -->\n";
+    let from = readme.find(begin).expect("the README has the figures table") + begin.len();
+    let to = from + readme[from..].find("<!-- end of figures table -->").expect("its end");
+    let set = FigureSet::from_file(&root.join("profiles/data/paper_figures.toml")).expect("figures");
+    let mut expected = avc_tui::identify::figures::MARKDOWN_HEADER.to_string();
+    for name in ["bench_shaker", "bench_dspace", "kuka_impulse", "kuka_circle"] {
+        let p = load_profile(name).expect("profile");
+        let (figs, _) = applicable(&p, &set);
+        let values = current_values(&p).expect("values");
+        let results = evaluate(&p, &root.join("profiles"), &figs, &values).expect("evaluate");
+        expected.push_str(&avc_tui::identify::figures::markdown_rows(name, &results));
+    }
+    assert_eq!(&readme[from..to], expected, "regenerate with `avc-tui fit --figures … --no-fit --markdown`");
+}
