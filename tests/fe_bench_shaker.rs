@@ -104,9 +104,10 @@ fn mode_one_is_wired_to_stabilise_and_shapes_are_signed() {
     let first = m.first();
     assert!(first.actuator_coupling * first.sensor_coupling > 0.0);
     assert!(first.actuator_coupling * first.sensor_sensitivity > 0.0);
-    // The identified circuit: s₁/φ₁(L) is the profile's volts per tip metre.
+    // The identified circuit: s₁/φ₁(L) is the profile's volts per tip metre
+    // (1507.6, fitted to the paper's figures).
     let volts_per_mm = first.sensor_sensitivity / first.tip_shape / 1000.0;
-    assert!((volts_per_mm - 1.508).abs() < 1e-9, "{volts_per_mm}");
+    assert!((volts_per_mm - 1.5076).abs() < 1e-9, "{volts_per_mm}");
     // The physical patch (R 15 MΩ, C 7.89 nF at the shipped layout) gives
     // κ₁/(C φ₁(L)) = 4.0646e-5 / 7.89e-9 / 8.4197 = 0.6118 V/mm (the
     // reviewer's independent FE gives the same): below the identified value.

@@ -95,7 +95,7 @@ fn bench_shaker_reads_as_written() {
     assert_eq!(p.model.modes, 1);
     assert!(matches!(
         p.sensor_circuit,
-        SensorCircuit::Identified { corner_hz, volts_per_tip_metre } if corner_hz == 2.763 && volts_per_tip_metre == 1508.0
+        SensorCircuit::Identified { corner_hz, volts_per_tip_metre } if corner_hz == 2.763 && volts_per_tip_metre == 1507.6
     ));
     assert!(matches!(&p.chain, Chain::Rpi(r) if r.spi_clock_hz == 1.35e6 && r.pwm_steps == 1000));
 }

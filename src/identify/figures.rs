@@ -855,6 +855,15 @@ pub fn fit_figures(
     let values = values_at(&best);
     let results = evaluate(profile, base_dir, figures, &values)?;
     let mut warnings = ident.warnings.clone();
+    for (name, s) in names.iter().zip(&ident.sigmas) {
+        let relative = STRETCH * s;
+        if relative.is_finite() && relative > 1.0 {
+            warnings.push(format!(
+                "{name} is barely fixed by these figures (± {:.0} %): the objective is nearly flat along it",
+                100.0 * relative
+            ));
+        }
+    }
     if weighted.len() < free.len() {
         warnings.push(format!(
             "{} weighted figure(s) for {} free unknown(s): the fit cannot fix them all",
