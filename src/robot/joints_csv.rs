@@ -212,7 +212,8 @@ impl JointSamples {
         let splines: Vec<CubicSpline> = (0..JOINTS)
             .map(|i| CubicSpline::natural(&rel, &self.joints.iter().map(|q| q[i]).collect::<Vec<_>>()))
             .collect();
-        let n = (span * sample_rate_hz).floor() as usize + 1;
+        // `as usize` saturates: a span beyond the grid's range must not overflow here.
+        let n = ((span * sample_rate_hz).floor() as usize).saturating_add(1);
         Resampler { splines: splines.into(), sample_rate_hz, n }
     }
 }
