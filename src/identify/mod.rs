@@ -14,11 +14,14 @@
 //! - [`chirp`]: the FRF and its coherence per bin from a chirp recording.
 //! - [`summary`]: the schedule an adaptive stepped sine ran, from the run's
 //!   `summary.json`.
+//! - [`figures`]: where no recording exists, the unknowns fitted to published
+//!   figures by simulating the experiments they come from.
 //!
 //! Pure: nothing here prints or writes files.
 
 pub mod chirp;
 pub mod estimate;
+pub mod figures;
 pub mod fit;
 pub mod lambda;
 pub mod recording;
