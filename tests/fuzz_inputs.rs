@@ -388,3 +388,31 @@ proptest! {
         }
     }
 }
+
+/// Every numeric leaf of every shipped profile set, one at a time, to each
+/// extreme a random mutation reaches only rarely (the smallest subnormal, a
+/// tiny and a huge normal number): an accepted profile still has a finite,
+/// bounded plan. A regression test for a subnormal that once made a plan
+/// of infinite length pass validation.
+#[test]
+fn every_leaf_at_an_extreme_is_refused_or_bounded() {
+    for (path, text) in shipped() {
+        let doc = text.parse::<toml::Table>().map(Value::Table).expect("shipped profile parses");
+        let mut all = Vec::new();
+        leaves(&doc, &mut Vec::new(), &mut all);
+        for leaf in &all {
+            let mut probe = doc.clone();
+            if !matches!(at(&mut probe, leaf), Some(Value::Float(_) | Value::Integer(_))) {
+                continue;
+            }
+            for x in [5e-324, 1e-300, 1e300] {
+                let mut d = doc.clone();
+                *at(&mut d, leaf).expect("leaf") = Value::Float(x);
+                let mutated = toml::to_string(&d).expect("serialises");
+                if let Err(e) = check_profile(&mutated, &path) {
+                    panic!("{} with {leaf:?} = {x:e}: {e}", path.display());
+                }
+            }
+        }
+    }
+}

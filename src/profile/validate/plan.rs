@@ -50,13 +50,14 @@ pub(super) fn robot(c: &mut Checker, r: &Robot) {
         );
     }
     // The iiwa's joints accelerate at hundreds to a few thousand deg/s² (the
-    // shipped profiles: 1000); 10⁴ is beyond what its drives deliver.
-    c.up_to(
+    // shipped profiles: about 3000, fitted); 10⁴ is beyond what its drives
+    // deliver, and below 1 deg/s² a move would take hours to ramp.
+    c.between(
         "robot.joint_acceleration_deg_s2",
         r.joint_acceleration_deg_s2,
-        1e4,
+        (1.0, 1e4),
         "deg/s²",
-        "what the iiwa's joint drives deliver (shipped: 1000 deg/s²)",
+        "what the iiwa's joint drives deliver (shipped: about 3000 deg/s², fitted to the paper's figures)",
     );
 }
 
@@ -448,6 +449,10 @@ fn file(c: &mut Checker, f: &dyn Fn(&str) -> String, path: &str) {
     }
 }
 
+/// Slowest joint move a plan may ask for. Zero is meaningless, and a move
+/// at a subnormal velocity once passed validation with an infinite duration.
+const MIN_JOINT_VELOCITY_DEG_S: f64 = 0.01;
+
 fn joint_move(c: &mut Checker, f: &dyn Fn(&str) -> String, mv: (usize, f64, f64), robot: Option<&Robot>) {
     let (joint, angle_deg, velocity_deg_s) = mv;
     if !(1..=7).contains(&joint) {
@@ -459,8 +464,11 @@ fn joint_move(c: &mut Checker, f: &dyn Fn(&str) -> String, mv: (usize, f64, f64)
     c.within(
         f("velocity_deg_s"),
         velocity_deg_s,
-        Interval { lo: End::Open(0.0), hi: End::Closed(vmax), unit: "deg/s" },
-        &format!("the maximum velocity of joint {joint} (Table 1)"),
+        Interval { lo: End::Closed(MIN_JOINT_VELOCITY_DEG_S), hi: End::Closed(vmax), unit: "deg/s" },
+        &format!(
+            "from {MIN_JOINT_VELOCITY_DEG_S} deg/s (slower moves excite nothing and last for ever) to the \
+             maximum velocity of joint {joint} (Table 1)"
+        ),
     );
     if !(angle_deg != 0.0 && angle_deg.is_finite()) {
         c.problem(f("angle_deg"), num(angle_deg), "≠ 0 deg and finite");
