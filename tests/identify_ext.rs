@@ -27,10 +27,17 @@ const SAMPLE_RATE_HZ: f64 = 1500.0;
 fn profile_text(plan: &str) -> String {
     let base = include_str!("../profiles/bench_sweep.toml");
     let head = &base[..base.find("[sensor_circuit]").expect("bench_sweep has [sensor_circuit]")];
-    let head = head.replace(
-        "damping_ratios = [0.006, 0.01, 0.01]",
-        &format!("damping_ratios = [{TRUE_ZETA1}, 0.01, 0.01]"),
-    );
+    // Whatever ζ1 the shipped calibration gives, the true one here.
+    let head: String = head
+        .lines()
+        .map(|l| {
+            if l.starts_with("damping_ratios") {
+                format!("damping_ratios = [{TRUE_ZETA1}, 0.01, 0.01]\n")
+            } else {
+                format!("{l}\n")
+            }
+        })
+        .collect();
     assert!(head.contains(&format!("damping_ratios = [{TRUE_ZETA1}")), "bench_sweep's damping line changed");
     format!(
         "{head}\n[sensor_circuit]\nkind = \"identified\"\ncorner_hz = {TRUE_CORNER_HZ}\n\
