@@ -9,6 +9,14 @@
 use std::time::{Duration, Instant};
 
 pub trait Clock: Send {
+    /// Whether waiting is exact: `wait_until(d)` leaves the time at exactly
+    /// `max(now, d)`, and only waiting moves it. Every tick of a loop on such
+    /// a clock starts on its slot (no jitter, no missed deadline), so the
+    /// loop may count its ticks and bring the clock and its statistics up to
+    /// date once at the end of a procedure (`ControlLoop::run_procedure`)
+    /// instead of in `Duration`s every tick.
+    const EXACT: bool = false;
+
     /// Time since the clock started.
     fn now(&self) -> Duration;
     /// Return at `deadline` (immediately if it has passed).
@@ -33,6 +41,9 @@ impl SimClock {
 }
 
 impl Clock for SimClock {
+    // `advance` needs the clock by value or `&mut`, which a loop owning it never hands out.
+    const EXACT: bool = true;
+
     #[inline]
     fn now(&self) -> Duration {
         self.now

@@ -60,7 +60,11 @@ pub(crate) struct TimeLimit {
 impl TimeLimit {
     /// The limit of `procedure` started when the loop had done `start_tick` ticks.
     pub(crate) fn new(procedure: &dyn Procedure, period_s: f64, start_tick: u64) -> Self {
-        let limit_s = procedure.time_limit_s();
+        Self::of(procedure.time_limit_s(), period_s, start_tick)
+    }
+
+    /// A limit of `limit_s` (none: `None`) started at `start_tick`.
+    pub(crate) fn of(limit_s: Option<f64>, period_s: f64, start_tick: u64) -> Self {
         // The tolerance keeps a limit that is a whole number of periods from
         // gaining a tick by rounding (1.1 s · 1500 Hz is 1650.0000000000002 in
         // floating point).

@@ -72,6 +72,10 @@ pub struct ControlLoop<B: Bench, C: Clock> {
     /// Ticks done so far.
     ticks: u64,
     next_deadline: Option<Duration>,
+    /// Ticks on an exact clock ([`Clock::EXACT`]) that the clock and the
+    /// statistics have not been brought up to yet: nonzero only while
+    /// [`Self::run_procedure`] runs, where nothing can look at either.
+    deferred: u64,
     pub(crate) stats: LoopStats,
     record_truth: bool,
 }
@@ -93,6 +97,7 @@ struct SafeExit<'a, B: Bench, C: Clock> {
 impl<B: Bench, C: Clock> SafeExit<'_, B, C> {
     fn finish(mut self) -> Result<(), LoopError> {
         self.done = true;
+        self.lp.catch_up();
         self.lp.safe_stop()
     }
 }
@@ -100,6 +105,7 @@ impl<B: Bench, C: Clock> SafeExit<'_, B, C> {
 impl<B: Bench, C: Clock> Drop for SafeExit<'_, B, C> {
     fn drop(&mut self) {
         if !self.done {
+            self.lp.catch_up();
             // Nothing to report to while unwinding; the caller sees the original error or panic.
             let _ = self.lp.safe_stop();
         }
@@ -136,6 +142,7 @@ impl<B: Bench, C: Clock> ControlLoop<B, C> {
             period_s: 1.0 / sample_rate_hz,
             ticks: 0,
             next_deadline: None,
+            deferred: 0,
             stats: LoopStats::new(period),
             record_truth: true,
         })
@@ -150,6 +157,13 @@ impl<B: Bench, C: Clock> ControlLoop<B, C> {
     /// One control period: wait for the deadline, read, command, write.
     #[inline]
     pub fn tick(&mut self) -> Result<Frame, LoopError> {
+        let missed_slots = self.wait_for_slot();
+        self.step(missed_slots)
+    }
+
+    /// Wait for the next slot and record its start; the slots missed before it.
+    #[inline]
+    fn wait_for_slot(&mut self) -> u64 {
         let io = self.io.as_mut().expect(IO_PRESENT);
         let mut missed_slots = 0;
         let deadline = match self.next_deadline {
@@ -169,7 +183,36 @@ impl<B: Bench, C: Clock> ControlLoop<B, C> {
         io.clock.wait_until(deadline);
         self.stats.record_tick(io.clock.now());
         self.next_deadline = Some(deadline + self.period);
+        missed_slots
+    }
 
+    /// A tick on an exact clock whose first tick is done: its slot is the
+    /// next one, left for [`Self::catch_up`] to record.
+    #[inline]
+    fn tick_on_slot(&mut self) -> Result<Frame, LoopError> {
+        debug_assert!(C::EXACT && self.next_deadline.is_some());
+        self.deferred += 1;
+        self.step(0)
+    }
+
+    /// Bring the clock and the statistics up to the deferred ticks: the
+    /// same clock, statistics and next deadline as had each tick waited and
+    /// recorded its slot ([`Self::tick`]).
+    fn catch_up(&mut self) {
+        let n = std::mem::take(&mut self.deferred);
+        let Some(first) = self.next_deadline.filter(|_| n > 0) else { return };
+        let period_ns = self.period.as_nanos() as u64;
+        let last = first + Duration::from_nanos(period_ns.saturating_mul(n - 1));
+        let io = self.io.as_mut().expect(IO_PRESENT);
+        io.clock.wait_until(last);
+        self.stats.record_on_slots(first, n);
+        self.next_deadline = Some(last + self.period);
+    }
+
+    /// Read, command, write, and the frame.
+    #[inline]
+    fn step(&mut self, missed_slots: u64) -> Result<Frame, LoopError> {
+        let io = self.io.as_mut().expect(IO_PRESENT);
         io.bench.begin_tick(TickContext { armed: self.controller.is_armed(), missed_slots })?;
         let reading = io.bench.read()?;
         let command = self.controller.command(&reading);
@@ -205,9 +248,9 @@ impl<B: Bench, C: Clock> ControlLoop<B, C> {
     /// way out — done, failed, timed out, bench error, panic — the controller
     /// is disarmed, the actuators driven to 0 V and the base stopped
     /// ([`Self::safe_stop`]).
-    pub fn run_procedure<S: FnMut(&Frame) + ?Sized>(
+    pub fn run_procedure<P: Procedure + ?Sized, S: FnMut(&Frame) + ?Sized>(
         &mut self,
-        procedure: &mut dyn Procedure,
+        procedure: &mut P,
         sink: &mut S,
     ) -> Result<serde_json::Value, LoopError> {
         let guard = SafeExit { lp: self, done: false };
@@ -323,15 +366,16 @@ impl ControlLoop<SimBench, SimClock> {
     }
 }
 
-/// Generic over the sink so the headless runner's per-frame sink is inlined
-/// into the loop (no dynamic call per tick).
-fn drive<B: Bench, C: Clock, S: FnMut(&Frame) + ?Sized>(
+/// Generic over the procedure and the sink so the headless runner's
+/// per-frame sink and its stop-flag wrapper are inlined into the loop (no
+/// dynamic call per tick but the wrapped procedure's own).
+fn drive<B: Bench, C: Clock, P: Procedure + ?Sized, S: FnMut(&Frame) + ?Sized>(
     lp: &mut ControlLoop<B, C>,
-    procedure: &mut dyn Procedure,
+    procedure: &mut P,
     sink: &mut S,
 ) -> Result<serde_json::Value, LoopError> {
     let name = procedure.name().to_string();
-    let limit = TimeLimit::new(&*procedure, lp.period_s, lp.ticks);
+    let limit = TimeLimit::of(procedure.time_limit_s(), lp.period_s, lp.ticks);
     // The status is matched where the procedure returned it: moving the
     // whole enum every tick showed in the profile.
     match procedure.on_start(&mut lp.context()) {
@@ -343,7 +387,9 @@ fn drive<B: Bench, C: Clock, S: FnMut(&Frame) + ?Sized>(
         if limit.expired(lp.ticks) {
             return Err(LoopError::TimedOut { name, limit_s: limit.limit_s() });
         }
-        let frame = lp.tick()?;
+        // On an exact clock every tick after the first starts on its slot:
+        // the clock and the statistics catch up when the run ends.
+        let frame = if C::EXACT && lp.next_deadline.is_some() { lp.tick_on_slot()? } else { lp.tick()? };
         sink(&frame);
         match procedure.on_frame(&frame, &mut lp.context()) {
             ProcedureStatus::Running => {}

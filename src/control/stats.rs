@@ -59,6 +59,16 @@ impl Histogram {
         self.max = self.max.max(v);
     }
 
+    /// `n` values of `v` at once.
+    #[inline]
+    pub fn record_n(&mut self, v: u64, n: u64) {
+        if n > 0 {
+            self.counts[bucket_of(v)] += n;
+            self.total += n;
+            self.max = self.max.max(v);
+        }
+    }
+
     pub fn count(&self) -> u64 {
         self.total
     }
@@ -142,6 +152,32 @@ impl LoopStats {
         }
         self.last_start = Some(start);
         self.ticks += 1;
+    }
+
+    /// `n` ticks started on consecutive slots, the first at `first` and
+    /// each one period after the one before (the one before `first` too, if
+    /// any tick has been recorded): what `n` calls of [`Self::record_tick`]
+    /// would record, at once.
+    pub fn record_on_slots(&mut self, first: Duration, n: u64) {
+        if n == 0 {
+            return;
+        }
+        let mut zeros = n;
+        if self.last_start.is_none() {
+            self.first_start = Some(first);
+            zeros -= 1;
+        }
+        if let Some(last) = self.last_start {
+            debug_assert_eq!(
+                first.saturating_sub(last).as_nanos() as u64,
+                self.period_ns,
+                "not the next slot"
+            );
+        }
+        self.jitter.record_n(0, zeros);
+        let last = first + Duration::from_nanos(self.period_ns.saturating_mul(n - 1));
+        self.last_start = Some(last);
+        self.ticks += n;
     }
 
     pub fn record_missed(&mut self, slots: u64) {
@@ -235,5 +271,36 @@ mod tests {
         assert!((snap.jitter_max_us - 100.0).abs() < 1e-9);
         // p50 of {0, 100, 100} µs is 100 µs, to bucket precision.
         assert!((snap.jitter_p50_us / 100.0 - 1.0).abs() < 1.0 / 32.0);
+    }
+
+    #[test]
+    fn ticks_on_slots_at_once_are_the_same_as_one_by_one() {
+        let period = Duration::from_nanos(666_667);
+        let at = |k: u64| Duration::from_micros(250) + Duration::from_nanos(666_667 * k);
+        // One by one: a first tick, 9 on their slots, a late one (+40 µs), 5 more on slots after it.
+        let mut one = LoopStats::new(period);
+        let mut batch = LoopStats::new(period);
+        for k in 0..10 {
+            one.record_tick(at(k));
+        }
+        batch.record_on_slots(at(0), 10);
+        let late = at(10) + Duration::from_micros(40);
+        one.record_tick(late);
+        batch.record_tick(late);
+        for k in 1..=5 {
+            one.record_tick(late + Duration::from_nanos(666_667 * k));
+        }
+        batch.record_on_slots(late + period, 5);
+        batch.record_on_slots(late, 0);
+        let (a, b) = (one.snapshot(), batch.snapshot());
+        assert_eq!(a, b);
+        assert_eq!(b.ticks, 16);
+        // 14 intervals of exactly one period and one of 40 µs more: p50 0, max 40 µs.
+        assert_eq!(b.jitter_p50_us, 0.0);
+        assert_eq!(b.jitter_max_us, 40.0);
+        assert_eq!(one.jitter.count(), 15);
+        assert_eq!(batch.jitter.count(), 15);
+        assert_eq!(one.first_start, batch.first_start);
+        assert_eq!(one.last_start, batch.last_start);
     }
 }
