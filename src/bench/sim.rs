@@ -350,8 +350,24 @@ impl SimBench {
     }
 
     fn relative_tip_m(&self) -> f64 {
-        self.c_tip.iter().zip(&self.x).map(|(c, x)| c * x).sum()
+        // Unrolled for one to three modes like `advance`: the same sum in the same order.
+        let n = self.c_tip.len().min(self.x.len());
+        match n {
+            3 => dot::<3>(&self.c_tip, &self.x),
+            5 => dot::<5>(&self.c_tip, &self.x),
+            7 => dot::<7>(&self.c_tip, &self.x),
+            _ => self.c_tip.iter().zip(&self.x).map(|(c, x)| c * x).sum(),
+        }
     }
+}
+
+/// `Σ c[i]·x[i]` over the first `N` entries of each (both hold at least `N`),
+/// summed as the iterator sum over the slices does.
+#[inline(always)]
+fn dot<const N: usize>(c: &[f64], x: &[f64]) -> f64 {
+    let c: &[f64; N] = c[..N].try_into().expect("N coefficients");
+    let x: &[f64; N] = x[..N].try_into().expect("N states");
+    c.iter().zip(x).map(|(c, x)| c * x).sum()
 }
 
 fn check_model(model: &ModalModel) -> Result<(), BenchError> {

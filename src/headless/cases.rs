@@ -66,6 +66,7 @@ impl Procedure for Stoppable<'_> {
         self.status(status)
     }
 
+    #[inline]
     fn on_frame(&mut self, frame: &Frame, ctx: &mut LoopContext<'_>) -> ProcedureStatus {
         let status = self.inner.on_frame(frame, ctx);
         self.frames += 1;
