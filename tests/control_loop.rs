@@ -664,3 +664,69 @@ fn telemetry_carries_results_and_ends_with_stopped() {
     assert_eq!(exit.reason, StopReason::ProcedureFinished);
     assert!(matches!(got.last(), Some(Telemetry::Stopped { reason: StopReason::ProcedureFinished })));
 }
+
+/// A simulated clock that does not declare itself exact: the loop waits for
+/// and records every tick's slot one by one.
+struct OneByOne(SimClock);
+
+impl Clock for OneByOne {
+    fn now(&self) -> Duration {
+        self.0.now()
+    }
+    fn wait_until(&mut self, deadline: Duration) {
+        self.0.wait_until(deadline);
+    }
+}
+
+#[test]
+fn an_exact_clock_caught_up_at_the_end_of_a_run_agrees_with_one_waited_tick_by_tick() {
+    // Every way out of a run (done, failed, timed out after 1 s, a bench
+    // error at the 23rd read), twice on the same loop with ticks by hand in
+    // between, from a clock that does not start at zero, at a rate whose
+    // period is not a whole number of ns (666 666.67).
+    let ends =
+        [(50, End::Done, None), (7, End::Fail, None), (1, End::Never, None), (40, End::Done, Some(23))];
+    for (n, end, fail_read_at) in ends {
+        let mut clock = SimClock::new();
+        clock.advance(Duration::from_micros(3250));
+        let bench = |log: &Log| {
+            let mut b = MockBench::new(log);
+            b.fail_read_at = fail_read_at;
+            b
+        };
+        let (la, lb) = (Log::default(), Log::default());
+        let controller = || Controller::new(10.0, 100.0).unwrap();
+        let mut exact = ControlLoop::new(bench(&la), clock, controller(), 1500.0).unwrap();
+        let mut one = ControlLoop::new(bench(&lb), OneByOne(clock), controller(), 1500.0).unwrap();
+        for round in 0..2 {
+            let a = exact.run_procedure(&mut scripted(n, end), &mut |_| {}).map_err(|e| e.to_string());
+            let b = one.run_procedure(&mut scripted(n, end), &mut |_| {}).map_err(|e| e.to_string());
+            assert_eq!(a, b, "round {round}");
+            let what = format!("{n} frames, round {round}");
+            assert_eq!(exact.ticks(), one.ticks(), "{what}");
+            assert_eq!(exact.clock().now(), one.clock().now(), "{what}");
+            assert_eq!(exact.stats().snapshot(), one.stats().snapshot(), "{what}");
+            // By hand after the run: the next deadlines agree too.
+            for _ in 0..3 {
+                assert_eq!(exact.tick().map_err(|e| e.to_string()), one.tick().map_err(|e| e.to_string()));
+            }
+            assert_eq!(exact.clock().now(), one.clock().now(), "{what}, by hand");
+            assert_eq!(exact.stats().snapshot(), one.stats().snapshot(), "{what}, by hand");
+        }
+        // Independently of the reference: every tick on its slot, the clock
+        // at the last tick's slot, (ticks − 1) periods after the first (a
+        // tick whose read failed, the 23rd read of all, started on its slot too: the statistics
+        // count it, the loop does not).
+        let s = exact.stats().snapshot();
+        assert_eq!((s.jitter_max_us, s.missed_deadlines), (0.0, 0));
+        let ticks = s.ticks;
+        assert_eq!(ticks, exact.ticks() + u64::from(fail_read_at.is_some()));
+        let expect = Duration::from_micros(3250) + Duration::from_nanos(666_667 * (ticks - 1));
+        let period_ns = Duration::from_secs_f64(1.0 / 1500.0).as_nanos() as u64;
+        assert_eq!(
+            exact.clock().now(),
+            Duration::from_micros(3250) + Duration::from_nanos(period_ns * (ticks - 1))
+        );
+        assert!(exact.clock().now().abs_diff(expect) < Duration::from_micros(1), "{:?}", exact.clock().now());
+    }
+}
