@@ -165,6 +165,15 @@ impl<B: Bench, C: Clock> ControlLoop<B, C> {
     #[inline]
     fn wait_for_slot(&mut self) -> u64 {
         let io = self.io.as_mut().expect(IO_PRESENT);
+        if C::EXACT && self.deferred == 0 {
+            if let Some(d) = self.next_deadline {
+                // On its slot: no reading to compare, no interval to measure.
+                io.clock.wait_until(d);
+                self.stats.record_on_slot(d);
+                self.next_deadline = Some(d + self.period);
+                return 0;
+            }
+        }
         let mut missed_slots = 0;
         let deadline = match self.next_deadline {
             Some(d) => {

@@ -154,6 +154,19 @@ impl LoopStats {
         self.ticks += 1;
     }
 
+    /// A tick started at `start`, one period after the one before (if
+    /// any): [`Self::record_tick`] without measuring the interval.
+    #[inline]
+    pub fn record_on_slot(&mut self, start: Duration) {
+        if self.last_start.is_some() {
+            self.jitter.record_n(0, 1);
+        } else {
+            self.first_start = Some(start);
+        }
+        self.last_start = Some(start);
+        self.ticks += 1;
+    }
+
     /// `n` ticks started on consecutive slots, the first at `first` and
     /// each one period after the one before (the one before `first` too, if
     /// any tick has been recorded): what `n` calls of [`Self::record_tick`]
@@ -290,7 +303,8 @@ mod tests {
         for k in 1..=5 {
             one.record_tick(late + Duration::from_nanos(666_667 * k));
         }
-        batch.record_on_slots(late + period, 5);
+        batch.record_on_slots(late + period, 4);
+        batch.record_on_slot(late + 5 * period);
         batch.record_on_slots(late, 0);
         let (a, b) = (one.snapshot(), batch.snapshot());
         assert_eq!(a, b);
