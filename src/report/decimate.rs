@@ -148,6 +148,10 @@ impl Decimator {
         // Most samples land in the column of the one before: two comparisons.
         let k = if x >= self.current.1 && x < self.current.2 {
             self.current.0
+        } else if let Some((k, hi)) = self.next_column(x) {
+            // The next most common case: x has moved on to the next column.
+            self.current = (k, self.current.2, hi);
+            k
         } else {
             let origin = match self.origin {
                 Some(o) => o,
@@ -224,6 +228,22 @@ impl Decimator {
                 c.last = (x, y);
                 c.count = c.count.saturating_add(1);
             }
+        }
+    }
+
+    /// The column after the cached one and its right edge, if x lies in it
+    /// (the column [`Self::column_of`] would give: the only one whose edges
+    /// hold x, its left edge the cached column's right edge).
+    #[inline]
+    fn next_column(&self, x: f64) -> Option<(usize, f64)> {
+        let (k, lo, hi) = self.current;
+        let origin = self.origin?;
+        let next = k + 1;
+        if lo < hi && x >= hi && next < self.cells.len() {
+            let next_hi = self.edge(origin, next + 1);
+            (x < next_hi).then_some((next, next_hi))
+        } else {
+            None
         }
     }
 
@@ -405,6 +425,29 @@ pub fn decimate_sorted(points: &[(f64, f64)], x_lo: f64, x_hi: f64, columns: usi
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_next_column_shortcut_places_samples_where_the_lookup_does() {
+        // Steps of a third, a whole and two widths, backwards, onto edges and
+        // through doublings (growing) or off the right end (fixed): the same
+        // decimator as one that looks every column up from scratch.
+        for mut fast in [Decimator::growing(16, 0.01), Decimator::with_range(0.0, 0.16, 16)] {
+            let mut slow = fast.clone();
+            let mut x: f64 = 0.0;
+            for i in 0..2000u32 {
+                let step = [0.01 / 3.0, 0.01, 0.02, -0.005, 0.0][(i % 7 % 5) as usize];
+                x = (x + step).max(0.0);
+                let y = f64::from(i).sin();
+                slow.current = NO_COLUMN;
+                slow.push(x, y);
+                let hit = fast.next_column(x).is_some();
+                fast.push(x, y);
+                assert_eq!(fast.cells, slow.cells, "sample {i} at {x}, shortcut {hit}");
+                assert_eq!((fast.width, fast.dropped), (slow.width, slow.dropped));
+            }
+            assert!(fast.points().len() > 16);
+        }
+    }
 
     #[test]
     fn a_pair_push_is_two_single_pushes() {
