@@ -128,6 +128,12 @@ pub struct RunArgs {
     /// which the kernel throttles when it spins), and a non-zero N is refused.
     #[arg(long, value_name = "N")]
     pub spin_us: Option<u64>,
+    /// Terminal UI: run the control thread alone on CPU N and the UI's
+    /// threads on the others, or `off`. Default on the simulated bench with
+    /// two CPUs or more: the last CPU the process may use; with --backend rpi
+    /// the profile's `[chain.hardware] rt_cpu` pins the loop instead.
+    #[arg(long, value_name = "N|off")]
+    pub loop_cpu: Option<String>,
     /// Terminal UI: where recordings (R) and the run log go (default: the
     /// current directory). Created if missing; files are only ever created
     /// new, never overwritten.
@@ -157,7 +163,7 @@ pub enum Command {
     /// Robot kinematics (KUKA iiwa 7 R800).
     Kinematics(kinematics_cmd::KinematicsArgs),
     /// Identify f1, ζ1 and the sensor circuit from stepped-sine recordings; write a fitted profile.
-    Fit(fit_cmd::FitArgs),
+    Fit(Box<fit_cmd::FitArgs>),
 }
 
 /// Write to stdout; a closed pipe (`| head`) ends the output quietly.

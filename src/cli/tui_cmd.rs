@@ -44,6 +44,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let profile = load_profile(name)?;
     // Checked before the hardware is touched or the terminal looked at.
     let spin = spin_for(args, profile.controller.sample_rate_hz)?;
+    let loop_cpu = loop_cpu_for(args, &avc_tui::control::thread::allowed_cpus())?;
     // The hardware is opened first, so that off a Pi (or with SPI or the PWM
     // overlay not enabled) the message names the device whatever the terminal.
     let hardware = match args.backend {
@@ -79,10 +80,10 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         profile.controller.actuator_limit_v,
     )?;
     if let Some(bench) = hardware {
-        return with_log(bench, false, &dir, &profile, &model, predictor, args, spin, files);
+        return with_log(bench, false, &dir, &profile, &model, predictor, args, (spin, loop_cpu), files);
     }
     let bench = SimBench::with_chain(&model, chain, profile.controller.sample_rate_hz)?;
-    with_log(bench, true, &dir, &profile, &model, predictor, args, spin, files)
+    with_log(bench, true, &dir, &profile, &model, predictor, args, (spin, loop_cpu), files)
 }
 
 /// The wall clock's spin margin: `--spin-us` checked against the period, or
@@ -102,6 +103,36 @@ fn spin_for(args: &RunArgs, rate_hz: f64) -> anyhow::Result<Duration> {
             let half_period_us = (0.5e6 / rate_hz) as u64;
             Ok(spin_margin(DEFAULT_SPIN_US.min(half_period_us), rate_hz)?)
         }
+    }
+}
+
+/// The CPU the control thread runs on alone: `--loop-cpu N` (one this
+/// process may use), `off`, or by default on the simulated bench the last
+/// allowed CPU when there are two or more (the UI's threads then keep off
+/// it: with the spin margin, the loop's p99 jitter at 1.5 kHz with the UI
+/// drawing fell from about 390 µs to 35 µs on a 2-CPU virtual machine,
+/// benches/README.md). With `--backend rpi` the profile's
+/// `[chain.hardware] rt_cpu` pins the loop; the flag is refused there.
+fn loop_cpu_for(args: &RunArgs, allowed: &[usize]) -> anyhow::Result<Option<usize>> {
+    match (args.backend, args.loop_cpu.as_deref()) {
+        (_, Some("off")) => Ok(None),
+        (Backend::Rpi, None) => Ok(None),
+        (Backend::Rpi, Some(n)) => Err(UsageError(format!(
+            "--loop-cpu {n}: not with --backend rpi: pin the Pi's control thread with `rt_cpu` in \
+             [chain.hardware] (with the real-time setup), or give --loop-cpu off"
+        ))
+        .into()),
+        (Backend::Sim, Some(n)) => {
+            let list = allowed.iter().map(ToString::to_string).collect::<Vec<_>>().join(", ");
+            match n.parse::<usize>() {
+                Ok(c) if allowed.contains(&c) => Ok(Some(c)),
+                _ => Err(UsageError(format!(
+                    "--loop-cpu {n}: give one of the CPUs this process may run on ({list}) or off"
+                ))
+                .into()),
+            }
+        }
+        (Backend::Sim, None) => Ok(if allowed.len() >= 2 { allowed.last().copied() } else { None }),
     }
 }
 
@@ -173,7 +204,7 @@ fn with_log<B: Bench + 'static>(
     model: &ModalModel,
     predictor: Predictor,
     args: &RunArgs,
-    spin: Duration,
+    (spin, loop_cpu): (Duration, Option<usize>),
     files: Files,
 ) -> anyhow::Result<()> {
     match &args.actuator_log {
@@ -184,9 +215,9 @@ fn with_log<B: Bench + 'static>(
                     path.display()
                 ))
             })?;
-            start(logged, simulated, dir, profile, model, predictor, args, spin, files)
+            start(logged, simulated, dir, profile, model, predictor, args, (spin, loop_cpu), files)
         }
-        None => start(bench, simulated, dir, profile, model, predictor, args, spin, files),
+        None => start(bench, simulated, dir, profile, model, predictor, args, (spin, loop_cpu), files),
     }
 }
 
@@ -247,7 +278,7 @@ fn start<B: Bench + 'static>(
     model: &ModalModel,
     predictor: Predictor,
     args: &RunArgs,
-    spin: Duration,
+    (spin, loop_cpu): (Duration, Option<usize>),
     files: Files,
 ) -> anyhow::Result<()> {
     let rate = profile.controller.sample_rate_hz;
@@ -276,9 +307,19 @@ fn start<B: Bench + 'static>(
         frame_every: (rate / UI_FRAME_RATE_HZ).round().max(1.0) as u64,
         stats_every_s: 0.25,
         dead_man: Some(Duration::from_secs_f64(args.dead_man_s)),
+        cpu: loop_cpu,
         ..SpawnOptions::default()
     };
     let handle = lp.spawn(options)?;
+    if let Some(cpu) = loop_cpu {
+        // This thread (the UI) and those it starts later (the signal
+        // catcher) keep off the loop's CPU.
+        let others: Vec<usize> =
+            avc_tui::control::thread::allowed_cpus().into_iter().filter(|&c| c != cpu).collect();
+        if !others.is_empty() {
+            let _ = avc_tui::control::thread::pin_current_thread(&others);
+        }
+    }
     let mut app = App::new(config, predictor, (80, 24));
     (app.headless, app.headless_note) = (files.prediction, files.note);
     let (measured, dir, live) = (profile.clone(), path_dir.to_path_buf(), app.live_sender());
@@ -295,12 +336,13 @@ fn start<B: Bench + 'static>(
         Some(e) => format!("COULD NOT MAKE THE BENCH SAFE: {e}"),
     };
     let counts = format!(
-        "{} ticks, jitter p99 {:.1} us, {} missed deadlines, {} dropped frames, spin {} us",
+        "{} ticks, jitter p99 {:.1} us, {} missed deadlines, {} dropped frames, spin {} us, loop CPU {}",
         outcome.stats.ticks,
         outcome.stats.jitter_p99_us,
         outcome.stats.missed_deadlines,
         outcome.stats.dropped_frames,
-        spin.as_micros()
+        spin.as_micros(),
+        loop_cpu.map_or_else(|| "any".to_string(), |c| c.to_string())
     );
     // A caught signal ends with 128 + N like headless (main prints the line);
     // unless the bench could not be made safe, which says so and exits 1.
@@ -353,5 +395,22 @@ mod tests {
         assert_eq!(spin_for(&args(&["--spin-us", "120"]), 1500.0).unwrap(), us(120));
         let e = spin_for(&args(&["--spin-us", "100"]), 10_000.0).unwrap_err().to_string();
         assert!(e.starts_with("--spin-us 100: ") && e.contains("up to 99 µs"), "{e}");
+    }
+
+    #[test]
+    fn the_loop_takes_the_last_cpu_by_default_when_there_are_two_or_more() {
+        let cpu = |extra: &[&str], allowed: &[usize]| loop_cpu_for(&args(extra), allowed);
+        assert_eq!(cpu(&[], &[0, 1]).unwrap(), Some(1));
+        assert_eq!(cpu(&[], &[0, 2, 5]).unwrap(), Some(5));
+        assert_eq!(cpu(&[], &[3]).unwrap(), None, "one CPU: nothing to keep the UI off");
+        assert_eq!(cpu(&["--loop-cpu", "0"], &[0, 1]).unwrap(), Some(0));
+        assert_eq!(cpu(&["--loop-cpu", "off"], &[0, 1]).unwrap(), None);
+        assert_eq!(cpu(&["--backend", "rpi"], &[0, 1, 2, 3]).unwrap(), None);
+        let e = cpu(&["--loop-cpu", "4"], &[0, 1]).unwrap_err().to_string();
+        assert_eq!(e, "--loop-cpu 4: give one of the CPUs this process may run on (0, 1) or off");
+        let e = cpu(&["--loop-cpu", "x"], &[0, 1]).unwrap_err().to_string();
+        assert!(e.starts_with("--loop-cpu x: give one of"), "{e}");
+        let e = cpu(&["--backend", "rpi", "--loop-cpu", "3"], &[0, 1, 2, 3]).unwrap_err().to_string();
+        assert!(e.contains("rt_cpu"), "{e}");
     }
 }

@@ -55,6 +55,9 @@ pub struct SpawnOptions {
     /// Dead-man time: while armed, no `Heartbeat` (nor `Arm`) for this long
     /// of clock time disarms the loop ([`Telemetry::DeadMan`]). `None`: off.
     pub dead_man: Option<Duration>,
+    /// Pin the control thread to this CPU before its first tick (the
+    /// caller checks that the process may run there); `None`: not pinned.
+    pub cpu: Option<usize>,
 }
 
 impl Default for SpawnOptions {
@@ -65,6 +68,7 @@ impl Default for SpawnOptions {
             stats_every_s: 0.5,
             thread_name: "avc-control".into(),
             dead_man: None,
+            cpu: None,
         }
     }
 }
@@ -149,9 +153,33 @@ impl<B: Bench + 'static, C: Clock + 'static> ControlLoop<B, C> {
         let (tel_tx, tel_rx) = crossbeam_channel::bounded(options.telemetry_capacity.max(1));
         let thread = std::thread::Builder::new()
             .name(options.thread_name.clone())
-            .spawn(move || thread_main(self, cmd_rx, tel_tx, options))
+            .spawn(move || {
+                if let Some(cpu) = options.cpu {
+                    // Checked by the caller; a refusal leaves the thread where it was.
+                    let _ = pin_current_thread(&[cpu]);
+                }
+                thread_main(self, cmd_rx, tel_tx, options)
+            })
             .map_err(LoopError::Spawn)?;
         Ok(LoopHandle { commands: cmd_tx, telemetry: tel_rx, join: LoopJoin { thread } })
+    }
+}
+
+/// Restrict the calling thread to `cpus` (threads it spawns later inherit
+/// the set).
+pub fn pin_current_thread(cpus: &[usize]) -> nix::Result<()> {
+    let mut set = nix::sched::CpuSet::new();
+    for &c in cpus {
+        set.set(c)?;
+    }
+    nix::sched::sched_setaffinity(nix::unistd::Pid::from_raw(0), &set)
+}
+
+/// The CPUs this process may run on, in order.
+pub fn allowed_cpus() -> Vec<usize> {
+    match nix::sched::sched_getaffinity(nix::unistd::Pid::from_raw(0)) {
+        Ok(set) => (0..nix::sched::CpuSet::count()).filter(|&c| set.is_set(c).unwrap_or(false)).collect(),
+        Err(_) => Vec::new(),
     }
 }
 
