@@ -232,3 +232,175 @@ fn the_readme_figures_table_is_what_the_committed_profiles_give() {
     }
     assert_eq!(&readme[from..to], expected, "regenerate with `avc-tui fit --figures … --no-fit --markdown`");
 }
+
+/// One element of an SVG: its name, attributes and text.
+#[derive(Debug)]
+struct Element {
+    name: String,
+    attrs: Vec<(String, String)>,
+    text: String,
+}
+
+impl Element {
+    fn attr(&self, key: &str) -> Option<&str> {
+        self.attrs.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str())
+    }
+}
+
+/// Parses the XML the plots are made of (declaration, comments, elements,
+/// quoted attributes, the five entities), asserting it is well formed: every
+/// tag closes in order, one root, no stray `<`, `>` or `&`.
+fn parse_xml(doc: &str) -> Vec<Element> {
+    let unescape = |s: &str| -> String {
+        let mut out = String::new();
+        let mut rest = s;
+        while let Some(i) = rest.find('&') {
+            out.push_str(&rest[..i]);
+            let semi = rest[i..].find(';').expect("'&' without ';'") + i;
+            out.push_str(match &rest[i + 1..semi] {
+                "amp" => "&",
+                "lt" => "<",
+                "gt" => ">",
+                "quot" => "\"",
+                "apos" => "'",
+                e => panic!("unknown entity &{e};"),
+            });
+            rest = &rest[semi + 1..];
+        }
+        out.push_str(rest);
+        out
+    };
+    let mut elements: Vec<Element> = Vec::new();
+    let mut stack: Vec<(String, usize)> = Vec::new();
+    let mut rest = doc.trim_start();
+    assert!(rest.starts_with("<?xml"), "missing XML declaration");
+    rest = &rest[rest.find("?>").expect("unterminated declaration") + 2..];
+    loop {
+        let lt = rest.find('<');
+        let text = &rest[..lt.unwrap_or(rest.len())];
+        assert!(!text.contains('>'), "stray '>' in text {text:?}");
+        match stack.last() {
+            Some(&(_, idx)) => elements[idx].text.push_str(&unescape(text)),
+            None => assert!(text.trim().is_empty(), "text outside the root: {text:?}"),
+        }
+        let Some(lt) = lt else { break };
+        rest = &rest[lt + 1..];
+        if let Some(comment) = rest.strip_prefix("!--") {
+            let end = comment.find("-->").expect("unterminated comment");
+            assert!(!comment[..end].contains("--"), "'--' inside a comment");
+            rest = &comment[end + 3..];
+            continue;
+        }
+        let gt = rest.find('>').expect("unterminated tag");
+        let tag = &rest[..gt];
+        rest = &rest[gt + 1..];
+        if let Some(name) = tag.strip_prefix('/') {
+            let (open, _) = stack.pop().expect("closing tag without opening");
+            assert_eq!(open, name.trim(), "tags closed out of order");
+            continue;
+        }
+        let self_closing = tag.ends_with('/');
+        let tag = tag.trim_end_matches('/');
+        let name_end = tag.find(char::is_whitespace).unwrap_or(tag.len());
+        let name = tag[..name_end].to_string();
+        assert!(!name.is_empty() && name.chars().all(|c| c.is_ascii_alphanumeric()), "bad tag name {name:?}");
+        let mut attrs = Vec::new();
+        let mut a = tag[name_end..].trim_start();
+        while !a.is_empty() {
+            let eq = a.find('=').expect("attribute without value");
+            let key = a[..eq].trim().to_string();
+            let quote = a[eq + 1..].chars().next().expect("attribute value");
+            assert!(quote == '"', "unquoted attribute {key}");
+            let body = &a[eq + 2..];
+            let end = body.find(quote).expect("unterminated attribute");
+            assert!(!body[..end].contains('<'), "'<' in attribute {key}");
+            attrs.push((key, unescape(&body[..end])));
+            a = body[end + 1..].trim_start();
+        }
+        if stack.is_empty() {
+            assert!(elements.is_empty(), "second root element <{name}>");
+        }
+        elements.push(Element { name: name.clone(), attrs, text: String::new() });
+        if !self_closing {
+            stack.push((name, elements.len() - 1));
+        }
+    }
+    assert!(stack.is_empty(), "unclosed tags: {stack:?}");
+    elements
+}
+
+/// `fit --figures --svg`: one marker per figure that applies (a filled
+/// circle for the fitted-to one, a hollow diamond for the prediction), the
+/// labels, title and axis label; it rewrites its own plot, refuses a file it
+/// did not write, and writes nothing on a bad figures file.
+#[test]
+fn the_figures_svg_draws_each_figure_and_overwrites_only_its_own_plot() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let figures = dir.path().join("f.toml");
+    // f1 (Hz, fitted to) and γ_v (a prediction) come from the model alone;
+    // the robot figure does not apply to bench_shaker: no marker for it.
+    let text = format!(
+        "{GOOD}\n[[figure]]\nid = \"gamma\"\nquantity = \"gamma_v\"\nvalue = 0.0837\nunit = \"cm/V\"\n\
+         bench = \"shaker\"\nchain = \"rpi\"\nkp = 0.0\nweight = 0.0\nsource = \"this test\"\n\n\
+         [[figure]]\nid = \"robot\"\nquantity = \"natural_frequency\"\nvalue = 3.0\nunit = \"Hz\"\n\
+         bench = \"robot\"\nkp = 0.0\nsource = \"this test\"\n"
+    );
+    std::fs::write(&figures, text).expect("write");
+    let svg = dir.path().join("figures.svg");
+    fn run(svg: &Path, figures: &Path) -> std::process::Output {
+        avc_tui()
+            .args(["fit", "--profile", "bench_shaker", "--no-fit", "--figures"])
+            .arg(figures)
+            .arg("--svg")
+            .arg(svg)
+            .output()
+            .expect("run avc-tui fit")
+    }
+    for pass in ["new file", "its own plot again"] {
+        let r = run(&svg, &figures);
+        assert_eq!(r.status.code(), Some(0), "{pass}: {}", String::from_utf8_lossy(&r.stderr));
+        assert!(String::from_utf8_lossy(&r.stdout).contains(&format!("wrote {}", svg.display())), "{pass}");
+    }
+    let doc = std::fs::read_to_string(&svg).expect("the plot");
+    let els = parse_xml(&doc);
+    assert_eq!(els[0].name, "svg");
+    let markers: Vec<&Element> = els.iter().filter(|e| e.attr("class") == Some("dot-marker")).collect();
+    let shapes: Vec<&str> = markers.iter().filter_map(|e| e.attr("data-shape")).collect();
+    assert_eq!(shapes, ["circle", "diamond"], "one marker per applicable figure, fitted-to first");
+    assert_eq!(markers[1].attr("fill"), Some("none"), "the prediction's marker is hollow");
+    let texts: Vec<&str> = els.iter().filter(|e| e.name == "text").map(|e| e.text.as_str()).collect();
+    let has = |s: &str| texts.iter().any(|t| t.contains(s));
+    let figures_name = figures.display().to_string();
+    for want in [
+        "Profile \"bench_shaker\"",
+        figures_name.as_str(),
+        "residual, simulated / paper − 1 (%)",
+        "f1, Kp 0",
+        "gamma, Kp 0",
+        "3.59 Hz → ",
+        "0.0837 cm/V → ",
+        "fitted to (weight > 0)",
+        "prediction (weight 0, not fitted to)",
+        "paper",
+    ] {
+        assert!(has(want), "no text `{want}` in {texts:?}");
+    }
+    assert!(!has("robot"), "a figure that does not apply is not drawn: {texts:?}");
+
+    // A file avc-tui did not write is left as it is, before any simulation.
+    let foreign = dir.path().join("mine.svg");
+    std::fs::write(&foreign, "<svg>mine</svg>\n").expect("write");
+    let r = run(&foreign, &figures);
+    let stderr = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("--svg") && stderr.contains("mine.svg"), "{stderr}");
+    assert_eq!(std::fs::read_to_string(&foreign).expect("read"), "<svg>mine</svg>\n");
+
+    // A bad figures file: exit 2 and no plot.
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, GOOD.replace("value = 3.59", "value = -3.59")).expect("write");
+    let never = dir.path().join("never.svg");
+    let r = run(&never, &bad);
+    assert_eq!(r.status.code(), Some(2), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(!never.exists(), "nothing may be written on bad input");
+}

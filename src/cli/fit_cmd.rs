@@ -86,14 +86,15 @@ pub struct FitArgs {
     /// any; without one their frequencies are measured from the base).
     #[arg(long, value_name = "FILE")]
     pub summary: Option<PathBuf>,
-    /// Also plot measured against fitted |tip/base| as SVG.
+    /// Also plot measured against fitted |tip/base| as SVG (with --figures:
+    /// each figure's simulated value against the paper's, as a residual in %).
     #[arg(long, value_name = "FILE")]
     pub svg: Option<PathBuf>,
     #[command(flatten)]
     pub figures: super::fit_figures::FiguresArgs,
 }
 
-const SVG_MARK: &str = "<!-- written by avc-tui: fit -->";
+pub(super) const SVG_MARK: &str = "<!-- written by avc-tui: fit -->";
 
 pub fn run(args: &FitArgs) -> anyhow::Result<()> {
     if let Some(figures) = &args.figures.figures {
@@ -232,7 +233,7 @@ pub(super) fn check_out(path: &Path) -> anyhow::Result<()> {
     }
 }
 
-fn check_svg(path: &Path) -> anyhow::Result<()> {
+pub(super) fn check_svg(path: &Path) -> anyhow::Result<()> {
     match std::fs::symlink_metadata(path) {
         Err(_) => Ok(()),
         Ok(m) if m.is_file() => {

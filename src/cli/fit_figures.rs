@@ -8,6 +8,7 @@
 //! of every sine excitation, the robot's joint acceleration); every other
 //! line is kept. It is read back and must rebuild to the fitted values, and
 //! `--out` refuses a file avc-tui did not write (exit 2, nothing written).
+//! `--svg` draws every figure's residual ([`super::fit_figures_svg`]).
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -24,14 +25,15 @@ use avc_tui::profile::load::parse_profile;
 use avc_tui::profile::{resolve_profile_path, Profile};
 use avc_tui::report::{write_own_file, SIGNATURE};
 
-use super::fit_cmd::{check_out, output_error, utc_now, FitArgs};
+use super::fit_cmd::{check_out, check_svg, output_error, utc_now, FitArgs};
+use super::fit_figures_svg;
 use super::UsageError;
 
 #[derive(Debug, Args)]
 pub struct FiguresArgs {
     /// Fit to a file of published figures (profiles/data/paper_figures.toml)
     /// instead of recordings, by simulating the experiments they come from.
-    #[arg(long, value_name = "FILE", conflicts_with_all = ["recordings", "decays", "svg"])]
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["recordings", "decays"])]
     pub figures: Option<PathBuf>,
     /// With --figures: the unknowns to fit, comma-separated (default: those
     /// the weighted figures bear on): first_mode_hz, zeta1, base_amplitude_m,
@@ -76,6 +78,9 @@ pub fn run(args: &FitArgs, figures_path: &Path) -> anyhow::Result<()> {
     let (profile, text, profile_path) = load(&args.profile)?;
     if let Some(out) = &args.out {
         check_out(out)?;
+    }
+    if let Some(svg) = &args.svg {
+        check_svg(svg)?;
     }
     let own = current_values(&profile).map_err(bad)?;
     let mut start = own.clone();
@@ -140,6 +145,10 @@ pub fn run(args: &FitArgs, figures_path: &Path) -> anyhow::Result<()> {
         print_values(&start, &[]);
         print_results(&results, f.markdown, &profile.name)?;
         print_skipped(&skipped)?;
+        let svg = match &args.svg {
+            Some(path) => Some((path, fit_figures_svg::chart(&profile.name, figures_path, &results, &[])?)),
+            None => None,
+        };
         if let Some(out) = &args.out {
             let fit = avc_tui::identify::figures::FiguresFit {
                 values: start.clone(),
@@ -162,6 +171,9 @@ pub fn run(args: &FitArgs, figures_path: &Path) -> anyhow::Result<()> {
                 started.elapsed().as_secs_f64(),
                 out,
             )?;
+        }
+        if let Some((path, svg)) = svg {
+            fit_figures_svg::write(path, svg)?;
         }
         return Ok(());
     }
@@ -192,8 +204,15 @@ pub fn run(args: &FitArgs, figures_path: &Path) -> anyhow::Result<()> {
     for w in &fit.warnings {
         eprintln!("warning: {w}");
     }
+    let svg = match &args.svg {
+        Some(path) => Some((path, fit_figures_svg::chart(&profile.name, figures_path, &fit.results, &fit.free)?)),
+        None => None,
+    };
     if let Some(out) = &args.out {
         write_fitted(args, figures_path, &text, &profile, &fit, &skipped, &taken, elapsed, out)?;
+    }
+    if let Some((path, svg)) = svg {
+        fit_figures_svg::write(path, svg)?;
     }
     Ok(())
 }

@@ -18,6 +18,7 @@ macro_rules! out {
 
 mod fit_cmd;
 mod fit_figures;
+mod fit_figures_svg;
 mod headless_cmd;
 mod kinematics_cmd;
 mod model_cmd;

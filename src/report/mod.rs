@@ -14,6 +14,8 @@
 //! - [`svg`] and [`ticks`]: [`LinePlot`] renders time series, FRFs (log axes)
 //!   and markers with error bars (settling time vs Kp) as 800×500 SVG;
 //!   [`Figure`] stacks plots as panels with aligned x axes.
+//! - [`dots`]: [`DotChart`], one row per item (a published figure) with a
+//!   marker at its value against a reference line at 0.
 //! - [`decimate`]: min/max decimation per column ([`Decimator`], streaming in
 //!   fixed memory, and [`decimate_sorted`] for slices), shared by the plots,
 //!   the headless traces and the TUI's scope.
@@ -23,6 +25,7 @@
 pub mod atomic;
 pub mod csv;
 pub mod decimate;
+pub mod dots;
 mod draw;
 mod geom;
 pub mod json;
@@ -38,6 +41,7 @@ use std::path::PathBuf;
 pub use atomic::{write_atomic, write_own_file, OutputDir, MARKER_FILE, PREVIOUS_SUFFIX, SIGNATURE};
 pub use csv::{Column, CsvWriter};
 pub use decimate::{decimate_sorted, Decimator};
+pub use dots::{DotChart, DotGroup, DotRow};
 pub use svg::{
     Colour, Figure, LegendPlace, LinePlot, MarkerShape, Series, Span, Style, VerticalMarker, OKABE_ITO,
 };
