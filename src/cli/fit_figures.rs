@@ -205,7 +205,9 @@ pub fn run(args: &FitArgs, figures_path: &Path) -> anyhow::Result<()> {
         eprintln!("warning: {w}");
     }
     let svg = match &args.svg {
-        Some(path) => Some((path, fit_figures_svg::chart(&profile.name, figures_path, &fit.results, &fit.free)?)),
+        Some(path) => {
+            Some((path, fit_figures_svg::chart(&profile.name, figures_path, &fit.results, &fit.free)?))
+        }
         None => None,
     };
     if let Some(out) = &args.out {

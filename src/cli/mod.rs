@@ -158,7 +158,7 @@ pub enum Command {
     /// Robot kinematics (KUKA iiwa 7 R800).
     Kinematics(kinematics_cmd::KinematicsArgs),
     /// Identify f1, ζ1 and the sensor circuit from stepped-sine recordings; write a fitted profile.
-    Fit(fit_cmd::FitArgs),
+    Fit(Box<fit_cmd::FitArgs>),
 }
 
 /// Write to stdout; a closed pipe (`| head`) ends the output quietly.

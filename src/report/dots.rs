@@ -192,7 +192,11 @@ impl DotChart {
         )?;
         let scale = t.multiplier_exp.map_or(String::new(), |k| format!(" ×10{}", ticks::superscript(k)));
         for tick in &t.major {
-            let label = if tick.value > 0.0 { format!("+{}", tick.label) } else { tick.label.replace('-', "\u{2212}") };
+            let label = if tick.value > 0.0 {
+                format!("+{}", tick.label)
+            } else {
+                tick.label.replace('-', "\u{2212}")
+            };
             text(out, "tick-label", l.x(tick.value), l.y1 + 19.0, "middle", ROW_FONT, &label)?;
         }
         let zx = l.x(0.0);
@@ -213,7 +217,15 @@ impl DotChart {
             )?;
         }
         if !self.x_label.is_empty() {
-            text(out, "axis-label", (l.x0 + l.x1) / 2.0, l.y1 + 44.0, "middle", LABEL_FONT, &format!("{}{scale}", self.x_label))?;
+            text(
+                out,
+                "axis-label",
+                (l.x0 + l.x1) / 2.0,
+                l.y1 + 44.0,
+                "middle",
+                LABEL_FONT,
+                &format!("{}{scale}", self.x_label),
+            )?;
         }
         for (i, r) in self.rows.iter().enumerate() {
             let y = l.row_y(i);
@@ -253,7 +265,7 @@ impl DotChart {
         let y = l.y0 - 26.0 - 14.0;
         let entries: Vec<String> = self.groups.iter().map(|g| g.name.clone()).collect();
         let zero = (!self.zero_label.is_empty()).then(|| self.zero_label.clone());
-        let item_w = |s: &str| 26.0 + text_width(s, ROW_FONT) + 22.0;
+        let item_w = |s: &str| 26.0 + text_width(s, ROW_FONT) + 12.0;
         let total: f64 = entries.iter().map(|s| item_w(s)).sum::<f64>() + zero.as_deref().map_or(0.0, item_w);
         let mut x = ((l.width - total) / 2.0).max(MARGIN);
         for (g, name) in self.groups.iter().zip(&entries) {
@@ -328,8 +340,18 @@ mod tests {
             note_header: "paper → simulated".into(),
             zero_label: "paper".into(),
             groups: vec![
-                DotGroup { name: "fitted".into(), marker: MarkerShape::Circle, hollow: false, colour: OKABE_ITO[0] },
-                DotGroup { name: "predicted".into(), marker: MarkerShape::Diamond, hollow: true, colour: OKABE_ITO[1] },
+                DotGroup {
+                    name: "fitted".into(),
+                    marker: MarkerShape::Circle,
+                    hollow: false,
+                    colour: OKABE_ITO[0],
+                },
+                DotGroup {
+                    name: "predicted".into(),
+                    marker: MarkerShape::Diamond,
+                    hollow: true,
+                    colour: OKABE_ITO[1],
+                },
             ],
             rows: values
                 .iter()
