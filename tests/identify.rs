@@ -4,6 +4,8 @@
 //! 10 % and the sensor corner within 10 %. And bad recordings are refused with
 //! the file, line and problem, through the library and the binary.
 
+#[path = "support/bench_sweep.rs"]
+mod bench_sweep;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -33,19 +35,7 @@ const SETTLE_S: f64 = 4.5;
 /// bench_sweep's link, patches and model, with the given constants and
 /// without its free-decay damping calibration.
 fn profile_text(f1: f64, zeta1: f64, corner: f64, vptm: f64, tail: &str) -> String {
-    let base = include_str!("../profiles/bench_sweep.toml");
-    let head = &base[..base.find("[sensor_circuit]").expect("bench_sweep has [sensor_circuit]")];
-    let head: String = head
-        .lines()
-        .map(|l| {
-            if l.starts_with("damping_ratios") {
-                format!("damping_ratios = [{zeta1}, 0.01, 0.01]\n")
-            } else {
-                format!("{l}\n")
-            }
-        })
-        .collect();
-    assert!(head.contains(&format!("damping_ratios = [{zeta1}")), "bench_sweep's damping line changed");
+    let head = bench_sweep::link_with_zeta1(zeta1);
     format!(
         "{head}\n[sensor_circuit]\nkind = \"identified\"\ncorner_hz = {corner}\nvolts_per_tip_metre = {vptm}\n\n\
          [calibration]\nfirst_mode_hz = {f1}\n\n\

@@ -3,6 +3,8 @@
 //! the λ weights of Eq 24, and bad recordings of these kinds. Each on a
 //! simulated bench of known constants.
 
+#[path = "support/bench_sweep.rs"]
+mod bench_sweep;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -25,20 +27,7 @@ const SAMPLE_RATE_HZ: f64 = 1500.0;
 /// bench_sweep's link and patches with the given constants, an ideal chain
 /// with sensor noise, and `plan` as its experiments.
 fn profile_text(plan: &str) -> String {
-    let base = include_str!("../profiles/bench_sweep.toml");
-    let head = &base[..base.find("[sensor_circuit]").expect("bench_sweep has [sensor_circuit]")];
-    // Whatever ζ1 the shipped calibration gives, the true one here.
-    let head: String = head
-        .lines()
-        .map(|l| {
-            if l.starts_with("damping_ratios") {
-                format!("damping_ratios = [{TRUE_ZETA1}, 0.01, 0.01]\n")
-            } else {
-                format!("{l}\n")
-            }
-        })
-        .collect();
-    assert!(head.contains(&format!("damping_ratios = [{TRUE_ZETA1}")), "bench_sweep's damping line changed");
+    let head = bench_sweep::link_with_zeta1(TRUE_ZETA1);
     format!(
         "{head}\n[sensor_circuit]\nkind = \"identified\"\ncorner_hz = {TRUE_CORNER_HZ}\n\
          volts_per_tip_metre = {TRUE_VOLTS_PER_TIP_METRE}\n\n[calibration]\nfirst_mode_hz = {TRUE_F1_HZ}\n\n\

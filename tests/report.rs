@@ -5,8 +5,11 @@
 // Test helpers outside #[test] fns are test code too: a panic is the failure report.
 #![allow(clippy::unwrap_used)]
 
+#[path = "support/xml.rs"]
+mod xml;
 use std::fs;
 use std::path::Path;
+use xml::{parse_xml, Element};
 
 use avc_tui::report::ticks::{linear_ticks, log_ticks};
 use avc_tui::report::{
@@ -73,96 +76,6 @@ fn log_ticks_by_hand() {
 }
 
 // ---------------------------------------------------------------- SVG reader
-
-#[derive(Debug)]
-struct Element {
-    name: String,
-    attrs: Vec<(String, String)>,
-    text: String,
-}
-
-impl Element {
-    fn attr(&self, key: &str) -> Option<&str> {
-        self.attrs.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str())
-    }
-}
-
-/// Decodes the five XML entities; panics on any other '&'.
-fn unescape(s: &str) -> String {
-    let mut out = String::new();
-    let mut rest = s;
-    while let Some(i) = rest.find('&') {
-        out.push_str(&rest[..i]);
-        let semi = rest[i..].find(';').expect("'&' without ';'") + i;
-        out.push_str(match &rest[i + 1..semi] {
-            "amp" => "&",
-            "lt" => "<",
-            "gt" => ">",
-            "quot" => "\"",
-            "apos" => "'",
-            e => panic!("unknown entity &{e};"),
-        });
-        rest = &rest[semi + 1..];
-    }
-    out.push_str(rest);
-    out
-}
-
-/// Parses the subset of XML the plots use, checking that every tag closes in
-/// order and every '&' is an entity. Returns elements in document order.
-fn parse_xml(doc: &str) -> Vec<Element> {
-    let mut elements: Vec<Element> = Vec::new();
-    let mut stack: Vec<(String, usize)> = Vec::new();
-    let mut rest = doc.trim_start();
-    assert!(rest.starts_with("<?xml"), "missing XML declaration");
-    rest = &rest[rest.find("?>").expect("unterminated declaration") + 2..];
-    loop {
-        let lt = rest.find('<');
-        let text = &rest[..lt.unwrap_or(rest.len())];
-        assert!(!text.contains('>'), "stray '>' in text {text:?}");
-        if let Some(&(_, idx)) = stack.last() {
-            elements[idx].text.push_str(&unescape(text));
-        } else {
-            assert!(text.trim().is_empty(), "text outside the root: {text:?}");
-        }
-        let Some(lt) = lt else { break };
-        rest = &rest[lt + 1..];
-        let gt = rest.find('>').expect("unterminated tag");
-        let tag = &rest[..gt];
-        rest = &rest[gt + 1..];
-        if let Some(name) = tag.strip_prefix('/') {
-            let (open, _) = stack.pop().expect("closing tag without opening");
-            assert_eq!(open, name.trim(), "tags closed out of order");
-            continue;
-        }
-        let self_closing = tag.ends_with('/');
-        let tag = tag.trim_end_matches('/');
-        let name_end = tag.find(char::is_whitespace).unwrap_or(tag.len());
-        let name = tag[..name_end].to_string();
-        let mut attrs = Vec::new();
-        let mut a = tag[name_end..].trim_start();
-        while !a.is_empty() {
-            let eq = a.find('=').expect("attribute without value");
-            let key = a[..eq].trim().to_string();
-            let quote = a[eq + 1..].chars().next().expect("attribute value");
-            assert!(quote == '"' || quote == '\'', "unquoted attribute {key}");
-            let body = &a[eq + 2..];
-            let end = body.find(quote).expect("unterminated attribute");
-            assert!(!body[..end].contains('<'), "'<' in attribute {key}");
-            attrs.push((key, unescape(&body[..end])));
-            a = body[end + 1..].trim_start();
-        }
-        if stack.is_empty() {
-            assert!(elements.is_empty(), "second root element <{name}>");
-        }
-        elements.push(Element { name: name.clone(), attrs, text: String::new() });
-        if !self_closing {
-            stack.push((name, elements.len() - 1));
-        }
-    }
-    assert!(stack.is_empty(), "unclosed tags: {stack:?}");
-    elements
-}
 
 /// Every point a path visits (M L H V absolute, h v relative, a relative arcs, Z).
 fn path_points(d: &str) -> Vec<(f64, f64)> {
