@@ -13,18 +13,28 @@ use common::{log_lines, readout, Tui, DEADLINE};
 
 /// Kp typed and applied, armed, the sine started: the traces move.
 fn arm_and_excite(t: &mut Tui) {
-    t.wait_for("the first loop statistics", |s| s.contains("DISARMED") && s.contains("rate 1"));
+    common::wait_first_statistics(t);
     assert_eq!(readout(&t.screen(), "tipmm", 1), Some(0.0), "at rest before the excitation");
-    t.send("k500");
-    t.wait_text("type Kp: 500_");
-    t.send("\r");
-    t.wait_text("selected 500");
-    t.send("\r");
-    t.wait_text("applied 500");
-    t.send("x");
-    t.wait_text("ON  sine 3.590 Hz");
-    t.send("a");
-    t.wait_text("ARMED  Kp 500");
+    common::excite_and_arm_at_500(t);
+}
+
+/// The one recording in `files`, read as the headless CSV: its header
+/// checked, every row as numbers (an empty field is NaN), time increasing.
+fn read_recording(files: &[std::path::PathBuf]) -> Vec<Vec<f64>> {
+    let csv: Vec<_> = files.iter().filter(|p| p.extension().is_some_and(|x| x == "csv")).collect();
+    assert_eq!(csv.len(), 1, "{files:?}");
+    let text = std::fs::read_to_string(csv[0]).expect("csv");
+    let header: Vec<String> = avc_tui::headless::cases::CSV_COLUMNS.iter().map(|c| c.header()).collect();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some(header.join(",").as_str()), "the headless header");
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| {
+            l.split(',').map(|f| if f.is_empty() { f64::NAN } else { f.parse().expect("a number") }).collect()
+        })
+        .collect();
+    assert!(rows.iter().all(|r| r.len() == header.len()));
+    assert!(rows.windows(2).all(|w| w[1][0] > w[0][0]), "time increases");
+    rows
 }
 
 #[test]
@@ -87,24 +97,10 @@ fn start_a_settling_measurement_record_and_abort() {
     t.drain();
     assert!(status.success(), "exit status {status:?}");
     assert!(t.restored());
-    let csv: Vec<_> = std::fs::read_dir(dir.path())
-        .expect("dir")
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "csv"))
-        .collect();
-    assert_eq!(csv.len(), 1, "{csv:?}");
-    let text = std::fs::read_to_string(&csv[0]).expect("csv");
-    let header: Vec<String> = avc_tui::headless::cases::CSV_COLUMNS.iter().map(|c| c.header()).collect();
-    let mut lines = text.lines();
-    assert_eq!(lines.next(), Some(header.join(",").as_str()), "the headless header");
-    let rows: Vec<Vec<f64>> = lines
-        .map(|l| {
-            l.split(',').map(|f| if f.is_empty() { f64::NAN } else { f.parse().expect("a number") }).collect()
-        })
-        .collect();
+    let files: Vec<_> =
+        std::fs::read_dir(dir.path()).expect("dir").filter_map(|e| e.ok().map(|e| e.path())).collect();
+    let rows = read_recording(&files);
     assert!(rows.len() > 100, "{} rows", rows.len());
-    assert!(rows.iter().all(|r| r.len() == header.len()));
-    assert!(rows.windows(2).all(|w| w[1][0] > w[0][0]), "time increases");
     // Aborted: no result, so no run log.
     assert!(!std::fs::read_dir(dir.path())
         .expect("dir")
@@ -243,21 +239,9 @@ fn settle_to_a_result_on_screen_while_recording_into_the_record_dir() {
         .expect("record dir created")
         .filter_map(|e| e.ok().map(|e| e.path()))
         .collect();
-    let csv: Vec<_> = files.iter().filter(|p| p.extension().is_some_and(|x| x == "csv")).collect();
-    assert_eq!(csv.len(), 1, "{files:?}");
-    let text = std::fs::read_to_string(csv[0]).expect("csv");
-    let header: Vec<String> = avc_tui::headless::cases::CSV_COLUMNS.iter().map(|c| c.header()).collect();
-    let mut lines = text.lines();
-    assert_eq!(lines.next(), Some(header.join(",").as_str()), "the headless header");
-    let rows: Vec<Vec<f64>> = lines
-        .map(|l| {
-            l.split(',').map(|f| if f.is_empty() { f64::NAN } else { f.parse().expect("a number") }).collect()
-        })
-        .collect();
+    let rows = read_recording(&files);
     // Recorded through the whole measurement (500 frames/s for over 10 s).
     assert!(rows.len() > 2500, "{} rows", rows.len());
-    assert!(rows.iter().all(|r| r.len() == header.len()));
-    assert!(rows.windows(2).all(|w| w[1][0] > w[0][0]), "time increases");
     // The run log holds the result shown, with its gain and profile.
     let logs: Vec<_> = files.iter().filter(|p| p.extension().is_some_and(|x| x == "jsonl")).collect();
     assert_eq!(logs.len(), 1, "{files:?}");

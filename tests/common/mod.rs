@@ -241,9 +241,20 @@ pub fn log_lines(path: &Path) -> Vec<String> {
 
 /// Kp 500 typed and applied, the sine started, armed, and an actuator driven.
 pub fn arm_excite_and_drive(t: &mut Tui) {
+    wait_first_statistics(t);
+    excite_and_arm_at_500(t);
+    t.wait_for("an actuator to be driven", |s| readout(s, "a1 V", 1).is_some_and(|p| p > 1.0));
+}
+
+/// The disarmed screen with the loop's first statistics on it.
+pub fn wait_first_statistics(t: &mut Tui) {
     t.wait_for("the first loop statistics", |s| {
         s.contains("DISARMED") && s.contains(" rate ") && !s.contains("waiting for the first statistics")
     });
+}
+
+/// Kp 500 typed and applied, the sine started, armed.
+pub fn excite_and_arm_at_500(t: &mut Tui) {
     t.send("k500");
     t.wait_text("type Kp: 500_");
     t.send("\r");
@@ -254,7 +265,6 @@ pub fn arm_excite_and_drive(t: &mut Tui) {
     t.wait_text("ON  sine 3.590 Hz");
     t.send("a");
     t.wait_text("ARMED  Kp 500");
-    t.wait_for("an actuator to be driven", |s| readout(s, "a1 V", 1).is_some_and(|p| p > 1.0));
 }
 
 /// The actuator log shows the bench driven, then made safe, and 0 V last.
