@@ -321,32 +321,13 @@ pub fn continuous_response_weighted(
     frequency_hz: f64,
     lambda: Lambda,
 ) -> Response {
-    let w = TAU * frequency_hz;
-    let n = model.modes.len();
-    let wc = model.sensor_corner_rad_s;
-    let mut m = DMatrix::<Complex64>::zeros(n + 1, n + 1);
-    let mut rhs = DVector::<Complex64>::zeros(n + 1);
-    for (i, mode) in model.modes.iter().enumerate() {
-        let wn = mode.omega();
-        m[(i, i)] = Complex64::new(wn * wn - w * w, 2.0 * mode.damping_ratio * wn * w);
-        m[(i, n)] = Complex64::from(-mode.actuator_coupling * kp);
-        rhs[i] = Complex64::from(mode.participation * w * w);
-        let s = mode.sensor_sensitivity;
-        m[(n, i)] = Complex64::new(lambda.re * re(s, wc, w), lambda.img * img(s, wc, w));
-    }
-    m[(n, n)] = Complex64::from(1.0);
-    match m.lu().solve(&rhs) {
-        Some(x) => {
-            let modal = x.iter().take(n).copied().collect();
-            Response::from_modal(model, kp, frequency_hz, modal, x[n])
-        }
-        None => Response::singular(n, kp, frequency_hz),
-    }
+    continuous_response_weighted_delayed(model, kp, frequency_hz, lambda, 0.0)
 }
 
 /// [`continuous_response_weighted`] with a pure delay `τ` in the feedback,
 /// `u = Kp e^{−jωτ} v` (the sampled loop's 1.5 samples, as
-/// [`ContinuousLoop::response_delayed`]); `delay_s = 0` is the same response.
+/// [`ContinuousLoop::response_delayed`]); `delay_s = 0` is
+/// [`continuous_response_weighted`].
 pub fn continuous_response_weighted_delayed(
     model: &ModalModel,
     kp: f64,
