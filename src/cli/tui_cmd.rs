@@ -43,8 +43,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     };
     let profile = load_profile(name)?;
     // Checked before the hardware is touched or the terminal looked at.
-    let spin = spin_for(args, profile.controller.sample_rate_hz)?;
-    let loop_cpu = loop_cpu_for(args, &avc_tui::control::thread::allowed_cpus())?;
+    let allowed = avc_tui::control::thread::allowed_cpus();
+    let spin = spin_for(args, profile.controller.sample_rate_hz, allowed.len())?;
+    let loop_cpu = loop_cpu_for(args, &allowed)?;
     // The hardware is opened first, so that off a Pi (or with SPI or the PWM
     // overlay not enabled) the message names the device whatever the terminal.
     let hardware = match args.backend {
@@ -87,8 +88,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
 }
 
 /// The wall clock's spin margin: `--spin-us` checked against the period, or
-/// the default; always zero on the Raspberry Pi bench.
-fn spin_for(args: &RunArgs, rate_hz: f64) -> anyhow::Result<Duration> {
+/// the default (zero when the process may use only `cpus` < 2); always zero
+/// on the Raspberry Pi bench.
+fn spin_for(args: &RunArgs, rate_hz: f64, cpus: usize) -> anyhow::Result<Duration> {
     match (args.backend, args.spin_us) {
         (Backend::Rpi, None | Some(0)) => Ok(Duration::ZERO),
         (Backend::Rpi, Some(n)) => Err(UsageError(format!(
@@ -99,6 +101,8 @@ fn spin_for(args: &RunArgs, rate_hz: f64) -> anyhow::Result<Duration> {
         (Backend::Sim, Some(n)) => {
             spin_margin(n, rate_hz).map_err(|e| UsageError(format!("--spin-us {n}: {e}")).into())
         }
+        // One CPU: a spinning loop would take it from the UI and from itself.
+        (Backend::Sim, None) if cpus < 2 => Ok(Duration::ZERO),
         (Backend::Sim, None) => {
             let half_period_us = (0.5e6 / rate_hz) as u64;
             Ok(spin_margin(DEFAULT_SPIN_US.min(half_period_us), rate_hz)?)
@@ -110,9 +114,10 @@ fn spin_for(args: &RunArgs, rate_hz: f64) -> anyhow::Result<Duration> {
 /// process may use), `off`, or by default on the simulated bench the last
 /// allowed CPU when there are two or more (the UI's threads then keep off
 /// it: with the spin margin, the loop's p99 jitter at 1.5 kHz with the UI
-/// drawing fell from about 390 µs to 35 µs on a 2-CPU virtual machine,
+/// drawing fell from 389 µs to 10.6 µs on a quiet 2-CPU virtual machine,
 /// benches/README.md). With `--backend rpi` the profile's
-/// `[chain.hardware] rt_cpu` pins the loop; the flag is refused there.
+/// `[chain.hardware] rt_cpu` pins the loop; a CPU number is refused there
+/// (`off` is accepted).
 fn loop_cpu_for(args: &RunArgs, allowed: &[usize]) -> anyhow::Result<Option<usize>> {
     match (args.backend, args.loop_cpu.as_deref()) {
         (_, Some("off")) => Ok(None),
@@ -345,8 +350,13 @@ fn start<B: Bench + 'static>(
         loop_cpu.map_or_else(|| "any".to_string(), |c| c.to_string())
     );
     // A caught signal ends with 128 + N like headless (main prints the line);
-    // unless the bench could not be made safe, which says so and exits 1.
-    if let (Some(sig), None) = (outcome.signal, &outcome.make_safe_error) {
+    // unless the bench could not be made safe, or the loop had already
+    // stopped on a bench error or a panic: those say so and exit 1.
+    let failed = matches!(
+        outcome.reason,
+        avc_tui::control::StopReason::BenchError(_) | avc_tui::control::StopReason::Panicked
+    );
+    if let (Some(sig), None, false) = (outcome.signal, &outcome.make_safe_error, failed) {
         return Err(Interrupted {
             signal: Signal::from_raw(sig),
             what: format!("disarmed, {safe}; {counts}"),
@@ -386,14 +396,20 @@ mod tests {
     #[test]
     fn the_default_margin_is_300_us_at_most_half_a_period_and_off_on_the_pi() {
         let us = Duration::from_micros;
-        assert_eq!(spin_for(&args(&[]), 1500.0).unwrap(), us(300));
+        assert_eq!(spin_for(&args(&[]), 1500.0, 2).unwrap(), us(300));
         // 10 kHz: 100 µs periods, half of one.
-        assert_eq!(spin_for(&args(&[]), 10_000.0).unwrap(), us(50));
-        assert_eq!(spin_for(&args(&["--backend", "rpi"]), 1500.0).unwrap(), Duration::ZERO);
-        assert_eq!(spin_for(&args(&["--backend", "rpi", "--spin-us", "0"]), 1500.0).unwrap(), Duration::ZERO);
-        assert_eq!(spin_for(&args(&["--spin-us", "0"]), 1500.0).unwrap(), Duration::ZERO);
-        assert_eq!(spin_for(&args(&["--spin-us", "120"]), 1500.0).unwrap(), us(120));
-        let e = spin_for(&args(&["--spin-us", "100"]), 10_000.0).unwrap_err().to_string();
+        assert_eq!(spin_for(&args(&[]), 10_000.0, 2).unwrap(), us(50));
+        // One CPU: no default spin (an explicit one is still honoured).
+        assert_eq!(spin_for(&args(&[]), 1500.0, 1).unwrap(), Duration::ZERO);
+        assert_eq!(spin_for(&args(&["--spin-us", "120"]), 1500.0, 1).unwrap(), us(120));
+        assert_eq!(spin_for(&args(&["--backend", "rpi"]), 1500.0, 2).unwrap(), Duration::ZERO);
+        assert_eq!(
+            spin_for(&args(&["--backend", "rpi", "--spin-us", "0"]), 1500.0, 2).unwrap(),
+            Duration::ZERO
+        );
+        assert_eq!(spin_for(&args(&["--spin-us", "0"]), 1500.0, 2).unwrap(), Duration::ZERO);
+        assert_eq!(spin_for(&args(&["--spin-us", "120"]), 1500.0, 2).unwrap(), us(120));
+        let e = spin_for(&args(&["--spin-us", "100"]), 10_000.0, 2).unwrap_err().to_string();
         assert!(e.starts_with("--spin-us 100: ") && e.contains("up to 99 µs"), "{e}");
     }
 

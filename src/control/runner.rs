@@ -95,19 +95,22 @@ struct SafeExit<'a, B: Bench, C: Clock> {
 }
 
 impl<B: Bench, C: Clock> SafeExit<'_, B, C> {
+    /// Safe first, bookkeeping after: nothing may stand between a run's end
+    /// and the zeroing (a panic in the catch-up would otherwise skip it).
     fn finish(mut self) -> Result<(), LoopError> {
+        let safe = self.lp.safe_stop();
         self.done = true;
         self.lp.catch_up();
-        self.lp.safe_stop()
+        safe
     }
 }
 
 impl<B: Bench, C: Clock> Drop for SafeExit<'_, B, C> {
     fn drop(&mut self) {
         if !self.done {
-            self.lp.catch_up();
             // Nothing to report to while unwinding; the caller sees the original error or panic.
             let _ = self.lp.safe_stop();
+            self.lp.catch_up();
         }
     }
 }
