@@ -7,10 +7,10 @@
 //! cargo build --release
 //! cargo run --release --example tui_pty_measure -- [--bin target/release/avc-tui]
 //!     [--profile bench_shaker] [--mode roll|sweep] [--seconds 10] [--cols 120 --rows 40]
-//!     [--spin-us N]
+//!     [--spin-us N] [--loop-cpu N|off]
 //! ```
 //!
-//! `--spin-us N` is passed on to the binary (absent: the binary's default).
+//! `--spin-us N` and `--loop-cpu N|off` are passed on to the binary (absent: the binary's default).
 //! `--fifo-loop P` (root only, a measuring aid) runs the binary's control
 //! thread, and only it, at `SCHED_FIFO` priority P: the binary starts under
 //! `chrt -f P` and every other thread is put back to `SCHED_OTHER` once the
@@ -58,6 +58,9 @@ fn main() {
     cmd.args(["--profile", &profile]);
     if let Some(i) = args.iter().position(|a| a == "--spin-us") {
         cmd.args(["--spin-us", args.get(i + 1).expect("--spin-us N")]);
+    }
+    if let Some(i) = args.iter().position(|a| a == "--loop-cpu") {
+        cmd.args(["--loop-cpu", args.get(i + 1).expect("--loop-cpu N|off")]);
     }
     cmd.cwd(std::env::current_dir().expect("cwd"));
     cmd.env("TERM", "xterm-256color");
