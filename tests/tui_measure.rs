@@ -14,7 +14,7 @@ use avc_tui::model::build::build_model;
 use avc_tui::tui::measure::{MeasureState, Request};
 use avc_tui::tui::Effect;
 use ratatui::crossterm::event::KeyCode;
-use tui_harness::{Harness, COLOR};
+use tui_harness::{bench_is_safe, Harness, COLOR};
 
 /// The settling result headless gives for bench_shaker at `kp`, stop phase `index` of 8.
 fn headless_settling(h: &Harness, kp: f64, index: usize) -> SettlingResult {
@@ -77,15 +77,6 @@ fn tui_settling_equals_headless_and_repeats_build_the_mean() {
     let expect = SpreadStats::from_values(&[t0, a]).expect("stats");
     assert_eq!(rows[0].1, Some(expect));
     assert_eq!(rows[0].2, 0, "none unsettled");
-}
-
-fn bench_is_safe(h: &mut Harness) {
-    assert!(!h.lp.controller().is_armed());
-    let mut frames = Vec::new();
-    h.lp.run_for(0.5, &mut |f| frames.push(*f)).expect("runs");
-    assert!(frames.iter().all(|f| f.actuator_v == [0.0, 0.0]), "actuators at 0 V");
-    let base: Vec<f64> = frames.iter().filter_map(|f| f.truth.map(|t| t.base_m)).collect();
-    assert!(base.windows(2).all(|w| w[0] == w[1]), "the base stands still");
 }
 
 #[test]

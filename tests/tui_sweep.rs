@@ -14,7 +14,7 @@ use avc_tui::tui::app::Screen;
 use avc_tui::tui::measure::{MeasureState, Request};
 use avc_tui::tui::Effect;
 use ratatui::crossterm::event::KeyCode;
-use tui_harness::{Harness, COLOR};
+use tui_harness::{bench_is_safe, Harness, COLOR};
 
 /// bench_sweep with a shorter grid (10 steps of 8 s around the first mode,
 /// up to 20 points): the same procedure, minutes of loop time instead of 24.
@@ -105,15 +105,6 @@ fn tui_sweep_equals_headless_and_its_points_arrive_as_measured() {
     assert!((fnat / 3.59 - 1.0).abs() < 0.1, "{fnat}");
     assert!(hp.damping_ratio > 0.0057, "more damping than the free decay's 0.0058: {}", hp.damping_ratio);
     assert!(!h.lp.controller().is_armed(), "disarmed at the end");
-}
-
-fn bench_is_safe(h: &mut Harness) {
-    assert!(!h.lp.controller().is_armed());
-    let mut frames = Vec::new();
-    h.lp.run_for(0.5, &mut |f| frames.push(*f)).expect("runs");
-    assert!(frames.iter().all(|f| f.actuator_v == [0.0, 0.0]), "actuators at 0 V");
-    let base: Vec<f64> = frames.iter().filter_map(|f| f.truth.map(|t| t.base_m)).collect();
-    assert!(base.windows(2).all(|w| w[0] == w[1]), "the base stands still");
 }
 
 #[test]

@@ -256,3 +256,14 @@ pub fn text(buf: &Buffer) -> String {
         .collect::<Vec<_>>()
         .join("\n")
 }
+
+/// Disarmed, and half a second more of the loop keeps both actuators at
+/// 0 V with the base standing still.
+pub fn bench_is_safe(h: &mut Harness) {
+    assert!(!h.lp.controller().is_armed());
+    let mut frames = Vec::new();
+    h.lp.run_for(0.5, &mut |f| frames.push(*f)).expect("runs");
+    assert!(frames.iter().all(|f| f.actuator_v == [0.0, 0.0]), "actuators at 0 V");
+    let base: Vec<f64> = frames.iter().filter_map(|f| f.truth.map(|t| t.base_m)).collect();
+    assert!(base.windows(2).all(|w| w[0] == w[1]), "the base stands still");
+}
