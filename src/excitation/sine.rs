@@ -119,6 +119,24 @@ impl Rotor {
         }
         (self.sin, self.cos)
     }
+
+    /// `at(i + 1)` and `at(i + 2)` when both are plain rotations from `i`
+    /// (the rotor is at `i` on this grid with two steps left before its
+    /// next anchor): the same two rotations, without the general path's
+    /// checks and loop. `None` when `at` would do anything else.
+    #[inline]
+    fn two_steps_from(&mut self, i: u64, h: f64) -> Option<((f64, f64), (f64, f64))> {
+        if self.i != i || self.h != h || self.left < 2 {
+            return None;
+        }
+        let (s, c) = (self.sin, self.cos);
+        let (s1, c1) = (s * self.step_cos + c * self.step_sin, c * self.step_cos - s * self.step_sin);
+        let (s2, c2) = (s1 * self.step_cos + c1 * self.step_sin, c1 * self.step_cos - s1 * self.step_sin);
+        (self.sin, self.cos) = (s2, c2);
+        self.i = i + 2;
+        self.left -= 2;
+        Some(((s1, c1), (s2, c2)))
+    }
 }
 
 /// `A sin(2π f t)`, forever or until its stop.
@@ -222,6 +240,9 @@ impl BaseMotion for Sine {
             Some(stop) => ((2 * j + 2) as f64 * h) < stop.at_s,
         };
         if rotating {
+            if let Some(((s1, c1), (s2, c2))) = self.rotor.two_steps_from(2 * j, h) {
+                return (self.state_from(s1, c1), self.state_from(s2, c2));
+            }
             let (s, c) = self.rotor.at(self.frequency_hz, 2 * j + 1, h);
             let mid = self.state_from(s, c);
             let (s, c) = self.rotor.at(self.frequency_hz, 2 * j + 2, h);

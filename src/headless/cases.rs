@@ -94,9 +94,17 @@ pub struct BoundedTrace {
 impl BoundedTrace {
     /// A trace of samples about `interval_s` apart.
     pub fn new(interval_s: f64) -> Self {
+        Self::over(interval_s, 0.0)
+    }
+
+    /// A trace of samples `interval_s` apart over at least `least_span_s`
+    /// (a lower bound of the run's length): the same trace as
+    /// [`Self::new`], started at the column width it would double its way
+    /// to ([`Decimator::growing_over`]).
+    pub fn over(interval_s: f64, least_span_s: f64) -> Self {
         Self {
-            tip: Decimator::growing(TRACE_COLUMNS, interval_s),
-            sensor: Decimator::growing(TRACE_COLUMNS, interval_s),
+            tip: Decimator::growing_over(TRACE_COLUMNS, interval_s, least_span_s),
+            sensor: Decimator::growing_over(TRACE_COLUMNS, interval_s, least_span_s),
         }
     }
 
@@ -389,6 +397,27 @@ fn sweep(
     Ok(Sweep::new(spec))
 }
 
+/// A lower bound of a case's simulated length, s: what its procedure runs
+/// at least when it succeeds (0 where it cannot be told from the profile).
+fn least_span_s(profile: &Profile, case: &Case) -> f64 {
+    let e = &profile.experiments[case.experiment];
+    let record_s = e.record_s.unwrap_or(DEFAULT_RECORD_S);
+    match (case.kind, &e.excitation) {
+        // The stop comes at or after excite_s, the record after the stop.
+        (CaseKind::Settling { phase_rad: Some(_), .. }, _) => {
+            e.excite_s.unwrap_or(DEFAULT_SETTLING_EXCITE_S) + record_s
+        }
+        (CaseKind::Settling { .. }, _) => record_s,
+        (CaseKind::Sustained, _) => e.excite_s.unwrap_or(DEFAULT_SUSTAINED_EXCITE_S) + record_s,
+        (
+            CaseKind::Sweep,
+            Excitation::SteppedSine { steps, dwell_s, .. }
+            | Excitation::RobotCircleSweep { steps, dwell_s, .. },
+        ) => *steps as f64 * dwell_s,
+        (CaseKind::Sweep, _) => 0.0,
+    }
+}
+
 /// The columns of a case's time series CSV (the TUI's recordings use them too).
 pub const CSV_COLUMNS: [Column<'static>; 9] = [
     Column::new("time", "s"),
@@ -422,7 +451,7 @@ fn run_case(
         CaseKind::Settling { phase_index, .. } => phase_index == 0,
         _ => !case.reference_only,
     };
-    let mut trace = BoundedTrace::new(1.0 / rate);
+    let mut trace = BoundedTrace::over(1.0 / rate, least_span_s(profile, case) - 2.0 / rate);
     let mut csv = match case.csv_rate_hz {
         Some(r) => {
             let path = csv_dir.join(format!("{}.csv", case.csv_stem(profile)));

@@ -5,12 +5,13 @@
 //! lines, so spreadsheets and `pandas.read_csv` read it as it is.
 //!
 //! Numbers use the shortest round-trip representation, so parsing a field
-//! gives back the identical f64; the digits come from `ryu` (several times
-//! faster than `core::fmt`) laid out as Rust's `{}` and `{:e}` lay them
-//! out. The text is `format!`'s except when the value lies exactly halfway
-//! between two shortest candidates (a value with few significant bits, such
-//! as 1940511027730999.25): ryu then rounds half to even, as Python's `repr`
-//! does, where `core::fmt` rounds half up. Both parse back to the same f64. Magnitudes below 10⁻⁴ or from 10¹⁵ up are
+//! gives back the identical f64; the digits come from `zmij` (about twice as
+//! fast as `ryu` on this program's numbers, several times `core::fmt`) laid
+//! out as Rust's `{}` and `{:e}` lay them out. The text is `format!`'s except
+//! when the value lies exactly halfway between two shortest candidates (a
+//! value with few significant bits, such as 1940511027730999.25): zmij then
+//! rounds half to even, as `ryu` and Python's `repr` do, where `core::fmt`
+//! rounds half up. Both parse back to the same f64. Magnitudes below 10⁻⁴ or from 10¹⁵ up are
 //! written in exponent form (`1.5e-7`), because Rust's `{}` never uses an
 //! exponent and would spell 10⁻³⁰⁰ with 300 zeros. NaN (a missing sample) is an
 //! empty field, which pandas also reads as NaN; infinities are `inf`/`-inf`.
@@ -181,17 +182,20 @@ fn push_number_bytes(line: &mut Vec<u8>, v: f64) {
         return;
     }
     let a = v.abs();
-    let mut buf = ryu::Buffer::new();
+    let mut buf = zmij::Buffer::new();
     let text = buf.format_finite(v).as_bytes();
-    // ryu writes plain decimals from 1e-5 to below 1e16 (with ".0" on whole
-    // numbers) and `d.ddde-x` / `d.ddde+x`-less exponents outside: the same
-    // text as `{}` and `{:e}` except on [1e-5, 1e-4), [1e15, 1e16) and the ".0".
+    // zmij writes plain decimals from 1e-5 to below 1e16 (with ".0" on whole
+    // numbers) and `d.ddde-x` / `d.ddde+x` exponents outside: the same text
+    // as `{}` and `{:e}` except on [1e-5, 1e-4), [1e15, 1e16), the ".0" and
+    // the `+` (ryu's text exactly, but for that `+`).
     if (1e-4..1e15).contains(&a) || a == 0.0 {
         line.extend_from_slice(text.strip_suffix(b".0").unwrap_or(text));
-    } else if !(1e-5..1e16).contains(&a) {
+    } else if a < 1e-5 {
         line.extend_from_slice(text);
+    } else if a >= 1e16 {
+        line.extend(text.iter().filter(|&&c| c != b'+'));
     } else if let Some((negative, digits)) = below_1e_minus_4(text) {
-        // [1e-5, 1e-4) without parsing: ryu's `0.0000ddd` is `d.dde-5`.
+        // [1e-5, 1e-4) without parsing: zmij's `0.0000ddd` is `d.dde-5`.
         if negative {
             line.push(b'-');
         }
@@ -210,7 +214,7 @@ fn push_number_bytes(line: &mut Vec<u8>, v: f64) {
     }
 }
 
-/// The sign and the significant digits of ryu's text for a magnitude in
+/// The sign and the significant digits of zmij's text for a magnitude in
 /// [1e-5, 1e-4), `[-]0.0000ddd` (digits without leading or trailing zeros);
 /// `None` for any other text.
 #[inline]
@@ -227,7 +231,7 @@ fn below_1e_minus_4(text: &[u8]) -> Option<(bool, &[u8])> {
     }
 }
 
-/// The shortest round-trip digits of a `ryu` output, without leading or
+/// The shortest round-trip digits of a `zmij` output, without leading or
 /// trailing zeros (`b"0"` for zero), and `e` such that |v| = digits × 10^e.
 fn shortest_digits(bytes: &[u8]) -> (bool, ShortDigits, i32) {
     let (negative, rest) = match bytes.first() {
@@ -321,7 +325,7 @@ mod tests {
     use super::push_number;
     use proptest::prelude::*;
 
-    /// What the writer did before ryu: Rust's own shortest round-trip text.
+    /// What the writer did before ryu and zmij: Rust's own shortest round-trip text.
     fn with_core_fmt(v: f64) -> String {
         if v.is_nan() {
             return String::new();
@@ -367,13 +371,13 @@ mod tests {
             2.5e-310,
             0.000_123_4,
             // 1940511027730999.25 lies halfway between …999.2 and …999.3:
-            // ryu rounds half to even (the one case the texts differ).
+            // zmij (like ryu) rounds half to even (the one case the texts differ).
             1_940_511_027_730_999.2,
             f64::NAN,
             f64::INFINITY,
             f64::NEG_INFINITY,
             std::f64::consts::PI * 1e-12,
-            // [1e-5, 1e-4), ryu's `0.0000ddd`: the base motion's sizes.
+            // [1e-5, 1e-4), zmij's `0.0000ddd`: the base motion's sizes.
             7.04e-5,
             -7.04e-5,
             1e-5,

@@ -111,6 +111,25 @@ impl Decimator {
         }
     }
 
+    /// [`Decimator::growing`] that starts wide: at the widest
+    /// `initial_width·2^m` whose columns span at most `least_span` (plain
+    /// `initial_width` when even that is wider). When the samples do span
+    /// at least `least_span`, the width a plain growing decimator would
+    /// double its way to is at least this one and the columns end exactly
+    /// the same (edges `origin + k·w` with w a power-of-two multiple of
+    /// `initial_width` are the same numbers, and merging is exact), without
+    /// the merges and the column changes of the narrow start.
+    pub fn growing_over(columns: usize, initial_width: f64, least_span: f64) -> Decimator {
+        let mut d = Decimator::growing(columns, initial_width);
+        let n = d.cells.len() as f64;
+        while least_span.is_finite() && 2.0 * d.width * n <= least_span {
+            d.width *= 2.0;
+        }
+        // `clear` returns to this width.
+        d.initial_width = d.width;
+        d
+    }
+
     /// Number of columns (fixed at creation).
     pub fn columns(&self) -> usize {
         self.cells.len()
@@ -127,7 +146,7 @@ impl Decimator {
     }
 
     /// Forget every sample; a growing decimator also forgets its origin and
-    /// returns to its initial width.
+    /// returns to the width it started at.
     pub fn clear(&mut self) {
         self.cells.fill(Cell::Empty);
         if self.growing {
@@ -186,10 +205,27 @@ impl Decimator {
             let k = a.current.0;
             a.record(k, x, ya);
             b.record(k, x, yb);
+        } else if let Some((k, hi)) = a.next_column(x).filter(|_| a.same_columns(b)) {
+            // The next most common case, x moved on to the next column: the
+            // same origin, width and cached column give b the same one.
+            a.current = (k, a.current.2, hi);
+            b.current = a.current;
+            a.record(k, x, ya);
+            b.record(k, x, yb);
         } else {
             a.push(x, ya);
             b.push(x, yb);
         }
+    }
+
+    /// Whether `other` has the same columns and cached column (its
+    /// [`Self::next_column`] gives the same answer for any x).
+    #[inline]
+    fn same_columns(&self, other: &Decimator) -> bool {
+        self.current == other.current
+            && self.origin == other.origin
+            && self.width == other.width
+            && self.cells.len() == other.cells.len()
     }
 
     /// The sample (x, y) into column `k`.
@@ -476,6 +512,45 @@ mod tests {
             d1.push(x, -x);
         }
         assert_eq!((c, d), (c1, d1));
+    }
+
+    #[test]
+    fn starting_wide_ends_with_the_same_columns() {
+        // 1500 Hz samples for 50 s into 64 columns, with gaps: a plain growing
+        // decimator doubles from 1/1500 s to 2^11/1500 s (64·1024/1500 =
+        // 43.7 s < 50 s ≤ 64·2048/1500 = 87.4 s). Started at any width its
+        // run passes through, the columns end the same; a `least_span` of
+        // 49 s starts at 2^10/1500 (43.7 s ≤ 49 s < 87.4 s).
+        let dt = 1.0 / 1500.0;
+        let push_all = |d: &mut Decimator, e: &mut Decimator| {
+            for i in 1..=75_000u32 {
+                let x = f64::from(i) * dt;
+                let y = if i % 9973 == 0 { f64::NAN } else { (f64::from(i) * 0.015).sin() };
+                Decimator::push_pair(d, e, x, y, -y);
+            }
+        };
+        let (mut plain, mut plain_b) = (Decimator::growing(64, dt), Decimator::growing(64, dt));
+        push_all(&mut plain, &mut plain_b);
+        assert_eq!(plain.column_width(), 2048.0 * dt);
+        for least_span in [0.0, 1.0, 21.0, 43.0, 49.0, 50.0 - 2.0 * dt] {
+            let mut wide = Decimator::growing_over(64, dt, least_span);
+            let mut wide_b = wide.clone();
+            assert!(wide.column_width() * 64.0 <= least_span.max(64.0 * dt));
+            push_all(&mut wide, &mut wide_b);
+            assert_eq!(wide.cells, plain.cells, "least span {least_span}");
+            assert_eq!(wide_b.cells, plain_b.cells, "least span {least_span}");
+            let bits = |d: &Decimator| {
+                d.points().iter().map(|(x, y)| (x.to_bits(), y.to_bits())).collect::<Vec<_>>()
+            };
+            assert_eq!(bits(&wide), bits(&plain), "the gaps' NaN too");
+        }
+        assert_eq!(Decimator::growing_over(64, dt, 49.0).column_width(), 1024.0 * dt);
+        // A bound longer than the samples turn out to be gives wider columns
+        // (64·4096/1500 = 174.8 s ≤ 200 s).
+        let mut too_wide = Decimator::growing_over(64, dt, 200.0);
+        let mut too_wide_b = too_wide.clone();
+        push_all(&mut too_wide, &mut too_wide_b);
+        assert_eq!(too_wide.column_width(), 4096.0 * dt);
     }
 
     #[test]
