@@ -571,9 +571,26 @@ mod rounding_tests {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
 
     fn bench_rpi() -> profile::RpiChain {
         profile::RpiChain::paper()
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(20_000))]
+        /// The shortcuts for a reading at or below the drop and a command at
+        /// or below 0 V give the bits the whole conversion gives.
+        #[test]
+        fn rpi_shortcuts_are_the_whole_conversion(bits in any::<u64>(), v in -12.0f64..12.0, a in -400.0f64..400.0) {
+            let c = RpiConversion::new(&bench_rpi()).unwrap();
+            let code = |x: f64| (floor_inline(c.rectify(x) * c.divider_ratio * c.codes_per_volt) as u16).min(MCP3008_CODES - 1);
+            let apply = |x: f64| (f64::from(c.duty_count_for(x)) * c.volts_per_count).min(DRIVER_MAX_V);
+            for x in [f64::from_bits(bits), v, a, 0.0, -0.0, 0.6, f64::NAN, f64::NEG_INFINITY] {
+                prop_assert_eq!(c.code_for(x), code(x), "code of {}", x);
+                prop_assert_eq!(c.apply(x).to_bits(), apply(x).to_bits(), "apply {}", x);
+            }
+        }
     }
 
     #[test]
