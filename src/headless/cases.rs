@@ -16,7 +16,8 @@ use crate::experiment::sweep::{StepMotion, Sweep, SweepRefine, SweepResult, Swee
 use crate::experiment::{reading_full_scale_v, Signal};
 use crate::model::ModalModel;
 use crate::profile::{Excitation, ExperimentKind, MeasureOn, Profile, SettlingCriterion};
-use crate::report::{Column, CsvWriter, Decimator};
+use crate::report::decimate::DecimatorPair;
+use crate::report::{Column, CsvWriter};
 use crate::robot::RobotMotion;
 
 /// Defaults for what an experiment leaves out, s.
@@ -87,8 +88,8 @@ impl Procedure for Stoppable<'_> {
 /// the run outgrows them, so no peak is lost however long the run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BoundedTrace {
-    tip: Decimator,
-    sensor: Decimator,
+    /// Relative tip and sensor reading.
+    pair: DecimatorPair,
 }
 
 impl BoundedTrace {
@@ -100,31 +101,34 @@ impl BoundedTrace {
     /// A trace of samples `interval_s` apart over at least `least_span_s`
     /// (a lower bound of the run's length): the same trace as
     /// [`Self::new`], started at the column width it would double its way
-    /// to ([`Decimator::growing_over`]).
+    /// to ([`crate::report::Decimator::growing_over`]).
     pub fn over(interval_s: f64, least_span_s: f64) -> Self {
-        Self {
-            tip: Decimator::growing_over(TRACE_COLUMNS, interval_s, least_span_s),
-            sensor: Decimator::growing_over(TRACE_COLUMNS, interval_s, least_span_s),
-        }
+        Self { pair: DecimatorPair::growing_over(TRACE_COLUMNS, interval_s, least_span_s) }
     }
 
     /// One sample: time s, relative tip m, sensor reading (channel 0 − 1) V.
+    #[inline]
     pub fn push(&mut self, time_s: f64, tip_m: f64, sensor_v: f64) {
-        Decimator::push_pair(&mut self.tip, &mut self.sensor, time_s, tip_m, sensor_v);
+        self.pair.push(time_s, tip_m, sensor_v);
+    }
+
+    /// Done with pushing: reading the trace from here on copies nothing.
+    pub fn close(&mut self) {
+        self.pair.close();
     }
 
     /// (time s, relative tip m), decimated.
     pub fn tip(&self) -> Vec<(f64, f64)> {
-        self.tip.points()
+        self.pair.points_a()
     }
 
     /// (time s, sensor reading V), decimated.
     pub fn sensor(&self) -> Vec<(f64, f64)> {
-        self.sensor.points()
+        self.pair.points_b()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.tip.column_summaries().next().is_none()
+        self.pair.is_empty()
     }
 }
 
@@ -504,6 +508,7 @@ fn run_case(
         CaseKind::Sweep => serde_json::from_value(value).map(CaseOutcome::Sweep),
     }
     .map_err(|e| format!("reading the procedure's result: {e}"))?;
+    trace.close();
     Ok(CaseRun { outcome, trace, ticks: lp.ticks(), simulated_s: lp.time_s() })
 }
 

@@ -181,6 +181,12 @@ fn push_number_bytes(line: &mut Vec<u8>, v: f64) {
         line.extend_from_slice(if v > 0.0 { b"inf" } else { b"-inf" });
         return;
     }
+    if v == 0.0 {
+        // Most sensor readings and commands through the Pi's half-wave
+        // chain: `{}`'s "0" and "-0" without the digit search.
+        line.extend_from_slice(if v.is_sign_negative() { b"-0" } else { b"0" });
+        return;
+    }
     let a = v.abs();
     let mut buf = zmij::Buffer::new();
     let text = buf.format_finite(v).as_bytes();

@@ -422,6 +422,123 @@ fn merge(a: Cell, b: Cell) -> Cell {
     }
 }
 
+/// Two growing decimators fed the same x with one y each (a trace's two
+/// signals over time), the column being filled kept aside: a sample that
+/// falls in it with both y finite costs two comparisons per signal, and the
+/// column is written back when x moves on. The columns are exactly those of
+/// [`Decimator::push_pair`] on the two decimators.
+#[derive(Debug, Clone)]
+pub struct DecimatorPair {
+    a: Decimator,
+    b: Decimator,
+    open: Option<OpenColumn>,
+}
+
+/// Column `k`, spanning [lo, hi), of both decimators while it is filled.
+#[derive(Debug, Clone, Copy)]
+struct OpenColumn {
+    k: usize,
+    lo: f64,
+    hi: f64,
+    a: Column,
+    b: Column,
+}
+
+impl Column {
+    /// A finite sample into a column that has data: [`Decimator::record`]'s
+    /// update, ties keeping the earlier sample.
+    #[inline]
+    fn add(&mut self, x: f64, y: f64) {
+        if y < self.min.1 {
+            self.min = (x, y);
+        }
+        if y > self.max.1 {
+            self.max = (x, y);
+        }
+        self.last = (x, y);
+        self.count = self.count.saturating_add(1);
+    }
+}
+
+impl DecimatorPair {
+    /// [`Decimator::growing_over`] twice.
+    pub fn growing_over(columns: usize, initial_width: f64, least_span: f64) -> DecimatorPair {
+        let a = Decimator::growing_over(columns, initial_width, least_span);
+        DecimatorPair { b: a.clone(), a, open: None }
+    }
+
+    /// One sample: `ya` to the first decimator, `yb` to the second.
+    #[inline]
+    pub fn push(&mut self, x: f64, ya: f64, yb: f64) {
+        if let Some(o) = &mut self.open {
+            if x >= o.lo && x < o.hi && ya.is_finite() && yb.is_finite() {
+                o.a.add(x, ya);
+                o.b.add(x, yb);
+                return;
+            }
+        }
+        self.push_into_cells(x, ya, yb);
+    }
+
+    /// Write the open column back, push through the decimators, and open
+    /// the column the sample went to when both now hold data there.
+    #[cold]
+    fn push_into_cells(&mut self, x: f64, ya: f64, yb: f64) {
+        self.close();
+        Decimator::push_pair(&mut self.a, &mut self.b, x, ya, yb);
+        let (k, lo, hi) = self.a.current;
+        if self.a.same_columns(&self.b) && lo < hi {
+            if let (Some(Cell::Data(a)), Some(Cell::Data(b))) = (self.a.cells.get(k), self.b.cells.get(k)) {
+                self.open = Some(OpenColumn { k, lo, hi, a: *a, b: *b });
+            }
+        }
+    }
+
+    /// Write the open column back into both decimators (reading them
+    /// afterwards copies nothing).
+    pub fn close(&mut self) {
+        if let Some(o) = self.open.take() {
+            self.a.cells[o.k] = Cell::Data(o.a);
+            self.b.cells[o.k] = Cell::Data(o.b);
+        }
+    }
+
+    /// The two decimators with every sample in their columns.
+    pub fn decimators(&self) -> (Decimator, Decimator) {
+        let mut whole = self.clone();
+        whole.close();
+        (whole.a, whole.b)
+    }
+
+    /// The first decimator's [`Decimator::points`], open column included.
+    pub fn points_a(&self) -> Vec<(f64, f64)> {
+        match self.open {
+            None => self.a.points(),
+            Some(_) => self.decimators().0.points(),
+        }
+    }
+
+    /// The second decimator's [`Decimator::points`], open column included.
+    pub fn points_b(&self) -> Vec<(f64, f64)> {
+        match self.open {
+            None => self.b.points(),
+            Some(_) => self.decimators().1.points(),
+        }
+    }
+
+    /// Whether no sample (nor gap) was pushed.
+    pub fn is_empty(&self) -> bool {
+        self.open.is_none() && self.a.column_summaries().next().is_none()
+    }
+}
+
+impl PartialEq for DecimatorPair {
+    /// Equal when their decimators are, whichever column each keeps open.
+    fn eq(&self, other: &Self) -> bool {
+        self.decimators() == other.decimators()
+    }
+}
+
 /// Min/max decimation of an x-sorted slice into `columns` columns over
 /// `[x_lo, x_hi]`. Points left of the range are reduced to the last of them
 /// and points right of it to the first, so a line clipped at the edges still
