@@ -632,6 +632,37 @@ mod tests {
     }
 
     #[test]
+    fn a_pair_with_its_column_aside_is_two_decimators() {
+        // Growing through doublings, gaps in either signal, a non-finite x,
+        // an x that goes back a column, and reads in the middle of a column.
+        let mut pair = DecimatorPair::growing_over(16, 1e-3, 0.0);
+        let (mut a, mut b) = (Decimator::growing(16, 1e-3), Decimator::growing(16, 1e-3));
+        for i in 0..3000 {
+            let x = match i {
+                500 => f64::NAN,
+                900 => 0.85,
+                _ => i as f64 * 1e-3,
+            };
+            let ya = if i % 89 == 0 { f64::NAN } else { (i as f64 * 0.37).sin() };
+            let yb = if i % 97 == 0 { f64::INFINITY } else { (i as f64 * 0.11).cos() };
+            pair.push(x, ya, yb);
+            Decimator::push_pair(&mut a, &mut b, x, ya, yb);
+            if i % 250 == 7 {
+                assert_eq!(pair.decimators(), (a.clone(), b.clone()), "sample {i}");
+                assert!(pair.open.is_some() || i < 16, "the column is kept aside");
+            }
+        }
+        assert!(a.column_width() >= 0.128, "grew: {}", a.column_width());
+        assert_eq!(pair.decimators(), (a.clone(), b.clone()));
+        let bits = |p: Vec<(f64, f64)>| p.iter().map(|(x, y)| (x.to_bits(), y.to_bits())).collect::<Vec<_>>();
+        assert_eq!(bits(pair.points_a()), bits(a.points()));
+        pair.close();
+        assert!(pair.open.is_none());
+        assert_eq!(bits(pair.points_b()), bits(b.points()));
+        assert!(!pair.is_empty() && DecimatorPair::growing_over(4, 1.0, 0.0).is_empty());
+    }
+
+    #[test]
     fn starting_wide_ends_with_the_same_columns() {
         // 1500 Hz samples for 50 s into 64 columns, with gaps: a plain growing
         // decimator doubles from 1/1500 s to 2^11/1500 s (64·1024/1500 =
