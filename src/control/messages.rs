@@ -8,7 +8,7 @@ use super::stats::LoopStatsSnapshot;
 use crate::bench::{BaseMotion, PlantTruth};
 
 /// One control tick as the controller saw it.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
 pub struct Frame {
     /// Ticks since the loop was created (0 for the first).
     pub tick: u64,

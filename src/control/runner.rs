@@ -200,11 +200,14 @@ impl<B: Bench, C: Clock> ControlLoop<B, C> {
 
     /// A tick on an exact clock whose first tick is done: its slot is the
     /// next one, left for [`Self::catch_up`] to record.
+    ///
+    /// The frame is written where the caller keeps it: moving a whole frame
+    /// out of a returned `Result` each tick showed in the profile.
     #[inline]
-    fn tick_on_slot(&mut self) -> Result<Frame, LoopError> {
+    fn tick_on_slot_into(&mut self, frame: &mut Frame) -> Result<(), LoopError> {
         debug_assert!(C::EXACT && self.next_deadline.is_some());
         self.deferred += 1;
-        self.step(0)
+        self.step_into(0, frame)
     }
 
     /// Bring the clock and the statistics up to the deferred ticks: the
@@ -224,13 +227,22 @@ impl<B: Bench, C: Clock> ControlLoop<B, C> {
     /// Read, command, write, and the frame.
     #[inline]
     fn step(&mut self, missed_slots: u64) -> Result<Frame, LoopError> {
+        let mut frame = Frame::default();
+        self.step_into(missed_slots, &mut frame)?;
+        Ok(frame)
+    }
+
+    /// [`Self::step`] with the frame written into `frame` (left as it was
+    /// on an error).
+    #[inline]
+    fn step_into(&mut self, missed_slots: u64, frame: &mut Frame) -> Result<(), LoopError> {
         let io = self.io.as_mut().expect(IO_PRESENT);
         io.bench.begin_tick(TickContext { armed: self.controller.is_armed(), missed_slots })?;
         let reading = io.bench.read()?;
         let command = self.controller.command(&reading);
         io.bench.write(command)?;
         self.ticks += 1;
-        Ok(Frame {
+        *frame = Frame {
             tick: self.ticks - 1,
             // A tick count, not the clock: see the module doc.
             time_s: self.ticks as f64 * self.period_s,
@@ -239,7 +251,8 @@ impl<B: Bench, C: Clock> ControlLoop<B, C> {
             truth: if self.record_truth { io.bench.truth() } else { None },
             kp: self.controller.kp(),
             armed: self.controller.is_armed(),
-        })
+        };
+        Ok(())
     }
 
     /// Tick for `duration_s` of loop time, every frame to `sink`. The bench
@@ -395,13 +408,19 @@ fn drive<B: Bench, C: Clock, P: Procedure + ?Sized, S: FnMut(&Frame) + ?Sized>(
         ProcedureStatus::Done(value) => return Ok(value),
         ProcedureStatus::Failed(message) => return Err(LoopError::Procedure { name, message }),
     }
+    // Written in place by every tick.
+    let mut frame = Frame::default();
     loop {
         if limit.expired(lp.ticks) {
             return Err(LoopError::TimedOut { name, limit_s: limit.limit_s() });
         }
         // On an exact clock every tick after the first starts on its slot:
         // the clock and the statistics catch up when the run ends.
-        let frame = if C::EXACT && lp.next_deadline.is_some() { lp.tick_on_slot()? } else { lp.tick()? };
+        if C::EXACT && lp.next_deadline.is_some() {
+            lp.tick_on_slot_into(&mut frame)?;
+        } else {
+            frame = lp.tick()?;
+        }
         sink(&frame);
         match procedure.on_frame(&frame, &mut lp.context()) {
             ProcedureStatus::Running => {}
