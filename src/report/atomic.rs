@@ -215,18 +215,19 @@ impl OutputDir {
         fs::write(&path, text).map_err(|e| ReportError::io("write the result marker", &path, e))
     }
 
-    /// Syncs the files, completes the marker with the list of files and
+    /// Completes the marker with the list of files, syncs them all and
     /// renames the temporary directory to the final path. An earlier result
     /// there is kept as `DIR.previous` (see the module doc). Returns the
     /// final path.
     pub fn commit(mut self) -> Result<PathBuf, ReportError> {
-        sync_tree(&self.tmp)?;
         self.marker.files = list_files(&self.tmp)?;
         self.marker.state = "complete".into();
         self.write_marker()?;
-        let marker = self.tmp.join(MARKER_FILE);
-        File::open(&marker).and_then(|f| f.sync_all()).map_err(|e| ReportError::io("sync", &marker, e))?;
-        sync_dir(&self.tmp);
+        // The files, the complete marker and the directory in one parallel
+        // sync, all before the rename: a marker that says complete only ever
+        // names the final path once everything it lists is on the device (a
+        // crash before the rename leaves a leftover, removed by a later run).
+        sync_tree(&self.tmp)?;
         // Check again: the run may have taken hours.
         match existing(&self.final_path)? {
             Existing::Nothing | Existing::Empty => {
