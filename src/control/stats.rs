@@ -155,22 +155,18 @@ impl LoopStats {
     }
 
     /// A tick started at `start`, one period after the one before (if
-    /// any): [`Self::record_tick`] without measuring the interval.
+    /// any): [`Self::record_tick`] without measuring the interval; the
+    /// one-slot case of [`Self::record_on_slots`].
     #[inline]
     pub fn record_on_slot(&mut self, start: Duration) {
-        if self.last_start.is_some() {
-            self.jitter.record_n(0, 1);
-        } else {
-            self.first_start = Some(start);
-        }
-        self.last_start = Some(start);
-        self.ticks += 1;
+        self.record_on_slots(start, 1);
     }
 
     /// `n` ticks started on consecutive slots, the first at `first` and
     /// each one period after the one before (the one before `first` too, if
     /// any tick has been recorded): what `n` calls of [`Self::record_tick`]
     /// would record, at once.
+    #[inline]
     pub fn record_on_slots(&mut self, first: Duration, n: u64) {
         if n == 0 {
             return;
@@ -316,5 +312,23 @@ mod tests {
         assert_eq!(batch.jitter.count(), 15);
         assert_eq!(one.first_start, batch.first_start);
         assert_eq!(one.last_start, batch.last_start);
+    }
+
+    #[test]
+    fn a_first_tick_on_its_slot_is_a_first_tick() {
+        // Three ticks 1 ms apart, the first one too recorded on its slot:
+        // two intervals of exactly a period, rate 1000 Hz, jitter 0.
+        let ms = Duration::from_millis;
+        let mut by_time = LoopStats::new(ms(1));
+        let mut on_slots = LoopStats::new(ms(1));
+        for k in 5..8 {
+            by_time.record_tick(ms(k));
+            on_slots.record_on_slot(ms(k));
+        }
+        assert_eq!(by_time.snapshot(), on_slots.snapshot());
+        assert_eq!(on_slots.jitter.count(), 2);
+        assert_eq!(on_slots.first_start, Some(ms(5)));
+        assert_eq!(on_slots.last_start, Some(ms(7)));
+        assert!((on_slots.snapshot().achieved_rate_hz - 1000.0).abs() < 1e-9);
     }
 }
