@@ -14,6 +14,9 @@
 //!   already stopping, and ending the process before it has driven the
 //!   actuators to 0 V would leave them driven.
 //!
+//! The mode is a type ([`Catcher<StopFlag>`], [`Catcher<QuitLoop>`]): each
+//! carries only what it uses, the flag or the UI's channel.
+//!
 //! Either way the first signal is kept ([`Catcher::received`]) for the exit
 //! status, `128 + N` ([`Signal::exit_status`]). Keep the [`Catcher`] alive
 //! for as long as the work may be interrupted: dropping it unregisters the
@@ -68,69 +71,98 @@ impl Signal {
     }
 }
 
-/// What the first signal does.
-enum First {
-    Flag,
-    Quit(Sender<Command>),
+/// What a caught signal does: each mode carries only what it uses.
+enum Action {
+    /// Headless: the first signal sets `stop`; each later one goes to `again`.
+    Flag { stop: Arc<AtomicBool>, again: Box<dyn Fn(Signal) + Send> },
+    /// The terminal UI: the first signal sends `Command::Quit` on `commands`,
+    /// then its number on `ui`; later ones are ignored.
+    Quit { commands: Sender<Command>, ui: Sender<i32> },
 }
 
-/// Signal handlers installed for the lifetime of this value.
-pub struct Catcher {
-    stop: Arc<AtomicBool>,
+/// The catcher's thread's side: the first signal seen, and what to do.
+struct Handler {
     first: Arc<AtomicI32>,
-    caught: Receiver<i32>,
+    action: Action,
+}
+
+impl Handler {
+    /// One caught signal, as the catcher's thread handles it.
+    fn on_signal(&self, n: i32) {
+        let first = self.first.compare_exchange(0, n, Ordering::SeqCst, Ordering::SeqCst).is_ok();
+        match (&self.action, first) {
+            (Action::Flag { stop, .. }, true) => stop.store(true, Ordering::SeqCst),
+            (Action::Flag { again, .. }, false) => again(Signal(n)),
+            // The bench first, then the UI.
+            (Action::Quit { commands, ui }, true) => {
+                let _ = commands.send(Command::Quit);
+                let _ = ui.try_send(n);
+            }
+            (Action::Quit { .. }, false) => {}
+        }
+    }
+}
+
+/// The headless runner's kind of [`Catcher`]: a stop flag.
+pub struct StopFlag(Arc<AtomicBool>);
+
+/// The terminal UI's kind of [`Catcher`]: `Quit` went to the control
+/// thread; the UI hears of it on a channel.
+pub struct QuitLoop(Receiver<i32>);
+
+/// Signal handlers installed for the lifetime of this value; `M` is what
+/// the first signal leaves for the caller ([`StopFlag`] or [`QuitLoop`]).
+pub struct Catcher<M> {
+    mode: M,
+    first: Arc<AtomicI32>,
     handle: Handle,
     thread: Option<JoinHandle<()>>,
 }
 
-impl Catcher {
+impl Catcher<StopFlag> {
     /// The first signal sets [`Catcher::flag`]; each later one calls `again`.
     pub fn stop_flag(again: impl Fn(Signal) + Send + 'static) -> std::io::Result<Self> {
-        Self::install(First::Flag, Box::new(again))
-    }
-
-    /// The first signal sends `Command::Quit` on `commands` (the control
-    /// thread's channel), then appears on [`Catcher::caught`]; later ones are
-    /// ignored.
-    pub fn quit_loop(commands: Sender<Command>) -> std::io::Result<Self> {
-        Self::install(First::Quit(commands), Box::new(|_| {}))
-    }
-
-    fn install(first: First, again: Box<dyn Fn(Signal) + Send>) -> std::io::Result<Self> {
-        let mut signals = Signals::new(CAUGHT)?;
-        let handle = signals.handle();
         let stop = Arc::new(AtomicBool::new(false));
-        let first_seen = Arc::new(AtomicI32::new(0));
-        let (tx, caught) = crossbeam_channel::bounded(1);
-        let (stop_in, seen_in) = (Arc::clone(&stop), Arc::clone(&first_seen));
-        let thread = std::thread::Builder::new().name("avc-signals".into()).spawn(move || {
-            for n in signals.forever() {
-                if seen_in.compare_exchange(0, n, Ordering::SeqCst, Ordering::SeqCst).is_ok() {
-                    // The bench first, then whoever is told.
-                    if let First::Quit(commands) = &first {
-                        let _ = commands.send(Command::Quit);
-                    }
-                    stop_in.store(true, Ordering::SeqCst);
-                    let _ = tx.try_send(n);
-                } else {
-                    again(Signal(n));
-                }
-            }
-        })?;
-        Ok(Self { stop, first: first_seen, caught, handle, thread: Some(thread) })
+        let action = Action::Flag { stop: Arc::clone(&stop), again: Box::new(again) };
+        install(StopFlag(stop), action)
     }
 
     /// Set when the first signal arrives; hand it to the work to poll.
     pub fn flag(&self) -> &AtomicBool {
-        &self.stop
+        &self.mode.0
+    }
+}
+
+impl Catcher<QuitLoop> {
+    /// The first signal sends `Command::Quit` on `commands` (the control
+    /// thread's channel), then appears on [`Catcher::caught`]; later ones are
+    /// ignored.
+    pub fn quit_loop(commands: Sender<Command>) -> std::io::Result<Self> {
+        let (ui, caught) = crossbeam_channel::bounded(1);
+        install(QuitLoop(caught), Action::Quit { commands, ui })
     }
 
     /// The first signal's number, once, after its action is done (for a
     /// `select!`).
     pub fn caught(&self) -> Receiver<i32> {
-        self.caught.clone()
+        self.mode.0.clone()
     }
+}
 
+fn install<M>(mode: M, action: Action) -> std::io::Result<Catcher<M>> {
+    let mut signals = Signals::new(CAUGHT)?;
+    let handle = signals.handle();
+    let first = Arc::new(AtomicI32::new(0));
+    let handler = Handler { first: Arc::clone(&first), action };
+    let thread = std::thread::Builder::new().name("avc-signals".into()).spawn(move || {
+        for n in signals.forever() {
+            handler.on_signal(n);
+        }
+    })?;
+    Ok(Catcher { mode, first, handle, thread: Some(thread) })
+}
+
+impl<M> Catcher<M> {
     /// The first signal caught, if any.
     pub fn received(&self) -> Option<Signal> {
         match self.first.load(Ordering::SeqCst) {
@@ -140,7 +172,7 @@ impl Catcher {
     }
 }
 
-impl Drop for Catcher {
+impl<M> Drop for Catcher<M> {
     fn drop(&mut self) {
         self.handle.close();
         if let Some(t) = self.thread.take() {
@@ -160,5 +192,50 @@ mod tests {
         assert_eq!(Signal::SIGHUP.exit_status(), 129);
         assert_eq!(Signal::SIGTERM.name(), "SIGTERM");
         assert_eq!(Signal::from_raw(1), Signal::SIGHUP);
+    }
+
+    fn handler(action: Action) -> Handler {
+        Handler { first: Arc::new(AtomicI32::new(0)), action }
+    }
+
+    fn first(h: &Handler) -> i32 {
+        h.first.load(Ordering::SeqCst)
+    }
+
+    #[test]
+    fn the_flag_mode_sets_its_flag_once_and_hands_on_later_signals() {
+        let stop = Arc::new(AtomicBool::new(false));
+        let (again_tx, again) = crossbeam_channel::unbounded();
+        let h = handler(Action::Flag {
+            stop: Arc::clone(&stop),
+            again: Box::new(move |s| {
+                let _ = again_tx.send(s);
+            }),
+        });
+        h.on_signal(SIGTERM);
+        assert!(stop.load(Ordering::SeqCst));
+        assert_eq!(first(&h), SIGTERM);
+        assert!(again.try_recv().is_err(), "the first signal is not an 'again'");
+        h.on_signal(SIGHUP);
+        h.on_signal(SIGTERM);
+        assert_eq!(again.try_iter().collect::<Vec<_>>(), [Signal::SIGHUP, Signal::SIGTERM]);
+        assert_eq!(first(&h), SIGTERM, "the first one is kept");
+    }
+
+    #[test]
+    fn the_quit_mode_quits_the_loop_then_tells_the_ui_once() {
+        let (commands, control) = crossbeam_channel::unbounded();
+        let (ui, caught) = crossbeam_channel::bounded(1);
+        let h = handler(Action::Quit { commands, ui });
+        h.on_signal(SIGHUP);
+        assert!(matches!(control.try_recv(), Ok(Command::Quit)));
+        assert_eq!(caught.try_recv(), Ok(SIGHUP));
+        assert_eq!(first(&h), SIGHUP);
+        // Later signals: no second Quit, nothing more for the UI.
+        h.on_signal(SIGTERM);
+        h.on_signal(SIGINT);
+        assert!(control.try_recv().is_err(), "a second Quit");
+        assert!(caught.try_recv().is_err());
+        assert_eq!(first(&h), SIGHUP);
     }
 }

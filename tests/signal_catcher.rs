@@ -3,6 +3,8 @@
 //! thread's channel and then tells the UI, once; the headless kind sets its
 //! stop flag and hands later signals to its callback. One test, so that no
 //! other catcher in this process sees the signals. Waits are on channels.
+//! Each mode's handler path on its own, without signals, is tested in
+//! `src/signals.rs`.
 
 use std::sync::atomic::Ordering;
 use std::time::Duration;
@@ -35,18 +37,24 @@ fn the_catcher_quits_the_loop_once_or_sets_the_flag() {
     assert!(control.try_recv().is_err(), "a second Quit");
     assert!(ui.try_recv().is_err());
 
-    // The headless runner's catcher: the flag, then the callback.
+    // The headless runner's catcher: the flag, then the callback. Two
+    // different signals raised: whichever the catcher's thread takes first
+    // sets the flag, the other one is the callback's.
     let (again_tx, again) = crossbeam_channel::unbounded();
     let catcher = Catcher::stop_flag(move |s| {
         let _ = again_tx.send(s);
     })
     .unwrap();
     assert!(!catcher.flag().load(Ordering::SeqCst));
+    assert_eq!(catcher.received(), None);
     raise(SIGTERM).unwrap();
-    assert_eq!(catcher.caught().recv_timeout(LIMIT), Ok(SIGTERM));
-    assert!(catcher.flag().load(Ordering::SeqCst));
-    assert!(again.try_recv().is_err(), "the first signal is not an 'again'");
     raise(SIGHUP).unwrap();
-    assert_eq!(again.recv_timeout(LIMIT), Ok(Signal::SIGHUP));
-    assert_eq!(catcher.received(), Some(Signal::SIGTERM));
+    let later = again.recv_timeout(LIMIT).expect("the later signal reaches the callback");
+    assert!(catcher.flag().load(Ordering::SeqCst));
+    let first = catcher.received().expect("the first signal is kept");
+    let mut both = [first.raw(), later.raw()];
+    both.sort_unstable();
+    assert_eq!(both, [SIGHUP, SIGTERM], "one first, the other later");
+    drop(catcher);
+    assert!(again.try_recv().is_err(), "one callback");
 }

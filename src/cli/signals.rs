@@ -21,8 +21,8 @@
 
 use std::io::Write;
 
-use avc_tui::signals::Catcher;
 pub use avc_tui::signals::Signal;
+use avc_tui::signals::{Catcher, StopFlag};
 
 /// The work stopped because of `signal`; `main` exits with its status.
 #[derive(Debug, thiserror::Error)]
@@ -36,7 +36,7 @@ pub struct Interrupted {
 /// Signal handlers installed for the lifetime of this value
 /// (`avc_tui::signals::Catcher` with a stop flag).
 pub struct Interrupts {
-    catcher: Catcher,
+    catcher: Catcher<StopFlag>,
 }
 
 impl Interrupts {
