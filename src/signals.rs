@@ -71,6 +71,60 @@ impl Signal {
     }
 }
 
+/// The first signal a catcher caught, shared with whoever holds a clone.
+/// It is recorded before the signal's action (the flag, the `Quit`) is
+/// done, so whoever has seen the action can read it.
+#[derive(Debug, Clone, Default)]
+pub struct FirstSignal(Arc<AtomicI32>);
+
+impl FirstSignal {
+    /// The first signal recorded, if any.
+    pub fn get(&self) -> Option<Signal> {
+        match self.0.load(Ordering::SeqCst) {
+            0 => None,
+            n => Some(Signal(n)),
+        }
+    }
+
+    /// Keep `signal` unless one was kept before; whether it was the first.
+    pub fn record(&self, signal: Signal) -> bool {
+        self.0.compare_exchange(0, signal.0, Ordering::SeqCst, Ordering::SeqCst).is_ok()
+    }
+}
+
+/// What the terminal UI gets from its catcher: a channel that wakes its
+/// `select!`, sent to after the `Quit` went to the control thread, and the
+/// first signal itself, recorded before that `Quit`. Read [`Caught::first`]
+/// after joining the control thread: a signal that stopped the loop is then
+/// never missed, however the UI's loop ended.
+#[derive(Debug, Clone)]
+pub struct Caught {
+    wake: Receiver<i32>,
+    first: FirstSignal,
+}
+
+impl Caught {
+    /// From its parts (a test, or a UI driven without a catcher).
+    pub fn new(wake: Receiver<i32>, first: FirstSignal) -> Self {
+        Self { wake, first }
+    }
+
+    /// Never wakes, no signal.
+    pub fn none() -> Self {
+        Self::new(crossbeam_channel::never(), FirstSignal::default())
+    }
+
+    /// The first signal's number, once, after its action is done.
+    pub fn wake(&self) -> &Receiver<i32> {
+        &self.wake
+    }
+
+    /// The first signal caught, if any.
+    pub fn first(&self) -> Option<Signal> {
+        self.first.get()
+    }
+}
+
 /// What a caught signal does: each mode carries only what it uses.
 enum Action {
     /// Headless: the first signal sets `stop`; each later one goes to `again`.
@@ -82,14 +136,15 @@ enum Action {
 
 /// The catcher's thread's side: the first signal seen, and what to do.
 struct Handler {
-    first: Arc<AtomicI32>,
+    first: FirstSignal,
     action: Action,
 }
 
 impl Handler {
     /// One caught signal, as the catcher's thread handles it.
     fn on_signal(&self, n: i32) {
-        let first = self.first.compare_exchange(0, n, Ordering::SeqCst, Ordering::SeqCst).is_ok();
+        // Recorded first: whoever sees the action can read it.
+        let first = self.first.record(Signal(n));
         match (&self.action, first) {
             (Action::Flag { stop, .. }, true) => stop.store(true, Ordering::SeqCst),
             (Action::Flag { again, .. }, false) => again(Signal(n)),
@@ -108,13 +163,13 @@ pub struct StopFlag(Arc<AtomicBool>);
 
 /// The terminal UI's kind of [`Catcher`]: `Quit` went to the control
 /// thread; the UI hears of it on a channel.
-pub struct QuitLoop(Receiver<i32>);
+pub struct QuitLoop(Caught);
 
 /// Signal handlers installed for the lifetime of this value; `M` is what
 /// the first signal leaves for the caller ([`StopFlag`] or [`QuitLoop`]).
 pub struct Catcher<M> {
     mode: M,
-    first: Arc<AtomicI32>,
+    first: FirstSignal,
     handle: Handle,
     thread: Option<JoinHandle<()>>,
 }
@@ -124,7 +179,7 @@ impl Catcher<StopFlag> {
     pub fn stop_flag(again: impl Fn(Signal) + Send + 'static) -> std::io::Result<Self> {
         let stop = Arc::new(AtomicBool::new(false));
         let action = Action::Flag { stop: Arc::clone(&stop), again: Box::new(again) };
-        install(StopFlag(stop), action)
+        install(StopFlag(stop), FirstSignal::default(), action)
     }
 
     /// Set when the first signal arrives; hand it to the work to poll.
@@ -138,22 +193,23 @@ impl Catcher<QuitLoop> {
     /// thread's channel), then appears on [`Catcher::caught`]; later ones are
     /// ignored.
     pub fn quit_loop(commands: Sender<Command>) -> std::io::Result<Self> {
-        let (ui, caught) = crossbeam_channel::bounded(1);
-        install(QuitLoop(caught), Action::Quit { commands, ui })
+        let (ui, wake) = crossbeam_channel::bounded(1);
+        let first = FirstSignal::default();
+        let caught = Caught::new(wake, first.clone());
+        install(QuitLoop(caught), first, Action::Quit { commands, ui })
     }
 
-    /// The first signal's number, once, after its action is done (for a
-    /// `select!`).
-    pub fn caught(&self) -> Receiver<i32> {
+    /// The UI's end: woken once the first signal's `Quit` is sent, and the
+    /// signal itself.
+    pub fn caught(&self) -> Caught {
         self.mode.0.clone()
     }
 }
 
-fn install<M>(mode: M, action: Action) -> std::io::Result<Catcher<M>> {
+fn install<M>(mode: M, first: FirstSignal, action: Action) -> std::io::Result<Catcher<M>> {
     let mut signals = Signals::new(CAUGHT)?;
     let handle = signals.handle();
-    let first = Arc::new(AtomicI32::new(0));
-    let handler = Handler { first: Arc::clone(&first), action };
+    let handler = Handler { first: first.clone(), action };
     let thread = std::thread::Builder::new().name("avc-signals".into()).spawn(move || {
         for n in signals.forever() {
             handler.on_signal(n);
@@ -165,10 +221,7 @@ fn install<M>(mode: M, action: Action) -> std::io::Result<Catcher<M>> {
 impl<M> Catcher<M> {
     /// The first signal caught, if any.
     pub fn received(&self) -> Option<Signal> {
-        match self.first.load(Ordering::SeqCst) {
-            0 => None,
-            n => Some(Signal(n)),
-        }
+        self.first.get()
     }
 }
 
@@ -195,11 +248,11 @@ mod tests {
     }
 
     fn handler(action: Action) -> Handler {
-        Handler { first: Arc::new(AtomicI32::new(0)), action }
+        Handler { first: FirstSignal::default(), action }
     }
 
     fn first(h: &Handler) -> i32 {
-        h.first.load(Ordering::SeqCst)
+        h.first.get().map_or(0, Signal::raw)
     }
 
     #[test]
@@ -237,5 +290,33 @@ mod tests {
         assert!(control.try_recv().is_err(), "a second Quit");
         assert!(caught.try_recv().is_err());
         assert_eq!(first(&h), SIGHUP);
+    }
+
+    #[test]
+    fn the_signal_is_recorded_before_the_quit_goes_out() {
+        // A rendezvous channel: the handler's send completes only when the
+        // "control thread" takes the Quit, and what the handler did before
+        // it is visible then. The UI's end read at that moment (before it
+        // was woken) already names the signal.
+        let (commands, control) = crossbeam_channel::bounded(0);
+        let (ui, wake) = crossbeam_channel::bounded(1);
+        let h = Handler { first: FirstSignal::default(), action: Action::Quit { commands, ui } };
+        let caught = Caught::new(wake, h.first.clone());
+        let thread = std::thread::spawn(move || h.on_signal(SIGTERM));
+        assert!(matches!(control.recv(), Ok(Command::Quit)));
+        assert_eq!(caught.first(), Some(Signal::SIGTERM));
+        thread.join().unwrap();
+        assert_eq!(caught.wake().try_recv(), Ok(SIGTERM));
+    }
+
+    #[test]
+    fn only_the_first_signal_is_kept() {
+        let f = FirstSignal::default();
+        assert_eq!(f.get(), None);
+        assert!(f.record(Signal::SIGINT));
+        assert!(!f.clone().record(Signal::SIGTERM));
+        assert_eq!(f.get(), Some(Signal::SIGINT));
+        assert_eq!(Caught::none().first(), None);
+        assert!(Caught::none().wake().try_recv().is_err());
     }
 }

@@ -16,7 +16,7 @@
 //! The rows through the binary in a pseudo-terminal (Ctrl-C, SIGTERM, SIGHUP,
 //! the terminal closing) are at the end, on `common::Tui` (`tests/tui_pty.rs`
 //! has the same signals with the screen checked in more detail). A panic in
-//! the UI thread is `tests/tui_panic.rs`
+//! the UI thread is `tests/tui_exit.rs`
 //! (`a_panic_in_the_ui_thread_leaves_the_bench_safe`: the real UI loop on a
 //! backend that panics while drawing); the binary has no way to trigger one.
 

@@ -24,7 +24,8 @@ fn the_catcher_quits_the_loop_once_or_sets_the_flag() {
     assert_eq!(catcher.received(), None);
     raise(SIGHUP).unwrap();
     let ui = catcher.caught();
-    assert_eq!(ui.recv_timeout(LIMIT), Ok(SIGHUP));
+    assert_eq!(ui.wake().recv_timeout(LIMIT), Ok(SIGHUP));
+    assert_eq!(ui.first(), Some(Signal::SIGHUP));
     // The control thread's Quit was sent before the UI heard of it.
     assert!(matches!(control.try_recv(), Ok(Command::Quit)));
     assert_eq!(catcher.received(), Some(Signal::SIGHUP));
@@ -35,7 +36,7 @@ fn the_catcher_quits_the_loop_once_or_sets_the_flag() {
     raise(SIGTERM).unwrap();
     drop(catcher);
     assert!(control.try_recv().is_err(), "a second Quit");
-    assert!(ui.try_recv().is_err());
+    assert!(ui.wake().try_recv().is_err());
 
     // The headless runner's catcher: the flag, then the callback. Two
     // different signals raised: whichever the catcher's thread takes first

@@ -35,6 +35,7 @@ use crate::bench::{BaseMotion, Bench};
 use crate::control::Procedure;
 use crate::control::{Clock, Command, LoopError, LoopExit, LoopHandle, LoopStatsSnapshot, StopReason};
 use crate::excitation::Sine;
+use crate::signals::Caught;
 use std::path::PathBuf;
 
 #[derive(Debug, thiserror::Error)]
@@ -202,8 +203,9 @@ fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
         .unwrap_or_else(|| "non-string panic payload".into())
 }
 
-/// The UI loop on any ratatui backend, with key events and caught signals
-/// from channels (the terminal's, or a test's). A panic inside it is
+/// The UI loop on any ratatui backend, with key events from a channel (the
+/// terminal's, or a test's) and caught signals from a [`Caught`] (the
+/// catcher's, or a test's). A panic inside it is
 /// caught; on every way out the control loop is told to quit and joined,
 /// so the bench is safe when this returns.
 pub fn drive<Bk: Backend, B: Bench + 'static, C: Clock + 'static>(
@@ -211,7 +213,7 @@ pub fn drive<Bk: Backend, B: Bench + 'static, C: Clock + 'static>(
     handle: LoopHandle<B, C>,
     term: &mut Terminal<Bk>,
     keys: Receiver<Event>,
-    signals: Receiver<i32>,
+    signals: Caught,
     factories: Factories,
 ) -> Result<RunOutcome, RunError> {
     let (commands, telemetry, join) = handle.split();
@@ -221,8 +223,17 @@ pub fn drive<Bk: Backend, B: Bench + 'static, C: Clock + 'static>(
         let fps = if app.config.fps.is_finite() && app.config.fps > 0.0 { app.config.fps } else { 15.0 };
         let tick = crossbeam_channel::tick(Duration::from_secs_f64(1.0 / fps));
         let mut files = Files::new(factories.files_dir.clone());
-        let r =
-            ui_loop(&mut app, term, &commands, &telemetry, &keys, &signals, &tick, &factories, &mut files);
+        let r = ui_loop(
+            &mut app,
+            term,
+            &commands,
+            &telemetry,
+            &keys,
+            signals.wake(),
+            &tick,
+            &factories,
+            &mut files,
+        );
         files.finish(&mut app);
         r
     }))
@@ -235,11 +246,13 @@ pub fn drive<Bk: Backend, B: Bench + 'static, C: Clock + 'static>(
     drop(telemetry);
     // The terminal closing both hangs the line up (SIGHUP) and fails its
     // input and output: whichever the UI saw first, a caught signal is the
-    // reason (and the exit status).
+    // reason (and the exit status). Read after the join: the catcher records
+    // the signal before its `Quit`, so a loop it stopped is never taken for
+    // one that stopped on its own, even before the UI's channel heard.
     let ui = match ui {
-        Ok(None) | Err(RunError::Terminal(_)) => match signals.try_recv() {
-            Ok(sig) => Ok(Some(sig)),
-            Err(_) => ui,
+        Ok(None) | Err(RunError::Terminal(_)) => match signals.first() {
+            Some(sig) => Ok(Some(sig.raw())),
+            None => ui,
         },
         other => other,
     };

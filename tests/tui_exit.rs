@@ -1,7 +1,12 @@
-//! A panic in the UI thread: `tui::run::drive` (the loop the binary runs,
-//! here on a test backend that panics while drawing) catches it, tells the
-//! control thread to quit and joins it, so the bench ends disarmed at 0 V
-//! with the base stopped; the error names the panic.
+//! The UI's ways out of `tui::run::drive` (the loop the binary runs, here on
+//! a test backend), on a control thread running `bench_shaker` unpaced:
+//!
+//! - a panic in the UI thread (a backend that panics while drawing): the
+//!   control thread is told to quit and joined, so the bench ends disarmed
+//!   at 0 V with the base stopped; the error names the panic;
+//! - a signal whose `Quit` stopped the loop before the UI was told of it
+//!   (the catcher's handler caught between its two steps): the outcome
+//!   still names the signal, for the 128 + N exit status.
 
 use std::io;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -9,9 +14,10 @@ use std::sync::Arc;
 
 use avc_tui::bench::sim::SimBench;
 use avc_tui::bench::Bench;
-use avc_tui::control::{ControlLoop, Controller, SimClock, SpawnOptions};
+use avc_tui::control::{Command, ControlLoop, Controller, LoopHandle, SimClock, SpawnOptions, StopReason};
 use avc_tui::model::build::build_model;
 use avc_tui::profile::load_profile;
+use avc_tui::signals::{Caught, FirstSignal, Signal};
 use avc_tui::tui::actuator_log::LoggedBench;
 use avc_tui::tui::run::{drive, RunError};
 use avc_tui::tui::{App, Config, Predictor, Theme};
@@ -75,15 +81,17 @@ fn key(c: char) -> Event {
     Event::Key(KeyEvent::new(KeyCode::Char(c), KeyModifiers::NONE))
 }
 
-#[test]
-fn a_panic_in_the_ui_thread_leaves_the_bench_safe() {
+/// `bench_shaker` on a logged simulated bench, its loop spawned on simulated
+/// time (unpaced while the UI draws at 60 fps), and the UI's app.
+fn spawned(
+    log: &std::path::Path,
+    options: SpawnOptions,
+) -> (LoopHandle<LoggedBench<SimBench>, SimClock>, App) {
     let profile = load_profile("bench_shaker").expect("profile");
     let model = build_model(&profile).expect("model");
     let sim = SimBench::from_profile(&model, &profile).expect("bench");
     let predictor = Predictor::new(&model, 1500.0, sim.chain(), 350.0).expect("predictor");
-    let dir = tempfile::tempdir().expect("tempdir");
-    let log = dir.path().join("actuators.log");
-    let bench = LoggedBench::create(sim, &log).expect("log");
+    let bench = LoggedBench::create(sim, log).expect("log");
     let config = Config {
         profile: profile.name.clone(),
         backend: bench.describe(),
@@ -100,10 +108,20 @@ fn a_panic_in_the_ui_thread_leaves_the_bench_safe() {
         measure: Default::default(),
     };
     let controller = Controller::from_profile(&profile.controller).expect("controller");
-    // Simulated time: the loop runs unpaced while the UI draws at 60 fps.
     let lp = ControlLoop::new(bench, SimClock::new(), controller, 1500.0).expect("loop");
-    let handle = lp.spawn(SpawnOptions::default()).expect("spawn");
-    let app = App::new(config, predictor, (120, 40));
+    let handle = lp.spawn(options).expect("spawn");
+    (handle, App::new(config, predictor, (120, 40)))
+}
+
+fn log_lines(log: &std::path::Path) -> Vec<String> {
+    std::fs::read_to_string(log).expect("log").lines().map(String::from).collect()
+}
+
+#[test]
+fn a_panic_in_the_ui_thread_leaves_the_bench_safe() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let log = dir.path().join("actuators.log");
+    let (handle, app) = spawned(&log, SpawnOptions::default());
     let draws = Arc::new(AtomicUsize::new(0));
     let backend =
         PanickingBackend { inner: TestBackend::new(120, 40), draws: draws.clone(), armed_seen: false };
@@ -113,14 +131,37 @@ fn a_panic_in_the_ui_thread_leaves_the_bench_safe() {
     for c in "LLLLLLLLLLxa".chars() {
         key_tx.send(key(c)).expect("key");
     }
-    let (_sig_tx, signals) = crossbeam_channel::unbounded();
-    let err = drive(app, handle, &mut term, keys, signals, Default::default()).expect_err("the UI panicked");
+    let err =
+        drive(app, handle, &mut term, keys, Caught::none(), Default::default()).expect_err("the UI panicked");
     assert!(matches!(&err, RunError::UiPanicked(m) if m.contains("boom in the UI thread")), "{err}");
     assert!(draws.load(Ordering::SeqCst) >= 4);
-    let lines: Vec<String> = std::fs::read_to_string(&log).expect("log").lines().map(String::from).collect();
+    let lines = log_lines(&log);
     let driving = lines.iter().position(|l| l.starts_with("driving:")).expect("it was driving");
     let safe = lines.iter().rposition(|l| l.starts_with("make_safe: actuators at 0 V")).expect("made safe");
     assert!(safe > driving, "{lines:?}");
     assert!(lines.iter().skip(driving).any(|l| l == "base stopped"), "{lines:?}");
+    assert_eq!(lines.last().map(String::as_str), Some("end: last actuator command [0, 0] V"), "{lines:?}");
+}
+
+#[test]
+fn a_signal_that_stopped_the_loop_before_the_ui_heard_of_it_still_sets_the_exit_status() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let log = dir.path().join("actuators.log");
+    let (handle, app) = spawned(&log, SpawnOptions::default());
+    // The catcher's handler up to its `Quit` (the signal recorded, the loop
+    // told), not yet to its word to the UI: the UI sees its telemetry end
+    // before any signal on its channel.
+    let first = FirstSignal::default();
+    assert!(first.record(Signal::SIGTERM));
+    handle.send(Command::Quit).expect("quit");
+    let (_wake_tx, wake) = crossbeam_channel::bounded(1);
+    let (_key_tx, keys) = crossbeam_channel::unbounded();
+    let mut term = Terminal::new(TestBackend::new(120, 40)).expect("terminal");
+    let outcome = drive(app, handle, &mut term, keys, Caught::new(wake, first), Default::default())
+        .expect("a clean stop");
+    assert_eq!(outcome.reason, StopReason::Quit);
+    assert_eq!(outcome.signal, Some(15), "SIGTERM: exit 143");
+    assert_eq!(outcome.make_safe_error, None);
+    let lines = log_lines(&log);
     assert_eq!(lines.last().map(String::as_str), Some("end: last actuator command [0, 0] V"), "{lines:?}");
 }
