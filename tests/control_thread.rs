@@ -2,8 +2,9 @@
 //! while the loop goes on — done, failed, failed at its start, timed out,
 //! aborted, the operator's `Disarm` or `StopExcitation` — disarms, stops the
 //! base and drives the actuators to 0 V; the procedure cannot re-arm after
-//! the operator disarmed; and the time limit ends a procedure after the same
-//! number of ticks as `run_procedure` does.
+//! the operator disarmed; the time limit ends a procedure after the same
+//! number of ticks as `run_procedure` does; and a client that stopped
+//! reading exits at once (`LoopJoin::join_draining`).
 
 // Test helpers too: a failed unwrap here is a failed test.
 #![allow(clippy::unwrap_used)]
@@ -284,4 +285,27 @@ fn the_time_limit_is_the_same_tick_count_in_both_runners() {
         _ => None,
     });
     assert_eq!(failed.as_deref(), Some("did not finish within its limit of 0.5 s"));
+}
+
+#[test]
+fn a_client_that_stopped_reading_exits_without_waiting_on_the_final_flush() {
+    // One message of room and nobody reading: the final flush (the last
+    // statistics, then `Stopped`) cannot all get through on its own.
+    let (h, shared) = spawn_with_capacity(1);
+    let (commands, telemetry, join) = h.split();
+    commands.send(Command::Quit).unwrap();
+    let exit = join.join_draining(telemetry).unwrap();
+    assert_eq!(exit.reason, StopReason::Quit);
+    assert_eq!(exit.undelivered, 0, "the drain took every final message");
+    assert!(shared.lock().unwrap().make_safe_calls >= 1, "made safe");
+
+    // Joined without reading, as the UI's exit did: the flush waited
+    // FINAL_FLUSH and gave up on what did not fit (the reason is still quit).
+    let (h, _) = spawn_with_capacity(1);
+    let (commands, telemetry, join) = h.split();
+    commands.send(Command::Quit).unwrap();
+    let exit = join.join().unwrap();
+    drop(telemetry);
+    assert_eq!(exit.reason, StopReason::Quit);
+    assert!((1..=2).contains(&exit.undelivered), "{} undelivered", exit.undelivered);
 }

@@ -6,7 +6,10 @@
 //!   at 0 V with the base stopped; the error names the panic;
 //! - a signal whose `Quit` stopped the loop before the UI was told of it
 //!   (the catcher's handler caught between its two steps): the outcome
-//!   still names the signal, for the 128 + N exit status.
+//!   still names the signal, for the 128 + N exit status;
+//! - a full telemetry channel at the exit: the exit drains it instead of
+//!   waiting on the loop's final flush (`LoopJoin::join_draining`; that
+//!   nothing is left undelivered is `tests/control_thread.rs`).
 
 use std::io;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -163,5 +166,29 @@ fn a_signal_that_stopped_the_loop_before_the_ui_heard_of_it_still_sets_the_exit_
     assert_eq!(outcome.signal, Some(15), "SIGTERM: exit 143");
     assert_eq!(outcome.make_safe_error, None);
     let lines = log_lines(&log);
+    assert_eq!(lines.last().map(String::as_str), Some("end: last actuator command [0, 0] V"), "{lines:?}");
+}
+
+#[test]
+fn the_exit_completes_with_the_telemetry_channel_full() {
+    // One message of room, a frame every tick: the channel is full whenever
+    // the UI is not reading, as after its loop has ended; the final flush
+    // (statistics, `Stopped`) cannot fit without a reader.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let log = dir.path().join("actuators.log");
+    let options = SpawnOptions { telemetry_capacity: 1, frame_every: 1, ..SpawnOptions::default() };
+    let (handle, app) = spawned(&log, options);
+    let (key_tx, keys) = crossbeam_channel::unbounded();
+    // The sine, then quit (disarmed: at once).
+    for c in "xq".chars() {
+        key_tx.send(key(c)).expect("key");
+    }
+    let mut term = Terminal::new(TestBackend::new(120, 40)).expect("terminal");
+    let outcome =
+        drive(app, handle, &mut term, keys, Caught::none(), Default::default()).expect("a clean stop");
+    assert_eq!(outcome.reason, StopReason::Quit);
+    assert_eq!(outcome.signal, None);
+    let lines = log_lines(&log);
+    assert!(lines.iter().any(|l| l == "base stopped"), "{lines:?}");
     assert_eq!(lines.last().map(String::as_str), Some("end: last actuator command [0, 0] V"), "{lines:?}");
 }

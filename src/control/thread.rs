@@ -79,6 +79,10 @@ pub struct LoopExit<B: Bench, C: Clock> {
     pub stats: LoopStatsSnapshot,
     /// Set when `Bench::make_safe` failed at the stop.
     pub make_safe_error: Option<String>,
+    /// Messages of the final flush (the last statistics, `Stopped`, a
+    /// result) that no reader took within [`FINAL_FLUSH`]: 0 when the
+    /// client read to the end ([`LoopJoin::join_draining`]).
+    pub undelivered: usize,
     pub control_loop: ControlLoop<B, C>,
 }
 
@@ -105,6 +109,18 @@ impl<B: Bench, C: Clock> LoopJoin<B, C> {
                 .unwrap_or_else(|| "non-string panic payload".into());
             LoopError::Panicked(msg)
         })
+    }
+
+    /// Wait for the thread while taking (and dropping) the telemetry it
+    /// still sends, so that its final flush never waits [`FINAL_FLUSH`] for
+    /// a reader: the exit of a client that has stopped reading. The thread
+    /// makes the bench safe before that flush, and the receiver stays open
+    /// to the end, so the stop reads as its cause (`quit`), not as
+    /// "telemetry disconnected". Send `Quit` first.
+    pub fn join_draining(self, telemetry: Receiver<Telemetry>) -> Result<LoopExit<B, C>, LoopError> {
+        // Ends when the thread has dropped its senders: it has stopped.
+        for _ in telemetry.iter() {}
+        self.join()
     }
 
     pub fn is_finished(&self) -> bool {
@@ -290,12 +306,13 @@ fn thread_main<B: Bench, C: Clock>(
     outbox.push(Telemetry::Stats(stats));
     outbox.push(Telemetry::Stopped { reason: reason.clone() });
     let deadline = Instant::now() + FINAL_FLUSH;
+    let mut undelivered = 0;
     for msg in outbox.queue.drain(..) {
-        if telemetry.send_deadline(msg, deadline).is_err() {
-            break;
+        if undelivered > 0 || telemetry.send_deadline(msg, deadline).is_err() {
+            undelivered += 1;
         }
     }
-    LoopExit { reason, stats, make_safe_error, control_loop: lp }
+    LoopExit { reason, stats, make_safe_error, undelivered, control_loop: lp }
 }
 
 struct Running {

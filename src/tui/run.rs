@@ -238,12 +238,13 @@ pub fn drive<Bk: Backend, B: Bench + 'static, C: Clock + 'static>(
         r
     }))
     .unwrap_or_else(|payload| Err(RunError::UiPanicked(panic_message(payload.as_ref()))));
-    // Every way out: quit the loop (it disarms, 0 V, stops the base) and join
-    // it. The telemetry receiver lives until then (the loop only `try_send`s
-    // to it), so that the stop reads "quit", not "telemetry disconnected".
+    // Every way out: quit the loop (it disarms, 0 V, stops the base, then
+    // flushes its last messages) and join it, draining the telemetry
+    // meanwhile: the UI has stopped reading, and a full channel would hold
+    // the exit up to FINAL_FLUSH. The receiver lives until the thread ends,
+    // so that the stop reads "quit", not "telemetry disconnected".
     let _ = commands.send(Command::Quit);
-    let exit: LoopExit<B, C> = join.join()?;
-    drop(telemetry);
+    let exit: LoopExit<B, C> = join.join_draining(telemetry)?;
     // The terminal closing both hangs the line up (SIGHUP) and fails its
     // input and output: whichever the UI saw first, a caught signal is the
     // reason (and the exit status). Read after the join: the catcher records
