@@ -3,7 +3,7 @@
 //! 120×40 and 200×60, braille and ASCII. Figures in benches/README.md.
 
 use avc_tui::bench::Bench;
-use avc_tui::control::{ControlLoop, LoopStatsSnapshot, Telemetry};
+use avc_tui::control::{ControlLoop, LoopCpu, LoopStatsSnapshot, Telemetry};
 use avc_tui::excitation::Sine;
 use avc_tui::model::build::build_model;
 use avc_tui::profile::load_profile;
@@ -32,6 +32,7 @@ fn live_app(theme: Theme, size: (u16, u16)) -> App {
         fps: 15.0,
         theme,
         measure: Default::default(),
+        loop_cpu: LoopCpu::Any,
     };
     let mut app = App::new(config, predictor, size);
     update(&mut app, Message::Resize(size.0, size.1));

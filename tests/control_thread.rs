@@ -4,7 +4,10 @@
 //! base and drives the actuators to 0 V; the procedure cannot re-arm after
 //! the operator disarmed; the time limit ends a procedure after the same
 //! number of ticks as `run_procedure` does; and a client that stopped
-//! reading exits at once (`LoopJoin::join_draining`).
+//! reading exits at once (`LoopJoin::join_draining`). The thread pins
+//! itself before its first tick and reports what it got, through the
+//! injectable pin (`ControlLoop::spawn_pinned_by`): a refused preferred CPU
+//! runs unpinned and says so, a refused required one does not start.
 
 // Test helpers too: a failed unwrap here is a failed test.
 #![allow(clippy::unwrap_used)]
@@ -15,8 +18,8 @@ use std::time::{Duration, Instant};
 
 use avc_tui::bench::{ActuatorCommand, BaseMotion, Bench, BenchError, SensorReading};
 use avc_tui::control::{
-    Command, ControlLoop, Controller, Frame, LoopContext, LoopError, LoopHandle, Procedure, ProcedureStatus,
-    SimClock, SpawnOptions, StopReason, Telemetry,
+    Command, ControlLoop, Controller, CpuRequest, Frame, LoopContext, LoopCpu, LoopError, LoopHandle,
+    PinRefused, Procedure, ProcedureStatus, SimClock, SpawnOptions, StopReason, Telemetry,
 };
 use avc_tui::excitation::Sine;
 
@@ -29,6 +32,7 @@ const KP: f64 = 10.0;
 struct Shared {
     motion_on: bool,
     make_safe_calls: u64,
+    reads: u64,
 }
 
 /// Reads a constant 1 V on channel 0 (−1 V on channel 1).
@@ -36,6 +40,7 @@ struct Mock(Arc<Mutex<Shared>>);
 
 impl Bench for Mock {
     fn read(&mut self) -> Result<SensorReading, BenchError> {
+        self.0.lock().unwrap().reads += 1;
         Ok(SensorReading { volts: [1.0, -1.0] })
     }
     fn write(&mut self, _command: ActuatorCommand) -> Result<(), BenchError> {
@@ -308,4 +313,97 @@ fn a_client_that_stopped_reading_exits_without_waiting_on_the_final_flush() {
     drop(telemetry);
     assert_eq!(exit.reason, StopReason::Quit);
     assert!((1..=2).contains(&exit.undelivered), "{} undelivered", exit.undelivered);
+}
+
+/// What a recording pin was asked: the CPUs, and the name of the thread asking.
+type PinCalls = crossbeam_channel::Receiver<(Vec<usize>, String)>;
+
+/// A pin that records the CPUs it was given and on which thread, then
+/// answers `result`.
+fn recording_pin(
+    result: nix::Result<()>,
+) -> (impl FnOnce(&[usize]) -> nix::Result<()> + Send + 'static, PinCalls) {
+    let (tx, rx) = crossbeam_channel::unbounded();
+    let pin = move |cpus: &[usize]| {
+        let thread = std::thread::current().name().unwrap_or("").to_string();
+        tx.send((cpus.to_vec(), thread)).unwrap();
+        result
+    };
+    (pin, rx)
+}
+
+fn options_asking(cpu: CpuRequest) -> SpawnOptions {
+    SpawnOptions { frame_every: 1, cpu, ..SpawnOptions::default() }
+}
+
+#[test]
+fn a_refused_preferred_cpu_runs_the_loop_unpinned_and_says_so() {
+    let shared = Arc::new(Mutex::new(Shared::default()));
+    let (pin, asked) = recording_pin(Err(nix::errno::Errno::EPERM));
+    let h = new_loop(&shared).spawn_pinned_by(options_asking(CpuRequest::Prefer(1)), pin).unwrap();
+    // Asked on the control thread itself, for CPU 1 alone.
+    assert_eq!(asked.try_recv().unwrap(), (vec![1], "avc-control".to_string()));
+    let refused = LoopCpu::NotPinned { cpu: 1, reason: "EPERM: Operation not permitted".into() };
+    assert_eq!(h.cpu(), &refused);
+    assert_eq!(h.cpu().to_string(), "not pinned: CPU 1 refused: EPERM: Operation not permitted");
+    assert_eq!(h.cpu().pinned(), None);
+    // The loop runs: armed, it commands.
+    h.send(Command::Arm).unwrap();
+    wait_armed(&h);
+    h.send(Command::Quit).unwrap();
+    let exit = h.join().unwrap();
+    assert_eq!(exit.reason, StopReason::Quit);
+    assert_eq!(exit.cpu, refused, "the exit reports it too");
+}
+
+#[test]
+fn a_refused_required_cpu_does_not_start_the_loop() {
+    let shared = Arc::new(Mutex::new(Shared::default()));
+    let (pin, asked) = recording_pin(Err(nix::errno::Errno::EINVAL));
+    let e = match new_loop(&shared).spawn_pinned_by(options_asking(CpuRequest::Require(3)), pin) {
+        Ok(_) => panic!("a refused required CPU started the loop"),
+        Err(e) => e,
+    };
+    assert_eq!(asked.try_recv().unwrap().0, vec![3]);
+    assert_eq!(PinRefused::of(&e), Some(&PinRefused { cpu: 3, reason: "EINVAL: Invalid argument".into() }));
+    assert_eq!(
+        e.to_string(),
+        "cannot start the control thread: not pinned to CPU 3: EINVAL: Invalid argument"
+    );
+    let s = shared.lock().unwrap();
+    assert_eq!(s.reads, 0, "the loop never ticked");
+    assert!(s.make_safe_calls >= 1, "the bench was made safe");
+    assert!(PinRefused::of(&LoopError::Stopped).is_none());
+}
+
+#[test]
+fn a_granted_cpu_is_reported_pinned_and_no_request_pins_nothing() {
+    for request in [CpuRequest::Prefer(2), CpuRequest::Require(2)] {
+        let shared = Arc::new(Mutex::new(Shared::default()));
+        let (pin, asked) = recording_pin(Ok(()));
+        let h = new_loop(&shared).spawn_pinned_by(options_asking(request), pin).unwrap();
+        assert_eq!(asked.try_recv().unwrap(), (vec![2], "avc-control".to_string()));
+        assert_eq!(h.cpu(), &LoopCpu::Pinned(2));
+        assert_eq!((h.cpu().pinned(), h.cpu().to_string()), (Some(2), "2".to_string()));
+        h.send(Command::Quit).unwrap();
+        assert_eq!(h.join().unwrap().cpu, LoopCpu::Pinned(2));
+    }
+    let shared = Arc::new(Mutex::new(Shared::default()));
+    let (pin, asked) = recording_pin(Ok(()));
+    let h = new_loop(&shared).spawn_pinned_by(options_asking(CpuRequest::Any), pin).unwrap();
+    assert_eq!(h.cpu(), &LoopCpu::Any);
+    assert_eq!(h.cpu().to_string(), "any");
+    h.send(Command::Quit).unwrap();
+    assert_eq!(h.join().unwrap().cpu, LoopCpu::Any);
+    assert!(asked.try_recv().is_err(), "no pin asked for");
+}
+
+#[test]
+fn the_real_pin_to_an_allowed_cpu_is_granted() {
+    let cpu = *avc_tui::control::thread::allowed_cpus().last().expect("some CPU");
+    let shared = Arc::new(Mutex::new(Shared::default()));
+    let h = new_loop(&shared).spawn(options_asking(CpuRequest::Require(cpu))).unwrap();
+    assert_eq!(h.cpu(), &LoopCpu::Pinned(cpu));
+    h.send(Command::Quit).unwrap();
+    assert_eq!(h.join().unwrap().reason, StopReason::Quit);
 }

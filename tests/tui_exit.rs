@@ -17,7 +17,9 @@ use std::sync::Arc;
 
 use avc_tui::bench::sim::SimBench;
 use avc_tui::bench::Bench;
-use avc_tui::control::{Command, ControlLoop, Controller, LoopHandle, SimClock, SpawnOptions, StopReason};
+use avc_tui::control::{
+    Command, ControlLoop, Controller, LoopCpu, LoopHandle, SimClock, SpawnOptions, StopReason,
+};
 use avc_tui::model::build::build_model;
 use avc_tui::profile::load_profile;
 use avc_tui::signals::{Caught, FirstSignal, Signal};
@@ -109,6 +111,7 @@ fn spawned(
         fps: 60.0,
         theme: Theme { color: true, braille: true },
         measure: Default::default(),
+        loop_cpu: LoopCpu::Any,
     };
     let controller = Controller::from_profile(&profile.controller).expect("controller");
     let lp = ControlLoop::new(bench, SimClock::new(), controller, 1500.0).expect("loop");

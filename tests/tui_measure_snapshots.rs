@@ -45,7 +45,7 @@ fn settling_states_exciting_decaying_done_and_the_history() {
     let row = screen.lines().find(|l| l.contains("120      1")).expect("the Kp 120 row");
     assert!(row.contains("2.3"), "reference beside the result: {row}");
     assert!(screen.lines().any(|l| l.contains("3040") && l.contains("2.3")), "reference-only row");
-    // The run log has the result with its gain, profile and backend.
+    // The run log has the result with its gain, profile, backend and loop CPU.
     h.files.log_results(&mut h.app);
     let log = std::fs::read_to_string(h.app.run_log.as_ref().expect("run log")).expect("read");
     let line: serde_json::Value = serde_json::from_str(log.lines().next().expect("a line")).expect("json");
@@ -53,6 +53,7 @@ fn settling_states_exciting_decaying_done_and_the_history() {
     assert_eq!(line["profile"], "bench_shaker");
     assert_eq!(line["kind"], "settling");
     assert!(line["backend"].as_str().is_some_and(|b| !b.is_empty()));
+    assert_eq!(line["loop_cpu"], "any", "where the loop ran (the harness does not pin it)");
     assert!(line["utc"].as_str().is_some_and(|t| t.ends_with('Z')));
     assert_eq!(line["value"], h.app.history[0].value.expect("settled"));
 }

@@ -169,3 +169,43 @@ fn sweep_mode_draws_over_the_old_trace_with_a_gap() {
     let screen = text(term.backend().buffer());
     assert!(screen.contains("sweep 5.0 s") && screen.contains("0 s"));
 }
+
+#[test]
+fn loop_health_shows_the_cpu_the_loop_got() {
+    use avc_tui::control::{LoopCpu, Telemetry};
+    use avc_tui::tui::{update, App, Message};
+    // Not pinned (the harness's default): no CPU word.
+    let h = Harness::new(COLOR, (120, 40));
+    let buf = h.render(120, 40).backend().buffer().clone();
+    assert!(find(&buf, "rate 1499.9 of 1500 Hz").is_some());
+    assert!(find(&buf, "CPU").is_none(), "{}", text(&buf));
+    // Pinned: its number, on the rate line, at 80x24 too.
+    let with = |cpu: LoopCpu| {
+        let mut config = h.app.config.clone();
+        config.loop_cpu = cpu;
+        let mut app = App::new(config, h.app.predictor.clone(), (80, 24));
+        update(&mut app, Message::Resize(80, 24));
+        update(&mut app, Message::Telemetry(Telemetry::Stats(tui_harness::stats())));
+        app
+    };
+    let draw = |app: &App| {
+        let mut term = ratatui::Terminal::new(ratatui::backend::TestBackend::new(80, 24)).expect("terminal");
+        term.draw(|f| avc_tui::tui::render::render(f, app)).expect("draw");
+        term.backend().buffer().clone()
+    };
+    let buf = draw(&with(LoopCpu::Pinned(1)));
+    assert!(find(&buf, "rate 1499.9 of 1500 Hz  CPU 1").is_some(), "{}", text(&buf));
+    // Refused: "unpinned" on the rate line as a warning, the kernel's reason in the notice.
+    let app = with(LoopCpu::NotPinned { cpu: 1, reason: "EPERM: Operation not permitted".into() });
+    let notice = app.notice.as_ref().expect("a notice");
+    assert_eq!(notice.level, avc_tui::tui::app::Level::Warning);
+    assert_eq!(notice.text, "loop CPU 1 refused (EPERM: Operation not permitted): runs unpinned");
+    let buf = draw(&app);
+    let screen = text(&buf);
+    let (x, y) = find(&buf, "rate 1499.9 of 1500 Hz  unpinned").unwrap_or_else(|| panic!("{screen}"));
+    assert_eq!(buf[(x + 24, y)].bg, Color::Yellow, "'unpinned' is a warning");
+    assert!(find(&buf, "dead-man 1.0 s").is_some(), "the panel still fits: {screen}");
+    assert!(
+        find(&buf, "WARNING: loop CPU 1 refused (EPERM: Operation not permitted): runs unpinned").is_some()
+    );
+}

@@ -132,7 +132,9 @@ pub struct RunArgs {
     /// Terminal UI: run the control thread alone on CPU N and the UI's
     /// threads on the others, or `off`. Default on the simulated bench with
     /// two CPUs or more: the last CPU the process may use; with --backend rpi
-    /// the profile's `[chain.hardware] rt_cpu` pins the loop instead.
+    /// the profile's `[chain.hardware] rt_cpu` pins the loop instead. A CPU
+    /// given here or as rt_cpu that the kernel refuses stops the start
+    /// (exit 2); a refused default warns and the loop runs unpinned.
     #[arg(long, value_name = "N|off")]
     pub loop_cpu: Option<String>,
     /// Terminal UI: where recordings (R) and the run log go (default: the

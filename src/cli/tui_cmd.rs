@@ -10,7 +10,9 @@ use std::time::Duration;
 use avc_tui::bench::chain::SignalChain;
 use avc_tui::bench::sim::SimBench;
 use avc_tui::bench::Bench;
-use avc_tui::control::{spin_margin, ControlLoop, Controller, SpawnOptions, WallClock};
+use avc_tui::control::{
+    spin_margin, ControlLoop, Controller, CpuRequest, PinRefused, SpawnOptions, WallClock,
+};
 use avc_tui::model::build::build_model;
 use avc_tui::model::ModalModel;
 use avc_tui::profile::{load_profile, resolve_profile_path, Excitation, Profile};
@@ -42,10 +44,11 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         .into());
     };
     let profile = load_profile(name)?;
+    let path = resolve_profile_path(name)?;
     // Checked before the hardware is touched or the terminal looked at.
     let allowed = avc_tui::control::thread::allowed_cpus();
     let spin = spin_for(args, profile.controller.sample_rate_hz, allowed.len())?;
-    let loop_cpu = loop_cpu_for(args, &allowed)?;
+    let loop_cpu = loop_cpu_for(args, &allowed, &path, rt_cpu(&profile))?;
     // The hardware is opened first, so that off a Pi (or with SPI or the PWM
     // overlay not enabled) the message names the device whatever the terminal.
     let hardware = match args.backend {
@@ -68,8 +71,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         return Err(UsageError(format!("--dead-man-s {}: give seconds in 0.1..=60", args.dead_man_s)).into());
     }
     let files = files_and_prediction(args, &profile)?;
-    let path = resolve_profile_path(name)?;
-    let dir = path.parent().map_or_else(|| PathBuf::from("."), Path::to_path_buf);
+    let settings = LoopSettings { spin, cpu: loop_cpu, profile_path: path };
     let model = build_model(&profile)?;
     // The predictions before a gain is applied come from the profile's chain,
     // the one the twin simulates and the hardware's conversions share.
@@ -81,10 +83,20 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         profile.controller.actuator_limit_v,
     )?;
     if let Some(bench) = hardware {
-        return with_log(bench, false, &dir, &profile, &model, predictor, args, (spin, loop_cpu), files);
+        return with_log(bench, false, &profile, &model, predictor, args, settings, files);
     }
     let bench = SimBench::with_chain(&model, chain, profile.controller.sample_rate_hz)?;
-    with_log(bench, true, &dir, &profile, &model, predictor, args, (spin, loop_cpu), files)
+    with_log(bench, true, &profile, &model, predictor, args, settings, files)
+}
+
+/// How the control loop runs, checked before anything starts.
+struct LoopSettings {
+    /// The wall clock's spin margin.
+    spin: Duration,
+    /// Where the control thread is to run.
+    cpu: CpuRequest,
+    /// The profile's file (its directory resolves the profile's paths).
+    profile_path: PathBuf,
 }
 
 /// The wall clock's spin margin: `--spin-us` checked against the period, or
@@ -117,27 +129,77 @@ fn spin_for(args: &RunArgs, rate_hz: f64, cpus: usize) -> anyhow::Result<Duratio
 /// drawing fell from 389 µs to 10.6 µs on a quiet 2-CPU virtual machine,
 /// benches/README.md). With `--backend rpi` the profile's
 /// `[chain.hardware] rt_cpu` pins the loop; a CPU number is refused there
-/// (`off` is accepted).
-fn loop_cpu_for(args: &RunArgs, allowed: &[usize]) -> anyhow::Result<Option<usize>> {
+/// (`off` is accepted, and changes nothing).
+///
+/// When the kernel refuses the pin: a CPU someone chose (`--loop-cpu N`,
+/// `rt_cpu`) is part of the set-up asked for (an isolated core for the
+/// hardware's loop, a measurement of the pinned loop), and a loop silently
+/// elsewhere would not be it, so the run does not start
+/// ([`CpuRequest::Require`], exit 2, before any tick). The simulated bench's
+/// default pin only trims jitter: refused, it warns and the loop runs
+/// unpinned ([`CpuRequest::Prefer`]). `Err(cpu)`: `rt_cpu` names a CPU this
+/// process may not use.
+fn loop_cpu_for(
+    args: &RunArgs,
+    allowed: &[usize],
+    profile_path: &Path,
+    rt_cpu: Option<usize>,
+) -> anyhow::Result<CpuRequest> {
+    let list = allowed.iter().map(ToString::to_string).collect::<Vec<_>>().join(", ");
     match (args.backend, args.loop_cpu.as_deref()) {
-        (_, Some("off")) => Ok(None),
-        (Backend::Rpi, None) => Ok(None),
+        (Backend::Rpi, None | Some("off")) => match rt_cpu {
+            Some(c) if !allowed.contains(&c) => Err(UsageError(format!(
+                "{}: [chain.hardware] rt_cpu = {c}: not a CPU this process may run on ({list}): give one of them, \
+                 or leave rt_cpu out to run the loop unpinned",
+                profile_path.display()
+            ))
+            .into()),
+            Some(c) => Ok(CpuRequest::Require(c)),
+            None => Ok(CpuRequest::Any),
+        },
+        (Backend::Sim, Some("off")) => Ok(CpuRequest::Any),
         (Backend::Rpi, Some(n)) => Err(UsageError(format!(
             "--loop-cpu {n}: not with --backend rpi: pin the Pi's control thread with `rt_cpu` in \
              [chain.hardware] (with the real-time setup), or give --loop-cpu off"
         ))
         .into()),
-        (Backend::Sim, Some(n)) => {
-            let list = allowed.iter().map(ToString::to_string).collect::<Vec<_>>().join(", ");
-            match n.parse::<usize>() {
-                Ok(c) if allowed.contains(&c) => Ok(Some(c)),
-                _ => Err(UsageError(format!(
-                    "--loop-cpu {n}: give one of the CPUs this process may run on ({list}) or off"
-                ))
-                .into()),
-            }
-        }
-        (Backend::Sim, None) => Ok(if allowed.len() >= 2 { allowed.last().copied() } else { None }),
+        (Backend::Sim, Some(n)) => match n.parse::<usize>() {
+            Ok(c) if allowed.contains(&c) => Ok(CpuRequest::Require(c)),
+            _ => Err(UsageError(format!(
+                "--loop-cpu {n}: give one of the CPUs this process may run on ({list}) or off"
+            ))
+            .into()),
+        },
+        (Backend::Sim, None) => Ok(match allowed {
+            [_, .., last] => CpuRequest::Prefer(*last),
+            _ => CpuRequest::Any,
+        }),
+    }
+}
+
+/// `[chain.hardware] rt_cpu` of a Pi chain.
+fn rt_cpu(profile: &Profile) -> Option<usize> {
+    match &profile.chain {
+        avc_tui::profile::Chain::Rpi(r) => r.hardware.rt_cpu.map(usize::from),
+        _ => None,
+    }
+}
+
+/// The error of a required CPU the kernel refused at the start, naming the
+/// setting that asked for it (exit 2; the loop never ticked).
+fn pin_refused(args: &RunArgs, profile_path: &Path, refused: &PinRefused, allowed: &[usize]) -> UsageError {
+    let list = allowed.iter().map(ToString::to_string).collect::<Vec<_>>().join(", ");
+    let cpu = refused.cpu;
+    match args.backend {
+        Backend::Rpi => UsageError(format!(
+            "{}: [chain.hardware] rt_cpu = {cpu}: the control thread was not started: {refused}; \
+             this process may run on CPUs {list}: give one of them, or leave rt_cpu out to run the loop unpinned",
+            profile_path.display()
+        )),
+        Backend::Sim => UsageError(format!(
+            "--loop-cpu {cpu}: the control thread was not started: {refused}; give another of the CPUs \
+             this process may run on ({list}) or off"
+        )),
     }
 }
 
@@ -204,12 +266,11 @@ fn files_and_prediction(args: &RunArgs, profile: &Profile) -> anyhow::Result<Fil
 fn with_log<B: Bench + 'static>(
     bench: B,
     simulated: bool,
-    dir: &Path,
     profile: &Profile,
     model: &ModalModel,
     predictor: Predictor,
     args: &RunArgs,
-    (spin, loop_cpu): (Duration, Option<usize>),
+    settings: LoopSettings,
     files: Files,
 ) -> anyhow::Result<()> {
     match &args.actuator_log {
@@ -220,9 +281,9 @@ fn with_log<B: Bench + 'static>(
                     path.display()
                 ))
             })?;
-            start(logged, simulated, dir, profile, model, predictor, args, (spin, loop_cpu), files)
+            start(logged, simulated, profile, model, predictor, args, settings, files)
         }
-        None => start(bench, simulated, dir, profile, model, predictor, args, (spin, loop_cpu), files),
+        None => start(bench, simulated, profile, model, predictor, args, settings, files),
     }
 }
 
@@ -278,19 +339,46 @@ fn profile_motions(profile: &Profile, base_dir: &Path) -> Vec<(String, MotionFac
 fn start<B: Bench + 'static>(
     bench: B,
     simulated: bool,
-    path_dir: &Path,
     profile: &Profile,
     model: &ModalModel,
     predictor: Predictor,
     args: &RunArgs,
-    (spin, loop_cpu): (Duration, Option<usize>),
+    settings: LoopSettings,
     files: Files,
 ) -> anyhow::Result<()> {
+    let LoopSettings { spin, cpu, profile_path } = settings;
+    let path_dir = profile_path.parent().map_or_else(|| PathBuf::from("."), Path::to_path_buf);
     let rate = profile.controller.sample_rate_hz;
     let backend = bench.describe();
-    let motions = profile_motions(profile, path_dir);
+    let motions = profile_motions(profile, &path_dir);
     let controller = Controller::from_profile(&profile.controller)?;
     let lp = ControlLoop::new(bench, WallClock::with_spin(spin), controller, rate)?;
+    let options = SpawnOptions {
+        telemetry_capacity: 4096,
+        frame_every: (rate / UI_FRAME_RATE_HZ).round().max(1.0) as u64,
+        stats_every_s: 0.25,
+        dead_man: Some(Duration::from_secs_f64(args.dead_man_s)),
+        cpu,
+        ..SpawnOptions::default()
+    };
+    let handle = lp.spawn(options).map_err(|e| match PinRefused::of(&e) {
+        Some(refused) => {
+            let allowed = avc_tui::control::thread::allowed_cpus();
+            anyhow::Error::new(pin_refused(args, &profile_path, refused, &allowed))
+        }
+        None => e.into(),
+    })?;
+    // What the control thread got, not what was asked.
+    let loop_cpu = handle.cpu().clone();
+    if let Some(cpu) = loop_cpu.pinned() {
+        // This thread (the UI) and those it starts later (the signal
+        // catcher) keep off the loop's CPU.
+        let others: Vec<usize> =
+            avc_tui::control::thread::allowed_cpus().into_iter().filter(|&c| c != cpu).collect();
+        if !others.is_empty() {
+            let _ = avc_tui::control::thread::pin_current_thread(&others);
+        }
+    }
     let config = Config {
         profile: profile.name.clone(),
         backend,
@@ -306,28 +394,11 @@ fn start<B: Bench + 'static>(
         theme: Theme::from_env(args.ascii),
         measure: MeasureSetup::from_profile(profile)
             .with_sensor_sensitivity(&predictor, model.first().frequency_hz),
+        loop_cpu,
     };
-    let options = SpawnOptions {
-        telemetry_capacity: 4096,
-        frame_every: (rate / UI_FRAME_RATE_HZ).round().max(1.0) as u64,
-        stats_every_s: 0.25,
-        dead_man: Some(Duration::from_secs_f64(args.dead_man_s)),
-        cpu: loop_cpu,
-        ..SpawnOptions::default()
-    };
-    let handle = lp.spawn(options)?;
-    if let Some(cpu) = loop_cpu {
-        // This thread (the UI) and those it starts later (the signal
-        // catcher) keep off the loop's CPU.
-        let others: Vec<usize> =
-            avc_tui::control::thread::allowed_cpus().into_iter().filter(|&c| c != cpu).collect();
-        if !others.is_empty() {
-            let _ = avc_tui::control::thread::pin_current_thread(&others);
-        }
-    }
     let mut app = App::new(config, predictor, (80, 24));
     (app.headless, app.headless_note) = (files.prediction, files.note);
-    let (measured, dir, live) = (profile.clone(), path_dir.to_path_buf(), app.live_sender());
+    let (measured, dir, live) = (profile.clone(), path_dir, app.live_sender());
     let factories = Factories {
         motions: motions.into_iter().map(|(_, make)| make).collect(),
         procedure: Some(Box::new(move |r| build_procedure_live(&measured, &dir, r, &live))),
@@ -347,7 +418,7 @@ fn start<B: Bench + 'static>(
         outcome.stats.missed_deadlines,
         outcome.stats.dropped_frames,
         spin.as_micros(),
-        loop_cpu.map_or_else(|| "any".to_string(), |c| c.to_string())
+        outcome.cpu
     );
     // A caught signal ends with 128 + N like headless (main prints the line);
     // unless the bench could not be made safe, or the loop had already
@@ -415,18 +486,54 @@ mod tests {
 
     #[test]
     fn the_loop_takes_the_last_cpu_by_default_when_there_are_two_or_more() {
-        let cpu = |extra: &[&str], allowed: &[usize]| loop_cpu_for(&args(extra), allowed);
-        assert_eq!(cpu(&[], &[0, 1]).unwrap(), Some(1));
-        assert_eq!(cpu(&[], &[0, 2, 5]).unwrap(), Some(5));
-        assert_eq!(cpu(&[], &[3]).unwrap(), None, "one CPU: nothing to keep the UI off");
-        assert_eq!(cpu(&["--loop-cpu", "0"], &[0, 1]).unwrap(), Some(0));
-        assert_eq!(cpu(&["--loop-cpu", "off"], &[0, 1]).unwrap(), None);
-        assert_eq!(cpu(&["--backend", "rpi"], &[0, 1, 2, 3]).unwrap(), None);
+        use CpuRequest::{Any, Prefer, Require};
+        let toml = Path::new("profiles/p.toml");
+        let cpu = |extra: &[&str], allowed: &[usize]| loop_cpu_for(&args(extra), allowed, toml, None);
+        // The default only trims jitter: a refusal warns. A chosen CPU must be had.
+        assert_eq!(cpu(&[], &[0, 1]).unwrap(), Prefer(1));
+        assert_eq!(cpu(&[], &[0, 2, 5]).unwrap(), Prefer(5));
+        assert_eq!(cpu(&[], &[3]).unwrap(), Any, "one CPU: nothing to keep the UI off");
+        assert_eq!(cpu(&["--loop-cpu", "0"], &[0, 1]).unwrap(), Require(0));
+        assert_eq!(cpu(&["--loop-cpu", "off"], &[0, 1]).unwrap(), Any);
+        assert_eq!(cpu(&["--backend", "rpi"], &[0, 1, 2, 3]).unwrap(), Any);
         let e = cpu(&["--loop-cpu", "4"], &[0, 1]).unwrap_err().to_string();
         assert_eq!(e, "--loop-cpu 4: give one of the CPUs this process may run on (0, 1) or off");
         let e = cpu(&["--loop-cpu", "x"], &[0, 1]).unwrap_err().to_string();
         assert!(e.starts_with("--loop-cpu x: give one of"), "{e}");
         let e = cpu(&["--backend", "rpi", "--loop-cpu", "3"], &[0, 1, 2, 3]).unwrap_err().to_string();
         assert!(e.contains("rt_cpu"), "{e}");
+        // The Pi: `[chain.hardware] rt_cpu` is required, `off` changes nothing.
+        let rpi = |extra: &[&str], rt: Option<usize>| {
+            let a = args(&[&["--backend", "rpi"], extra].concat());
+            loop_cpu_for(&a, &[0, 1, 2, 3], toml, rt)
+        };
+        assert_eq!(rpi(&[], Some(3)).unwrap(), Require(3));
+        assert_eq!(rpi(&["--loop-cpu", "off"], Some(3)).unwrap(), Require(3));
+        let e = rpi(&[], Some(7)).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "profiles/p.toml: [chain.hardware] rt_cpu = 7: not a CPU this process may run on (0, 1, 2, 3): \
+             give one of them, or leave rt_cpu out to run the loop unpinned"
+        );
+    }
+
+    #[test]
+    fn a_refused_pin_names_the_setting_that_asked_for_it() {
+        let toml = Path::new("profiles/p.toml");
+        let refused = PinRefused { cpu: 3, reason: "EPERM: Operation not permitted".into() };
+        let e = pin_refused(&args(&["--backend", "rpi"]), toml, &refused, &[0, 1, 2, 3]).0;
+        assert_eq!(
+            e,
+            "profiles/p.toml: [chain.hardware] rt_cpu = 3: the control thread was not started: not pinned to \
+             CPU 3: EPERM: Operation not permitted; this process may run on CPUs 0, 1, 2, 3: give one of them, \
+             or leave rt_cpu out to run the loop unpinned"
+        );
+        let refused = PinRefused { cpu: 1, reason: "EINVAL: Invalid argument".into() };
+        let e = pin_refused(&args(&["--loop-cpu", "1"]), toml, &refused, &[0, 1]).0;
+        assert_eq!(
+            e,
+            "--loop-cpu 1: the control thread was not started: not pinned to CPU 1: EINVAL: Invalid argument; \
+             give another of the CPUs this process may run on (0, 1) or off"
+        );
     }
 }

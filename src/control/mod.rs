@@ -57,4 +57,7 @@ pub use messages::{
 pub use procedure::{LoopContext, Procedure, ProcedureStatus};
 pub use runner::{ControlLoop, LoopError};
 pub use stats::{LoopStats, LoopStatsSnapshot};
-pub use thread::{DeadMan, LoopExit, LoopHandle, LoopJoin, SpawnOptions, ABORTED_BY_DEAD_MAN};
+pub use thread::{
+    CpuRequest, DeadMan, LoopCpu, LoopExit, LoopHandle, LoopJoin, PinRefused, SpawnOptions,
+    ABORTED_BY_DEAD_MAN,
+};

@@ -13,6 +13,12 @@
 //! Each iteration: apply the waiting commands in order, tick, hand the frame
 //! to the running procedure, then send telemetry.
 //!
+//! Start-up. The thread first pins itself to a CPU if asked
+//! ([`SpawnOptions::cpu`]) and reports what it got ([`LoopCpu`], on
+//! [`LoopHandle::cpu`] and [`LoopExit::cpu`]); only then does `spawn` hand it
+//! the loop, or, when a required CPU was refused, make the bench safe and
+//! return [`PinRefused`] without a tick.
+//!
 //! Safety. Every end of a procedure while the loop goes on — `Done`,
 //! `Failed`, a failed `on_start`, its time limit ([`super::procedure`]'s
 //! `TimeLimit`, the same rule as `run_procedure`), `AbortProcedure`, and the
@@ -55,9 +61,77 @@ pub struct SpawnOptions {
     /// Dead-man time: while armed, no `Heartbeat` (nor `Arm`) for this long
     /// of clock time disarms the loop ([`Telemetry::DeadMan`]). `None`: off.
     pub dead_man: Option<Duration>,
-    /// Pin the control thread to this CPU before its first tick (the
-    /// caller checks that the process may run there); `None`: not pinned.
-    pub cpu: Option<usize>,
+    /// Where the control thread runs: pinned to a CPU before its first
+    /// tick, or not; what it got is [`LoopHandle::cpu`].
+    pub cpu: CpuRequest,
+}
+
+/// Where the control thread is asked to run ([`SpawnOptions::cpu`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum CpuRequest {
+    /// Wherever the scheduler puts it.
+    #[default]
+    Any,
+    /// Pinned to this CPU if the kernel allows it; otherwise the loop runs
+    /// unpinned and says so ([`LoopCpu::NotPinned`]): for a pin that only
+    /// trims jitter (the simulated bench's default).
+    Prefer(usize),
+    /// Pinned to this CPU, or the loop is not started
+    /// ([`PinRefused`]): for a CPU the operator chose.
+    Require(usize),
+}
+
+/// Where the control thread runs, as it found before its first tick.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum LoopCpu {
+    /// Not asked to pin: any CPU the process may use.
+    Any,
+    /// Pinned to this CPU (`sched_setaffinity` succeeded).
+    Pinned(usize),
+    /// Asked for `cpu` and refused by the kernel: it runs unpinned.
+    NotPinned { cpu: usize, reason: String },
+}
+
+impl LoopCpu {
+    /// The CPU the loop has to itself, if it is pinned.
+    pub fn pinned(&self) -> Option<usize> {
+        match self {
+            Self::Pinned(c) => Some(*c),
+            Self::Any | Self::NotPinned { .. } => None,
+        }
+    }
+}
+
+/// `any`, the CPU's number, or `not pinned: CPU 1 refused: EPERM: …`.
+impl std::fmt::Display for LoopCpu {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Any => f.write_str("any"),
+            Self::Pinned(c) => write!(f, "{c}"),
+            Self::NotPinned { cpu, reason } => write!(f, "not pinned: CPU {cpu} refused: {reason}"),
+        }
+    }
+}
+
+/// A [`CpuRequest::Require`] the kernel refused: the loop was not started
+/// (it never ticked; the bench was made safe and dropped). It comes as
+/// `LoopError::Spawn`; [`PinRefused::of`] finds it there.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("not pinned to CPU {cpu}: {reason}")]
+pub struct PinRefused {
+    pub cpu: usize,
+    /// The kernel's answer (`EINVAL: Invalid argument`).
+    pub reason: String,
+}
+
+impl PinRefused {
+    /// The refusal inside a `spawn` error, if that is what it was.
+    pub fn of(e: &LoopError) -> Option<&PinRefused> {
+        match e {
+            LoopError::Spawn(io) => io.get_ref().and_then(|inner| inner.downcast_ref::<PinRefused>()),
+            _ => None,
+        }
+    }
 }
 
 impl Default for SpawnOptions {
@@ -68,7 +142,7 @@ impl Default for SpawnOptions {
             stats_every_s: 0.5,
             thread_name: "avc-control".into(),
             dead_man: None,
-            cpu: None,
+            cpu: CpuRequest::Any,
         }
     }
 }
@@ -83,6 +157,8 @@ pub struct LoopExit<B: Bench, C: Clock> {
     /// result) that no reader took within [`FINAL_FLUSH`]: 0 when the
     /// client read to the end ([`LoopJoin::join_draining`]).
     pub undelivered: usize,
+    /// Where the thread ran (as [`LoopHandle::cpu`]).
+    pub cpu: LoopCpu,
     pub control_loop: ControlLoop<B, C>,
 }
 
@@ -91,24 +167,31 @@ pub struct LoopHandle<B: Bench, C: Clock> {
     commands: Sender<Command>,
     telemetry: Receiver<Telemetry>,
     join: LoopJoin<B, C>,
+    cpu: LoopCpu,
 }
 
 /// Only the thread, for when the channel ends have been taken.
 pub struct LoopJoin<B: Bench, C: Clock> {
-    thread: std::thread::JoinHandle<LoopExit<B, C>>,
+    /// `None` only when the loop was never handed over (a refused start,
+    /// inside `spawn`): a `LoopJoin` given out always has one.
+    thread: std::thread::JoinHandle<Option<LoopExit<B, C>>>,
 }
 
 impl<B: Bench, C: Clock> LoopJoin<B, C> {
     /// Wait for the thread; a panic in it comes back as [`LoopError::Panicked`].
     pub fn join(self) -> Result<LoopExit<B, C>, LoopError> {
-        self.thread.join().map_err(|payload| {
-            let msg = payload
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| payload.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "non-string panic payload".into());
-            LoopError::Panicked(msg)
-        })
+        match self.thread.join() {
+            Ok(Some(exit)) => Ok(exit),
+            Ok(None) => Err(LoopError::Stopped),
+            Err(payload) => {
+                let msg = payload
+                    .downcast_ref::<&str>()
+                    .map(|s| s.to_string())
+                    .or_else(|| payload.downcast_ref::<String>().cloned())
+                    .unwrap_or_else(|| "non-string panic payload".into());
+                Err(LoopError::Panicked(msg))
+            }
+        }
     }
 
     /// Wait for the thread while taking (and dropping) the telemetry it
@@ -146,10 +229,16 @@ impl<B: Bench, C: Clock> LoopHandle<B, C> {
         self.join.is_finished()
     }
 
+    /// Where the control thread runs: what it reported before its first
+    /// tick, not what was asked.
+    pub fn cpu(&self) -> &LoopCpu {
+        &self.cpu
+    }
+
     /// Wait for the thread to stop (send `Quit` or `QuitAfterProcedure`
     /// first). The channel ends stay open while waiting.
     pub fn join(self) -> Result<LoopExit<B, C>, LoopError> {
-        let Self { commands, telemetry, join } = self;
+        let Self { commands, telemetry, join, .. } = self;
         let exit = join.join();
         drop((commands, telemetry));
         exit
@@ -165,19 +254,60 @@ impl<B: Bench, C: Clock> LoopHandle<B, C> {
 impl<B: Bench + 'static, C: Clock + 'static> ControlLoop<B, C> {
     /// Move the loop onto a control thread.
     pub fn spawn(self, options: SpawnOptions) -> Result<LoopHandle<B, C>, LoopError> {
+        self.spawn_pinned_by(options, pin_current_thread)
+    }
+
+    /// [`Self::spawn`], the control thread pinning itself with `pin` (the
+    /// real one is [`pin_current_thread`]; a test's may fail). The thread
+    /// starts, pins itself as `options.cpu` asks and reports what it got;
+    /// only then is the loop handed to it, so a refused
+    /// [`CpuRequest::Require`] returns [`PinRefused`] (as `LoopError::Spawn`)
+    /// with the loop never ticked and the bench made safe.
+    pub fn spawn_pinned_by(
+        self,
+        options: SpawnOptions,
+        pin: impl FnOnce(&[usize]) -> nix::Result<()> + Send + 'static,
+    ) -> Result<LoopHandle<B, C>, LoopError> {
         let (cmd_tx, cmd_rx) = crossbeam_channel::unbounded();
         let (tel_tx, tel_rx) = crossbeam_channel::bounded(options.telemetry_capacity.max(1));
+        let (cpu_tx, cpu_rx) = crossbeam_channel::bounded(1);
+        let (loop_tx, loop_rx) = crossbeam_channel::bounded::<ControlLoop<B, C>>(1);
+        let request = options.cpu;
         let thread = std::thread::Builder::new()
             .name(options.thread_name.clone())
             .spawn(move || {
-                if let Some(cpu) = options.cpu {
-                    // Checked by the caller; a refusal leaves the thread where it was.
-                    let _ = pin_current_thread(&[cpu]);
-                }
-                thread_main(self, cmd_rx, tel_tx, options)
+                let cpu = match request {
+                    CpuRequest::Any => LoopCpu::Any,
+                    CpuRequest::Prefer(c) | CpuRequest::Require(c) => match pin(&[c]) {
+                        Ok(()) => LoopCpu::Pinned(c),
+                        Err(e) => LoopCpu::NotPinned { cpu: c, reason: e.to_string() },
+                    },
+                };
+                let _ = cpu_tx.send(cpu.clone());
+                // No loop: the start was refused.
+                let lp = loop_rx.recv().ok()?;
+                Some(thread_main(lp, cmd_rx, tel_tx, options, cpu))
             })
             .map_err(LoopError::Spawn)?;
-        Ok(LoopHandle { commands: cmd_tx, telemetry: tel_rx, join: LoopJoin { thread } })
+        let join = LoopJoin { thread };
+        // The thread sends before anything else it does; nothing: it panicked in `pin`.
+        let Ok(cpu) = cpu_rx.recv() else {
+            drop(loop_tx);
+            let mut lp = self;
+            let _ = lp.safe_stop();
+            return Err(join.join().err().unwrap_or(LoopError::Panicked("while pinning".into())));
+        };
+        if let (CpuRequest::Require(_), LoopCpu::NotPinned { cpu, reason }) = (request, &cpu) {
+            let refused = PinRefused { cpu: *cpu, reason: reason.clone() };
+            drop(loop_tx);
+            let _ = join.thread.join();
+            let mut lp = self;
+            let _ = lp.safe_stop();
+            return Err(LoopError::Spawn(std::io::Error::other(refused)));
+        }
+        // The thread waits on this channel: it cannot be gone.
+        let _ = loop_tx.send(self);
+        Ok(LoopHandle { commands: cmd_tx, telemetry: tel_rx, join, cpu })
     }
 }
 
@@ -272,6 +402,7 @@ fn thread_main<B: Bench, C: Clock>(
     commands: Receiver<Command>,
     telemetry: Sender<Telemetry>,
     options: SpawnOptions,
+    cpu: LoopCpu,
 ) -> LoopExit<B, C> {
     let mut guard = OwnedSafeExit { lp: Some(lp), telemetry: telemetry.clone() };
     let mut outbox = Outbox::default();
@@ -312,7 +443,7 @@ fn thread_main<B: Bench, C: Clock>(
             undelivered += 1;
         }
     }
-    LoopExit { reason, stats, make_safe_error, undelivered, control_loop: lp }
+    LoopExit { reason, stats, make_safe_error, undelivered, cpu, control_loop: lp }
 }
 
 struct Running {

@@ -7,7 +7,7 @@ use super::fold::ColumnFold;
 use super::frf::FrfCurves;
 use super::measure::{HistoryEntry, MeasureSetup, Measurement, SweepProgress, SweepView};
 use super::predict::{Prediction, Predictor};
-use crate::control::{Frame, LoopStatsSnapshot, StopReason};
+use crate::control::{Frame, LoopCpu, LoopStatsSnapshot, StopReason};
 
 /// Traces of the scope, in fold order.
 pub const SENSOR_0: usize = 0;
@@ -68,6 +68,8 @@ pub struct Config {
     pub theme: Theme,
     /// The profile's settling and sustained experiments, as the measurement keys run them.
     pub measure: MeasureSetup,
+    /// Where the control thread runs, as it reported at its start.
+    pub loop_cpu: LoopCpu,
 }
 
 impl Config {
@@ -304,6 +306,13 @@ impl App {
         let columns = super::render::scope_columns(size, config.theme, config.simulated);
         let frf = FrfCurves::new(&predictor, kp);
         let (live_tx, live_rx) = crossbeam_channel::bounded(64);
+        let notice = match &config.loop_cpu {
+            LoopCpu::NotPinned { cpu, reason } => Some(Notice {
+                level: Level::Warning,
+                text: format!("loop CPU {cpu} refused ({reason}): runs unpinned"),
+            }),
+            LoopCpu::Any | LoopCpu::Pinned(_) => None,
+        };
         Self {
             config,
             predictor,
@@ -317,7 +326,7 @@ impl App {
             saturation: Saturation::default(),
             latest: None,
             stats: None,
-            notice: None,
+            notice,
             mode: Mode::Normal,
             help: false,
             size,

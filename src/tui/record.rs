@@ -121,6 +121,8 @@ pub struct LogLine<'a> {
     pub profile: &'a str,
     pub backend: &'a str,
     pub simulated: bool,
+    /// Where the control thread ran: its CPU, `any`, or `not pinned: …`.
+    pub loop_cpu: String,
     #[serde(flatten)]
     pub entry: &'a super::measure::HistoryEntry,
 }
@@ -250,6 +252,7 @@ impl Files {
                 profile: &app.config.profile,
                 backend: &app.config.backend,
                 simulated: app.config.simulated,
+                loop_cpu: app.config.loop_cpu.to_string(),
                 entry,
             };
             let written = self.run_log.as_mut().map(|l| l.append(&line));

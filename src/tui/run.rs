@@ -33,7 +33,9 @@ use super::record::Files;
 use super::update::{update, Effect, Message};
 use crate::bench::{BaseMotion, Bench};
 use crate::control::Procedure;
-use crate::control::{Clock, Command, LoopError, LoopExit, LoopHandle, LoopStatsSnapshot, StopReason};
+use crate::control::{
+    Clock, Command, LoopCpu, LoopError, LoopExit, LoopHandle, LoopStatsSnapshot, StopReason,
+};
 use crate::excitation::Sine;
 use crate::signals::Caught;
 use std::path::PathBuf;
@@ -58,6 +60,8 @@ pub struct RunOutcome {
     pub stats: LoopStatsSnapshot,
     /// Set when the bench could not be made safe at the stop.
     pub make_safe_error: Option<String>,
+    /// Where the control thread ran, as it reported at its start.
+    pub cpu: LoopCpu,
 }
 
 /// Put the terminal back: raw mode off, main screen, cursor shown. Safe to
@@ -258,7 +262,13 @@ pub fn drive<Bk: Backend, B: Bench + 'static, C: Clock + 'static>(
         other => other,
     };
     let signal = ui?;
-    Ok(RunOutcome { reason: exit.reason, signal, stats: exit.stats, make_safe_error: exit.make_safe_error })
+    Ok(RunOutcome {
+        reason: exit.reason,
+        signal,
+        stats: exit.stats,
+        make_safe_error: exit.make_safe_error,
+        cpu: exit.cpu,
+    })
 }
 
 /// Most telemetry messages folded before the loop looks at its other inputs.

@@ -7,8 +7,8 @@
 use avc_tui::bench::sim::SimBench;
 use avc_tui::bench::Bench;
 use avc_tui::control::{
-    ControlLoop, LoopStatsSnapshot, Procedure, ProcedureStatus, SimClock, Telemetry, ABORTED_BY_DISARM,
-    ABORTED_BY_OPERATOR, ABORTED_BY_STOP_EXCITATION,
+    ControlLoop, LoopCpu, LoopStatsSnapshot, Procedure, ProcedureStatus, SimClock, Telemetry,
+    ABORTED_BY_DISARM, ABORTED_BY_OPERATOR, ABORTED_BY_STOP_EXCITATION,
 };
 use avc_tui::excitation::Sine;
 use avc_tui::model::build::build_model;
@@ -94,6 +94,7 @@ impl Harness {
             fps: 15.0,
             theme,
             measure,
+            loop_cpu: LoopCpu::Any,
         };
         let mut app = App::new(config, predictor, size);
         update(&mut app, Message::Resize(size.0, size.1));

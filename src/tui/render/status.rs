@@ -6,6 +6,7 @@ use ratatui::widgets::Paragraph;
 use ratatui::Frame;
 
 use super::style;
+use crate::control::LoopCpu;
 use crate::tui::app::App;
 
 pub fn render_excitation(frame: &mut Frame, area: Rect, app: &App) {
@@ -54,7 +55,18 @@ pub fn render_health(frame: &mut Frame, area: Rect, app: &App) {
     let us = |v: f64| if v < 10.0 { format!("{v:.1}") } else { format!("{v:.0}") };
     match &app.stats {
         Some(s) => {
-            lines.push(Line::raw(format!("rate {:.1} of {:.0} Hz", s.achieved_rate_hz, s.nominal_rate_hz)));
+            let mut rate =
+                vec![Span::raw(format!("rate {:.1} of {:.0} Hz", s.achieved_rate_hz, s.nominal_rate_hz))];
+            // The CPU the loop has to itself, or that it did not get (the
+            // notice and the exit line give the kernel's reason).
+            match &app.config.loop_cpu {
+                LoopCpu::Any => {}
+                LoopCpu::Pinned(c) => rate.push(Span::styled(format!("  CPU {c}"), style::dim(theme))),
+                LoopCpu::NotPinned { .. } => {
+                    rate.extend([Span::raw("  "), Span::styled("unpinned", style::warning(theme))]);
+                }
+            }
+            lines.push(Line::from(rate));
             lines.push(Line::raw(format!(
                 "jitter p50 {} p99 {} us",
                 us(s.jitter_p50_us),
