@@ -13,25 +13,33 @@
 
 use std::time::{Duration, Instant};
 
+use clap::Parser;
+
 use avc_tui::bench::sim::SimBench;
 use avc_tui::control::{spin_margin, Command, ControlLoop, Controller, SpawnOptions, WallClock};
 use avc_tui::model::build::build_model;
 use avc_tui::profile::load_profile;
 
-fn arg(args: &[String], name: &str, default: &str) -> String {
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1))
-        .cloned()
-        .unwrap_or_else(|| default.into())
+/// The control loop's period jitter on the wall clock, no UI attached.
+#[derive(Parser)]
+struct Args {
+    /// Profile name (or path).
+    #[arg(long, default_value = "bench_shaker")]
+    profile: String,
+    /// Length of the run, s.
+    #[arg(long, default_value_t = 10.0)]
+    seconds: f64,
+    /// Loop rate, Hz (the profile's is replaced).
+    #[arg(long, default_value_t = 1500.0)]
+    rate: f64,
+    /// The wall clock's spin margin, µs (0: off).
+    #[arg(long, default_value_t = 0)]
+    spin_us: u64,
 }
 
 fn main() {
-    let args: Vec<String> = std::env::args().collect();
-    let mut profile = load_profile(&arg(&args, "--profile", "bench_shaker")).expect("profile");
-    let seconds: f64 = arg(&args, "--seconds", "10").parse().expect("--seconds");
-    let rate: f64 = arg(&args, "--rate", "1500").parse().expect("--rate");
-    let spin_us: u64 = arg(&args, "--spin-us", "0").parse().expect("--spin-us");
+    let Args { profile, seconds, rate, spin_us } = Args::parse();
+    let mut profile = load_profile(&profile).expect("profile");
     let spin = spin_margin(spin_us, rate).unwrap_or_else(|e| panic!("--spin-us: {e}"));
     profile.controller.sample_rate_hz = rate;
     let model = build_model(&profile).expect("model");

@@ -25,28 +25,49 @@
 use std::io::{Read, Write};
 use std::time::{Duration, Instant};
 
+use clap::Parser;
 use portable_pty::{native_pty_system, CommandBuilder, PtySize};
 
-fn arg(args: &[String], name: &str, default: &str) -> String {
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1))
-        .cloned()
-        .unwrap_or_else(|| default.into())
+/// The TUI through a pseudo-terminal: bytes to the terminal, loop jitter.
+#[derive(Parser)]
+struct Args {
+    /// The binary to run.
+    #[arg(long, default_value = "target/release/avc-tui")]
+    bin: String,
+    /// Profile name (or path).
+    #[arg(long, default_value = "bench_shaker")]
+    profile: String,
+    /// The scope's mode while counting: roll or sweep.
+    #[arg(long, default_value = "roll")]
+    mode: String,
+    /// Length of the counting window, s.
+    #[arg(long, default_value_t = 10.0)]
+    seconds: f64,
+    /// Terminal columns.
+    #[arg(long, default_value_t = 120)]
+    cols: u16,
+    /// Terminal rows.
+    #[arg(long, default_value_t = 40)]
+    rows: u16,
+    /// Passed on to the binary (absent: its default).
+    #[arg(long, value_name = "N")]
+    spin_us: Option<String>,
+    /// Passed on to the binary (absent: its default).
+    #[arg(long, value_name = "N|off")]
+    loop_cpu: Option<String>,
+    /// Root only, a measuring aid: the control thread alone at SCHED_FIFO priority P.
+    #[arg(long, value_name = "P")]
+    fifo_loop: Option<String>,
 }
 
 fn main() {
-    let args: Vec<String> = std::env::args().collect();
-    let bin = arg(&args, "--bin", "target/release/avc-tui");
-    let profile = arg(&args, "--profile", "bench_shaker");
-    let mode = arg(&args, "--mode", "roll");
-    let seconds: f64 = arg(&args, "--seconds", "10").parse().expect("--seconds");
-    let cols: u16 = arg(&args, "--cols", "120").parse().expect("--cols");
-    let rows: u16 = arg(&args, "--rows", "40").parse().expect("--rows");
-
+    let Args { bin, profile, mode, seconds, cols, rows, spin_us, loop_cpu, fifo_loop } = Args::parse();
+    // The pty's spawn looks a relative name up in PATH only.
+    let bin = std::fs::canonicalize(&bin).unwrap_or_else(|e| panic!("--bin {bin}: {e}"));
+    let bin = bin.to_str().expect("a UTF-8 path").to_string();
     let pty =
         native_pty_system().openpty(PtySize { rows, cols, pixel_width: 0, pixel_height: 0 }).expect("pty");
-    let fifo = args.iter().position(|a| a == "--fifo-loop").map(|i| args.get(i + 1).expect("--fifo-loop P"));
+    let fifo = fifo_loop.as_deref();
     let mut cmd = match fifo {
         Some(prio) => {
             let mut c = CommandBuilder::new("chrt");
@@ -56,11 +77,11 @@ fn main() {
         None => CommandBuilder::new(&bin),
     };
     cmd.args(["--profile", &profile]);
-    if let Some(i) = args.iter().position(|a| a == "--spin-us") {
-        cmd.args(["--spin-us", args.get(i + 1).expect("--spin-us N")]);
+    if let Some(n) = &spin_us {
+        cmd.args(["--spin-us", n]);
     }
-    if let Some(i) = args.iter().position(|a| a == "--loop-cpu") {
-        cmd.args(["--loop-cpu", args.get(i + 1).expect("--loop-cpu N|off")]);
+    if let Some(c) = &loop_cpu {
+        cmd.args(["--loop-cpu", c]);
     }
     cmd.cwd(std::env::current_dir().expect("cwd"));
     cmd.env("TERM", "xterm-256color");
