@@ -1,7 +1,5 @@
-//! `--spin-us N` refusals, and those of a loop CPU this process may not
-//! use, before the terminal or the hardware is touched: exit 2 with a
-//! message naming the flag (or the profile's file and field) and what is
-//! allowed.
+//! `--spin-us N` refusals, before the terminal or the hardware is touched:
+//! exit 2 with a message naming the flag and what is allowed.
 
 use std::process::Command;
 
@@ -41,25 +39,4 @@ fn an_accepted_margin_goes_on_to_the_terminal_check() {
     let (code, err) = run(&["--profile", "bench_shaker", "--spin-us", "666"]);
     assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("not a terminal"), "{err}");
-}
-
-#[test]
-fn an_rt_cpu_this_process_may_not_use_is_refused_before_the_hardware_is_opened() {
-    // CPU 63 is in rt_cpu's range, and not one of this machine's.
-    let allowed = avc_tui::control::thread::allowed_cpus();
-    assert!(!allowed.contains(&63), "a 64-CPU machine: pick another CPU for this test");
-    let dir = tempfile::tempdir().expect("tempdir");
-    let shipped = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("profiles/bench_shaker.toml");
-    let text = std::fs::read_to_string(shipped).expect("shipped profile");
-    let path = dir.path().join("pinned.toml");
-    std::fs::write(&path, format!("{text}\n[chain.hardware]\nrt_cpu = 63\n")).expect("write profile");
-    let (code, err) = run(&["--profile", path.to_str().expect("utf-8 path"), "--backend", "rpi"]);
-    assert_eq!(code, Some(2), "{err}");
-    let list = allowed.iter().map(ToString::to_string).collect::<Vec<_>>().join(", ");
-    let expect = format!(
-        "{}: [chain.hardware] rt_cpu = 63: not a CPU this process may run on ({list})",
-        path.display()
-    );
-    assert!(err.contains(&expect), "{err}");
-    assert!(!err.contains("spidev") && !err.contains("pwmchip"), "the hardware was not opened: {err}");
 }

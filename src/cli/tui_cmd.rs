@@ -48,7 +48,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     // Checked before the hardware is touched or the terminal looked at.
     let allowed = avc_tui::control::thread::allowed_cpus();
     let spin = spin_for(args, profile.controller.sample_rate_hz, allowed.len())?;
-    let loop_cpu = loop_cpu_for(args, &allowed, &path, rt_cpu(&profile))?;
+    let loop_cpu = loop_cpu_for(args, &allowed, rt_cpu(&profile))?;
     // The hardware is opened first, so that off a Pi (or with SPI or the PWM
     // overlay not enabled) the message names the device whatever the terminal.
     let hardware = match args.backend {
@@ -137,26 +137,13 @@ fn spin_for(args: &RunArgs, rate_hz: f64, cpus: usize) -> anyhow::Result<Duratio
 /// elsewhere would not be it, so the run does not start
 /// ([`CpuRequest::Require`], exit 2, before any tick). The simulated bench's
 /// default pin only trims jitter: refused, it warns and the loop runs
-/// unpinned ([`CpuRequest::Prefer`]). `Err(cpu)`: `rt_cpu` names a CPU this
-/// process may not use.
-fn loop_cpu_for(
-    args: &RunArgs,
-    allowed: &[usize],
-    profile_path: &Path,
-    rt_cpu: Option<usize>,
-) -> anyhow::Result<CpuRequest> {
+/// unpinned ([`CpuRequest::Prefer`]).
+fn loop_cpu_for(args: &RunArgs, allowed: &[usize], rt_cpu: Option<usize>) -> anyhow::Result<CpuRequest> {
     let list = allowed.iter().map(ToString::to_string).collect::<Vec<_>>().join(", ");
     match (args.backend, args.loop_cpu.as_deref()) {
-        (Backend::Rpi, None | Some("off")) => match rt_cpu {
-            Some(c) if !allowed.contains(&c) => Err(UsageError(format!(
-                "{}: [chain.hardware] rt_cpu = {c}: not a CPU this process may run on ({list}): give one of them, \
-                 or leave rt_cpu out to run the loop unpinned",
-                profile_path.display()
-            ))
-            .into()),
-            Some(c) => Ok(CpuRequest::Require(c)),
-            None => Ok(CpuRequest::Any),
-        },
+        // Not checked against `allowed`: a core kept free with `isolcpus` is
+        // not in the process's default set, and pinning to it is allowed.
+        (Backend::Rpi, None | Some("off")) => Ok(rt_cpu.map_or(CpuRequest::Any, CpuRequest::Require)),
         (Backend::Sim, Some("off")) => Ok(CpuRequest::Any),
         (Backend::Rpi, Some(n)) => Err(UsageError(format!(
             "--loop-cpu {n}: not with --backend rpi: pin the Pi's control thread with `rt_cpu` in \
@@ -193,7 +180,7 @@ fn pin_refused(args: &RunArgs, profile_path: &Path, refused: &PinRefused, allowe
     match args.backend {
         Backend::Rpi => UsageError(format!(
             "{}: [chain.hardware] rt_cpu = {cpu}: the control thread was not started: {refused}; \
-             this process may run on CPUs {list}: give one of them, or leave rt_cpu out to run the loop unpinned",
+             give a CPU this machine has (a Pi 3 B+ has 0..=3), or leave rt_cpu out to run the loop unpinned",
             profile_path.display()
         )),
         Backend::Sim => UsageError(format!(
@@ -487,8 +474,7 @@ mod tests {
     #[test]
     fn the_loop_takes_the_last_cpu_by_default_when_there_are_two_or_more() {
         use CpuRequest::{Any, Prefer, Require};
-        let toml = Path::new("profiles/p.toml");
-        let cpu = |extra: &[&str], allowed: &[usize]| loop_cpu_for(&args(extra), allowed, toml, None);
+        let cpu = |extra: &[&str], allowed: &[usize]| loop_cpu_for(&args(extra), allowed, None);
         // The default only trims jitter: a refusal warns. A chosen CPU must be had.
         assert_eq!(cpu(&[], &[0, 1]).unwrap(), Prefer(1));
         assert_eq!(cpu(&[], &[0, 2, 5]).unwrap(), Prefer(5));
@@ -502,19 +488,15 @@ mod tests {
         assert!(e.starts_with("--loop-cpu x: give one of"), "{e}");
         let e = cpu(&["--backend", "rpi", "--loop-cpu", "3"], &[0, 1, 2, 3]).unwrap_err().to_string();
         assert!(e.contains("rt_cpu"), "{e}");
-        // The Pi: `[chain.hardware] rt_cpu` is required, `off` changes nothing.
+        // The Pi: `[chain.hardware] rt_cpu` is required, `off` changes
+        // nothing; a CPU outside the process's set may be an isolated one.
         let rpi = |extra: &[&str], rt: Option<usize>| {
             let a = args(&[&["--backend", "rpi"], extra].concat());
-            loop_cpu_for(&a, &[0, 1, 2, 3], toml, rt)
+            loop_cpu_for(&a, &[0, 1, 2], rt).unwrap()
         };
-        assert_eq!(rpi(&[], Some(3)).unwrap(), Require(3));
-        assert_eq!(rpi(&["--loop-cpu", "off"], Some(3)).unwrap(), Require(3));
-        let e = rpi(&[], Some(7)).unwrap_err().to_string();
-        assert_eq!(
-            e,
-            "profiles/p.toml: [chain.hardware] rt_cpu = 7: not a CPU this process may run on (0, 1, 2, 3): \
-             give one of them, or leave rt_cpu out to run the loop unpinned"
-        );
+        assert_eq!(rpi(&[], Some(3)), Require(3));
+        assert_eq!(rpi(&["--loop-cpu", "off"], Some(3)), Require(3));
+        assert_eq!(rpi(&[], None), Any);
     }
 
     #[test]
@@ -525,8 +507,8 @@ mod tests {
         assert_eq!(
             e,
             "profiles/p.toml: [chain.hardware] rt_cpu = 3: the control thread was not started: not pinned to \
-             CPU 3: EPERM: Operation not permitted; this process may run on CPUs 0, 1, 2, 3: give one of them, \
-             or leave rt_cpu out to run the loop unpinned"
+             CPU 3: EPERM: Operation not permitted; give a CPU this machine has (a Pi 3 B+ has 0..=3), or leave \
+             rt_cpu out to run the loop unpinned"
         );
         let refused = PinRefused { cpu: 1, reason: "EINVAL: Invalid argument".into() };
         let e = pin_refused(&args(&["--loop-cpu", "1"]), toml, &refused, &[0, 1]).0;
