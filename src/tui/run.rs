@@ -33,8 +33,11 @@ use super::record::Files;
 use super::update::{update, Effect, Message};
 use crate::bench::{BaseMotion, Bench};
 use crate::control::Procedure;
-use crate::control::{Clock, Command, LoopError, LoopExit, LoopHandle, LoopStatsSnapshot, StopReason};
+use crate::control::{
+    Clock, Command, LoopCpu, LoopError, LoopExit, LoopHandle, LoopStatsSnapshot, StopReason,
+};
 use crate::excitation::Sine;
+use crate::signals::Caught;
 use std::path::PathBuf;
 
 #[derive(Debug, thiserror::Error)]
@@ -57,6 +60,8 @@ pub struct RunOutcome {
     pub stats: LoopStatsSnapshot,
     /// Set when the bench could not be made safe at the stop.
     pub make_safe_error: Option<String>,
+    /// Where the control thread ran, as it reported at its start.
+    pub cpu: LoopCpu,
 }
 
 /// Put the terminal back: raw mode off, main screen, cursor shown. Safe to
@@ -202,8 +207,9 @@ fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
         .unwrap_or_else(|| "non-string panic payload".into())
 }
 
-/// The UI loop on any ratatui backend, with key events and caught signals
-/// from channels (the terminal's, or a test's). A panic inside it is
+/// The UI loop on any ratatui backend, with key events from a channel (the
+/// terminal's, or a test's) and caught signals from a [`Caught`] (the
+/// catcher's, or a test's). A panic inside it is
 /// caught; on every way out the control loop is told to quit and joined,
 /// so the bench is safe when this returns.
 pub fn drive<Bk: Backend, B: Bench + 'static, C: Clock + 'static>(
@@ -211,7 +217,7 @@ pub fn drive<Bk: Backend, B: Bench + 'static, C: Clock + 'static>(
     handle: LoopHandle<B, C>,
     term: &mut Terminal<Bk>,
     keys: Receiver<Event>,
-    signals: Receiver<i32>,
+    signals: Caught,
     factories: Factories,
 ) -> Result<RunOutcome, RunError> {
     let (commands, telemetry, join) = handle.split();
@@ -221,30 +227,48 @@ pub fn drive<Bk: Backend, B: Bench + 'static, C: Clock + 'static>(
         let fps = if app.config.fps.is_finite() && app.config.fps > 0.0 { app.config.fps } else { 15.0 };
         let tick = crossbeam_channel::tick(Duration::from_secs_f64(1.0 / fps));
         let mut files = Files::new(factories.files_dir.clone());
-        let r =
-            ui_loop(&mut app, term, &commands, &telemetry, &keys, &signals, &tick, &factories, &mut files);
+        let r = ui_loop(
+            &mut app,
+            term,
+            &commands,
+            &telemetry,
+            &keys,
+            signals.wake(),
+            &tick,
+            &factories,
+            &mut files,
+        );
         files.finish(&mut app);
         r
     }))
     .unwrap_or_else(|payload| Err(RunError::UiPanicked(panic_message(payload.as_ref()))));
-    // Every way out: quit the loop (it disarms, 0 V, stops the base) and join
-    // it. The telemetry receiver lives until then (the loop only `try_send`s
-    // to it), so that the stop reads "quit", not "telemetry disconnected".
+    // Every way out: quit the loop (it disarms, 0 V, stops the base, then
+    // flushes its last messages) and join it, draining the telemetry
+    // meanwhile: the UI has stopped reading, and a full channel would hold
+    // the exit up to FINAL_FLUSH. The receiver lives until the thread ends,
+    // so that the stop reads "quit", not "telemetry disconnected".
     let _ = commands.send(Command::Quit);
-    let exit: LoopExit<B, C> = join.join()?;
-    drop(telemetry);
+    let exit: LoopExit<B, C> = join.join_draining(telemetry)?;
     // The terminal closing both hangs the line up (SIGHUP) and fails its
     // input and output: whichever the UI saw first, a caught signal is the
-    // reason (and the exit status).
+    // reason (and the exit status). Read after the join: the catcher records
+    // the signal before its `Quit`, so a loop it stopped is never taken for
+    // one that stopped on its own, even before the UI's channel heard.
     let ui = match ui {
-        Ok(None) | Err(RunError::Terminal(_)) => match signals.try_recv() {
-            Ok(sig) => Ok(Some(sig)),
-            Err(_) => ui,
+        Ok(None) | Err(RunError::Terminal(_)) => match signals.first() {
+            Some(sig) => Ok(Some(sig.raw())),
+            None => ui,
         },
         other => other,
     };
     let signal = ui?;
-    Ok(RunOutcome { reason: exit.reason, signal, stats: exit.stats, make_safe_error: exit.make_safe_error })
+    Ok(RunOutcome {
+        reason: exit.reason,
+        signal,
+        stats: exit.stats,
+        make_safe_error: exit.make_safe_error,
+        cpu: exit.cpu,
+    })
 }
 
 /// Most telemetry messages folded before the loop looks at its other inputs.
