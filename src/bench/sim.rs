@@ -58,16 +58,10 @@ struct ActiveMotion {
 
 /// The simulated twin of the bench.
 pub struct SimBench {
-    dim: usize,
-    /// Row-major `dim × dim` transition matrix Φ.
-    phi: Vec<f64>,
-    gamma_u: Vec<f64>,
-    gamma_a: Vec<f64>,
-    c_tip: Vec<f64>,
+    /// Φ, Γ, the tip's output row and the state.
+    plant: Plant,
     /// Γₙ per mode, for the velocity-jump impulses.
     participation: Vec<f64>,
-    x: Vec<f64>,
-    scratch: Vec<f64>,
     period_s: f64,
     /// Index of the current sample instant: the plant is at `t = tick · T`.
     tick: u64,
@@ -126,15 +120,18 @@ impl SimBench {
         if phi.iter().any(|v| !v.is_finite()) {
             return Err(invalid(format!("the discretised plant at {sample_rate_hz} Hz is not finite")));
         }
-        Ok(Self {
+        let plant = Plant::new(Dynamic {
             dim,
             phi,
             gamma_u: d.gamma.column(INPUT_U).iter().copied().collect(),
             gamma_a: d.gamma.column(INPUT_BASE_ACCEL).iter().copied().collect(),
             c_tip: plant.c_tip.iter().copied().collect(),
-            participation: model.modes.iter().map(|m| m.participation).collect(),
             x: vec![0.0; dim],
             scratch: vec![0.0; dim],
+        });
+        Ok(Self {
+            plant,
+            participation: model.modes.iter().map(|m| m.participation).collect(),
             period_s,
             tick: 0,
             chain,
@@ -163,7 +160,7 @@ impl SimBench {
 
     /// The plant state `[P₁, Ṗ₁, …, P_N, Ṗ_N, v]`.
     pub fn state(&self) -> &[f64] {
-        &self.x
+        self.plant.state()
     }
 
     /// Set mode `mode`'s coordinate (m·√kg) and its rate (m·√kg/s), e.g. for a
@@ -175,8 +172,9 @@ impl SimBench {
         if !(p.is_finite() && p_dot.is_finite()) {
             return Err(invalid(format!("modal state ({p}, {p_dot}) must be finite")));
         }
-        self.x[2 * mode] = p;
-        self.x[2 * mode + 1] = p_dot;
+        let x = self.plant.state_mut();
+        x[2 * mode] = p;
+        x[2 * mode + 1] = p_dot;
         Ok(())
     }
 
@@ -185,14 +183,15 @@ impl SimBench {
         if !v.is_finite() {
             return Err(invalid(format!("sensor voltage {v} must be finite")));
         }
-        self.x[self.dim - 1] = v;
+        let x = self.plant.state_mut();
+        x[x.len() - 1] = v;
         Ok(())
     }
 
     /// Back to rest at `t = 0`: zero state, no motion, base at 0, actuators at
     /// 0 V, noise restarted from its seed.
     pub fn reset(&mut self) {
-        self.x.fill(0.0);
+        self.plant.state_mut().fill(0.0);
         self.tick = 0;
         self.applied = [0.0; 2];
         self.last_applied = [0.0; 2];
@@ -274,8 +273,9 @@ impl SimBench {
     /// A base velocity jump `Δv`: an acceleration impulse `Δv δ(t)`, so
     /// `P̈ = −Γ a_b` makes `Ṗ` jump by `−Γ Δv`.
     fn kick(&mut self, dv: f64) {
+        let x = self.plant.state_mut();
         for (n, gamma) in self.participation.iter().enumerate() {
-            self.x[2 * n + 1] -= gamma * dv;
+            x[2 * n + 1] -= gamma * dv;
         }
     }
 
@@ -293,14 +293,7 @@ impl SimBench {
             None => (0.0, BaseState::default()),
         };
         let u = self.applied[0] - self.applied[1];
-        // One, two and three modes with the sizes known at compile time (the
-        // products unrolled, no bounds checks); the same sums in the same order.
-        match self.dim {
-            3 => self.advance::<3>(u, a_b),
-            5 => self.advance::<5>(u, a_b),
-            7 => self.advance::<7>(u, a_b),
-            _ => self.advance_any(u, a_b),
-        }
+        self.plant.advance(u, a_b);
         self.tick += 1;
         self.last_applied = self.applied;
         // At the sample instant the motion ends, so that the truth of this
@@ -319,24 +312,77 @@ impl SimBench {
         };
         ended
     }
+}
 
-    /// `x ← Φ x + Γ_u u + Γ_a a_b` for a state of `D` entries (`D == self.dim`).
+/// The discretised plant: Φ (row-major), Γ_u, Γ_a, the tip's output row
+/// and the state `[P₁, Ṗ₁, …, P_N, Ṗ_N, v]`. One, two and three modes have
+/// their sizes known at compile time (the products unrolled, no bounds
+/// checks, no indirection); every size sums the same terms in the same order.
+#[derive(Debug, Clone)]
+enum Plant {
+    Modes1(Fixed<3>),
+    Modes2(Fixed<5>),
+    Modes3(Fixed<7>),
+    Any(Dynamic),
+}
+
+#[derive(Debug, Clone)]
+struct Fixed<const D: usize> {
+    phi: [[f64; D]; D],
+    gamma_u: [f64; D],
+    gamma_a: [f64; D],
+    c_tip: [f64; D],
+    x: [f64; D],
+}
+
+#[derive(Debug, Clone)]
+struct Dynamic {
+    dim: usize,
+    /// Row-major `dim × dim`.
+    phi: Vec<f64>,
+    gamma_u: Vec<f64>,
+    gamma_a: Vec<f64>,
+    c_tip: Vec<f64>,
+    x: Vec<f64>,
+    scratch: Vec<f64>,
+}
+
+impl<const D: usize> Fixed<D> {
+    /// `d`'s plant if it has `D` states.
+    fn from(d: &Dynamic) -> Option<Self> {
+        if d.dim != D || d.c_tip.len() != D {
+            return None;
+        }
+        let mut phi = [[0.0; D]; D];
+        for (r, row) in phi.iter_mut().enumerate() {
+            row.copy_from_slice(&d.phi[r * D..(r + 1) * D]);
+        }
+        Some(Self {
+            phi,
+            gamma_u: d.gamma_u.as_slice().try_into().ok()?,
+            gamma_a: d.gamma_a.as_slice().try_into().ok()?,
+            c_tip: d.c_tip.as_slice().try_into().ok()?,
+            x: d.x.as_slice().try_into().ok()?,
+        })
+    }
+
+    /// `x ← Φ x + Γ_u u + Γ_a a_b`.
     #[inline(always)]
-    fn advance<const D: usize>(&mut self, u: f64, a_b: f64) {
-        let x: [f64; D] = self.x.as_slice().try_into().expect("state of the plant's size");
+    fn advance(&mut self, u: f64, a_b: f64) {
         let mut next = [0.0; D];
-        for (r, (out, row)) in next.iter_mut().zip(self.phi.chunks_exact(D)).enumerate() {
-            let row: &[f64; D] = row.try_into().expect("rows of the plant's size");
+        for (r, (out, row)) in next.iter_mut().zip(&self.phi).enumerate() {
             let mut acc = self.gamma_u[r] * u + self.gamma_a[r] * a_b;
-            for (p, x) in row.iter().zip(&x) {
+            for (p, x) in row.iter().zip(&self.x) {
                 acc += p * x;
             }
             *out = acc;
         }
-        self.x.copy_from_slice(&next);
+        self.x = next;
     }
+}
 
-    fn advance_any(&mut self, u: f64, a_b: f64) {
+impl Dynamic {
+    fn advance(&mut self, u: f64, a_b: f64) {
         let dim = self.dim;
         for (r, out) in self.scratch.iter_mut().enumerate() {
             let row = &self.phi[r * dim..(r + 1) * dim];
@@ -348,26 +394,71 @@ impl SimBench {
         }
         std::mem::swap(&mut self.x, &mut self.scratch);
     }
-
-    fn relative_tip_m(&self) -> f64 {
-        // Unrolled for one to three modes like `advance`: the same sum in the same order.
-        let n = self.c_tip.len().min(self.x.len());
-        match n {
-            3 => dot::<3>(&self.c_tip, &self.x),
-            5 => dot::<5>(&self.c_tip, &self.x),
-            7 => dot::<7>(&self.c_tip, &self.x),
-            _ => self.c_tip.iter().zip(&self.x).map(|(c, x)| c * x).sum(),
-        }
-    }
 }
 
-/// `Σ c[i]·x[i]` over the first `N` entries of each (both hold at least `N`),
-/// summed as the iterator sum over the slices does.
-#[inline(always)]
-fn dot<const N: usize>(c: &[f64], x: &[f64]) -> f64 {
-    let c: &[f64; N] = c[..N].try_into().expect("N coefficients");
-    let x: &[f64; N] = x[..N].try_into().expect("N states");
-    c.iter().zip(x).map(|(c, x)| c * x).sum()
+impl Plant {
+    fn new(d: Dynamic) -> Self {
+        if let Some(f) = Fixed::<3>::from(&d) {
+            Plant::Modes1(f)
+        } else if let Some(f) = Fixed::<5>::from(&d) {
+            Plant::Modes2(f)
+        } else if let Some(f) = Fixed::<7>::from(&d) {
+            Plant::Modes3(f)
+        } else {
+            Plant::Any(d)
+        }
+    }
+
+    fn state(&self) -> &[f64] {
+        match self {
+            Plant::Modes1(p) => &p.x,
+            Plant::Modes2(p) => &p.x,
+            Plant::Modes3(p) => &p.x,
+            Plant::Any(p) => &p.x,
+        }
+    }
+
+    fn state_mut(&mut self) -> &mut [f64] {
+        match self {
+            Plant::Modes1(p) => &mut p.x,
+            Plant::Modes2(p) => &mut p.x,
+            Plant::Modes3(p) => &mut p.x,
+            Plant::Any(p) => &mut p.x,
+        }
+    }
+
+    #[inline(always)]
+    fn advance(&mut self, u: f64, a_b: f64) {
+        match self {
+            Plant::Modes1(p) => p.advance(u, a_b),
+            Plant::Modes2(p) => p.advance(u, a_b),
+            Plant::Modes3(p) => p.advance(u, a_b),
+            Plant::Any(p) => p.advance(u, a_b),
+        }
+    }
+
+    /// The sensor voltage state (the last one), V.
+    #[inline]
+    fn sensor_v(&self) -> f64 {
+        match self {
+            Plant::Modes1(p) => p.x[2],
+            Plant::Modes2(p) => p.x[4],
+            Plant::Modes3(p) => p.x[6],
+            Plant::Any(p) => p.x[p.dim - 1],
+        }
+    }
+
+    /// The tip relative to the base, `c_tip · x`, m.
+    #[inline]
+    fn relative_tip_m(&self) -> f64 {
+        let dot = |c: &[f64], x: &[f64]| -> f64 { c.iter().zip(x).map(|(c, x)| c * x).sum() };
+        match self {
+            Plant::Modes1(p) => dot(&p.c_tip, &p.x),
+            Plant::Modes2(p) => dot(&p.c_tip, &p.x),
+            Plant::Modes3(p) => dot(&p.c_tip, &p.x),
+            Plant::Any(p) => dot(&p.c_tip, &p.x),
+        }
+    }
 }
 
 fn check_model(model: &ModalModel) -> Result<(), BenchError> {
@@ -410,7 +501,7 @@ impl Bench for SimBench {
         let ended = self.step();
         self.applied = self.pending;
         ended?;
-        Ok(self.chain.sense(self.x[self.dim - 1]))
+        Ok(self.chain.sense(self.plant.sensor_v()))
     }
 
     #[inline]
@@ -435,9 +526,9 @@ impl Bench for SimBench {
         Some(PlantTruth {
             time_s: self.time_s(),
             base_m: base.displacement_m,
-            tip_m: base.displacement_m + self.relative_tip_m(),
+            tip_m: base.displacement_m + self.plant.relative_tip_m(),
             base_accel_m_s2: base.acceleration_m_s2,
-            sensor_v: self.x[self.dim - 1],
+            sensor_v: self.plant.sensor_v(),
             applied_v: self.last_applied,
         })
     }
