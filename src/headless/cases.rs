@@ -500,7 +500,8 @@ fn run_case(
         return Err(format!("writing the time series: {e}"));
     }
     if let Some((w, _, _)) = csv {
-        w.finish().map_err(|e| format!("writing the time series: {e}"))?;
+        // The run's commit syncs it; the device can start on it now.
+        w.finish_syncing_soon().map_err(|e| format!("writing the time series: {e}"))?;
     }
     let outcome = match case.kind {
         CaseKind::Settling { .. } => serde_json::from_value(value).map(CaseOutcome::Settling),

@@ -73,9 +73,25 @@ impl CsvWriter<BufWriter<File>> {
     /// Flushes the buffer. Call it: dropping the writer flushes too, but
     /// silently discards a write error such as a full disk.
     pub fn finish(self) -> io::Result<()> {
-        let label = self.label.clone();
-        self.into_inner()?.into_inner().map_err(|e| context(&label, "flush", e.into_error()))?;
+        self.finish_file().map(drop)
+    }
+
+    /// [`Self::finish`], then the file's fsync started on a thread of its
+    /// own, so the device writes it while the caller goes on. Only a head
+    /// start: whoever needs the file durable syncs it again and hears of
+    /// any error then (a result's [`crate::report::OutputDir::commit`] syncs
+    /// every file before its rename; a second fsync of a synced file costs
+    /// next to nothing).
+    pub fn finish_syncing_soon(self) -> io::Result<()> {
+        let file = self.finish_file()?;
+        // A thread that cannot start only loses the head start.
+        let _ = std::thread::Builder::new().name("csv-sync".into()).spawn(move || file.sync_data());
         Ok(())
+    }
+
+    fn finish_file(self) -> io::Result<File> {
+        let label = self.label.clone();
+        self.into_inner()?.into_inner().map_err(|e| context(&label, "flush", e.into_error()))
     }
 }
 
@@ -407,6 +423,24 @@ mod tests {
         assert_eq!(ours(7.04e-5), "7.04e-5");
         assert_eq!(ours(-1e-5), "-1e-5");
         assert_eq!(ours(-3.141_592_653_589_793e-5), "-3.141592653589793e-5");
+    }
+
+    #[test]
+    fn a_file_finished_with_its_sync_started_is_whole() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let path = dir.path().join("t.csv");
+        let columns = [super::Column::new("time", "s"), super::Column::new("v", "V")];
+        let mut w = super::CsvWriter::create(&path, &columns).unwrap();
+        for i in 0..10_000 {
+            w.write_row(&[f64::from(i) * 1e-3, -0.0]).unwrap();
+        }
+        w.finish_syncing_soon().unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        let lines: Vec<_> = text.lines().collect();
+        assert_eq!(
+            (lines.len(), lines[0], lines[2], lines[10_000]),
+            (10_001, "time_s,v_V", "0.001,-0", "9.999,-0")
+        );
     }
 
     proptest! {
