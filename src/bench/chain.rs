@@ -164,15 +164,16 @@ impl RpiConversion {
     /// The MCP3008 code for a true sensor voltage: rectifier, divider, 10-bit ADC.
     #[inline]
     pub fn code_for(&self, sensor_v: f64) -> u16 {
-        // At or below the drop (or NaN) nothing passes: code 0, as below
-        // gives it, without the conversion (half of every period, one face
-        // or the other).
-        if !(sensor_v > self.diode_drop_v) {
-            return 0;
+        if sensor_v > self.diode_drop_v {
+            let adc_in = self.rectify(sensor_v) * self.divider_ratio;
+            // `as` saturates, then the ADC's own ceiling applies.
+            (floor_inline(adc_in * self.codes_per_volt) as u16).min(MCP3008_CODES - 1)
+        } else {
+            // At or below the drop (or NaN) nothing passes: the code 0 the
+            // conversion gives, without it (half of every period, one face
+            // or the other).
+            0
         }
-        let adc_in = self.rectify(sensor_v) * self.divider_ratio;
-        // `as` saturates (and maps NaN to 0), then the ADC's own ceiling applies.
-        (floor_inline(adc_in * self.codes_per_volt) as u16).min(MCP3008_CODES - 1)
     }
 
     /// The software's estimate of the sensor voltage from a code: divider undone,
@@ -216,12 +217,14 @@ impl RpiConversion {
     /// Requested actuator volts to the volts the actuator actually gets.
     #[inline]
     pub fn apply(&self, actuator_v: f64) -> f64 {
-        // 0 V, negative or NaN: duty 0 and 0 V, as below gives it (the
-        // command is 0 while the opposite sensor reads 0, half the time).
-        if !(actuator_v > 0.0) {
-            return 0.0;
+        if actuator_v > 0.0 {
+            (f64::from(self.duty_count_for(actuator_v)) * self.volts_per_count).min(DRIVER_MAX_V)
+        } else {
+            // 0 V, negative or NaN: the duty 0 and the 0 V the conversion
+            // gives, without it (the command is 0 while the opposite sensor
+            // reads 0, half the time).
+            0.0
         }
-        (f64::from(self.duty_count_for(actuator_v)) * self.volts_per_count).min(DRIVER_MAX_V)
     }
 
     /// Time for one read of both channels, s (24 SPI clocks each).

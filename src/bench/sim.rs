@@ -319,6 +319,8 @@ impl SimBench {
 /// their sizes known at compile time (the products unrolled, no bounds
 /// checks, no indirection); every size sums the same terms in the same order.
 #[derive(Debug, Clone)]
+// One per bench, kept inline on purpose: the per-tick arrays without an indirection.
+#[allow(clippy::large_enum_variant)]
 enum Plant {
     Modes1(Fixed<3>),
     Modes2(Fixed<5>),
