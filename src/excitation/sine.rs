@@ -208,6 +208,21 @@ impl Sine {
         self.amplitude_m
     }
 
+    /// [`BaseMotion::period_on_grid`] off its common path (re-anchoring the
+    /// rotor, or past the stop), out of line so that path stays short.
+    #[cold]
+    #[inline(never)]
+    fn period_on_grid_otherwise(&mut self, j: u64, h: f64, rotating: bool) -> (BaseState, BaseState) {
+        if rotating {
+            let (s, c) = self.rotor.at(self.frequency_hz, 2 * j + 1, h);
+            let mid = self.state_from(s, c);
+            let (s, c) = self.rotor.at(self.frequency_hz, 2 * j + 2, h);
+            (mid, self.state_from(s, c))
+        } else {
+            (self.state_on_grid(2 * j + 1, h), self.state_on_grid(2 * j + 2, h))
+        }
+    }
+
     /// When the drive stops (start of the ramp), s.
     pub fn stop_s(&self) -> Option<f64> {
         self.stop.map(|s| s.at_s)
@@ -243,13 +258,8 @@ impl BaseMotion for Sine {
             if let Some(((s1, c1), (s2, c2))) = self.rotor.two_steps_from(2 * j, h) {
                 return (self.state_from(s1, c1), self.state_from(s2, c2));
             }
-            let (s, c) = self.rotor.at(self.frequency_hz, 2 * j + 1, h);
-            let mid = self.state_from(s, c);
-            let (s, c) = self.rotor.at(self.frequency_hz, 2 * j + 2, h);
-            (mid, self.state_from(s, c))
-        } else {
-            (self.state_on_grid(2 * j + 1, h), self.state_on_grid(2 * j + 2, h))
         }
+        self.period_on_grid_otherwise(j, h, rotating)
     }
 
     fn state_on_grid(&mut self, i: u64, h: f64) -> BaseState {
