@@ -253,17 +253,7 @@ impl Decimator {
                     gap_after: false,
                 });
             }
-            Cell::Data(c) => {
-                // Ties keep the earlier sample.
-                if y < c.min.1 {
-                    c.min = (x, y);
-                }
-                if y > c.max.1 {
-                    c.max = (x, y);
-                }
-                c.last = (x, y);
-                c.count = c.count.saturating_add(1);
-            }
+            Cell::Data(c) => c.add(x, y),
         }
     }
 
@@ -445,8 +435,9 @@ struct OpenColumn {
 }
 
 impl Column {
-    /// A finite sample into a column that has data: [`Decimator::record`]'s
-    /// update, ties keeping the earlier sample.
+    /// A finite sample into a column that has data (ties keep the earlier
+    /// sample): what [`Decimator::record`] and an open column of
+    /// [`DecimatorPair`] do.
     #[inline]
     fn add(&mut self, x: f64, y: f64) {
         if y < self.min.1 {
