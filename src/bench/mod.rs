@@ -96,6 +96,16 @@ pub trait BaseMotion: Send {
     fn end_velocity_m_s(&self) -> Option<f64> {
         self.duration_s().map(|d| self.state(d - 1e-9 * d.abs().max(1.0)).velocity_m_s)
     }
+    /// This motion in its present state (caches included), but brought to
+    /// rest at `stop_s` (its own time) over `ramp_s` instead of however it
+    /// ends now: what a run that had asked for that stop from the start
+    /// would hold at this point, for a caller that forks one run into
+    /// several (headless cases that share their excitation). `None` when the
+    /// motion cannot (the default), or when it has already been evaluated at
+    /// or after `stop_s`, so that the two runs would not have agreed so far.
+    fn restopped(&self, _stop_s: f64, _ramp_s: f64) -> Option<Box<dyn BaseMotion>> {
+        None
+    }
 }
 
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]

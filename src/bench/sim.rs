@@ -230,13 +230,7 @@ impl SimBench {
             Some(motion) => {
                 let s0 = motion.state(0.0);
                 check_base_state(&s0, "the new base motion starts at")?;
-                let end_tick = match motion.duration_s() {
-                    Some(d) if d.is_finite() && d >= 0.0 => {
-                        Some(self.tick + (d / self.period_s * (1.0 - 1e-12)).ceil() as u64)
-                    }
-                    Some(d) => return Err(invalid(format!("base motion duration {d} s must be ≥ 0"))),
-                    None => None,
-                };
+                let end_tick = self.end_tick(self.tick, motion.as_ref())?;
                 let offset_m = now.displacement_m - s0.displacement_m;
                 self.kick(s0.velocity_m_s - now.velocity_m_s);
                 self.motion = Some(ActiveMotion { motion, start_tick: self.tick, offset_m, end_tick });
@@ -250,6 +244,72 @@ impl SimBench {
                 Ok(())
             }
         }
+    }
+
+    /// The first sample index at or after the end of `motion` started at
+    /// sample `start_tick` (`None`: it does not end by itself).
+    fn end_tick(&self, start_tick: u64, motion: &dyn BaseMotion) -> Result<Option<u64>, BenchError> {
+        match motion.duration_s() {
+            Some(d) if d.is_finite() && d >= 0.0 => {
+                Ok(Some(start_tick + (d / self.period_s * (1.0 - 1e-12)).ceil() as u64))
+            }
+            Some(d) => Err(invalid(format!("base motion duration {d} s must be ≥ 0"))),
+            None => Ok(None),
+        }
+    }
+
+    /// A copy of this bench as it is now (plant, chain with its noise
+    /// generator, actuators, base) whose base motion is the present one
+    /// brought to rest at `stop_s` of its own time over `ramp_s`
+    /// ([`BaseMotion::restopped`]): the bench a run that had started that
+    /// stopping motion at the same tick would have now, bit for bit, as long
+    /// as nothing so far reached `stop_s`. The end tick is the one
+    /// [`Bench::set_base_motion`] gives a motion started at the motion's
+    /// start tick. Refused when there is no motion, when it has ended, when
+    /// the bench has already stepped to `stop_s` (its latest grid instant,
+    /// `2(k − k₀)·T/2` after the motion's start, is not before it), or when
+    /// the motion cannot be restopped.
+    pub fn restopped(&self, stop_s: f64, ramp_s: f64) -> Result<Self, BenchError> {
+        let Some(m) = &self.motion else {
+            return Err(invalid("no base motion to bring to rest: the fork needs a running motion".into()));
+        };
+        if m.end_tick.is_some_and(|end| self.tick >= end) {
+            return Err(invalid("the base motion has already ended: it cannot be stopped later".into()));
+        }
+        let latest_s = (2 * (self.tick - m.start_tick)) as f64 * (0.5 * self.period_s);
+        if latest_s >= stop_s || stop_s.is_nan() {
+            return Err(invalid(format!(
+                "the bench has reached {latest_s} s of its base motion: a stop at {stop_s} s is in the past"
+            )));
+        }
+        let motion = m.motion.restopped(stop_s, ramp_s).ok_or_else(|| {
+            invalid(format!("the base motion cannot be brought to rest at {stop_s} s from where it is"))
+        })?;
+        let end_tick = self.end_tick(m.start_tick, motion.as_ref())?;
+        if end_tick.is_some_and(|end| self.tick >= end) {
+            return Err(invalid(format!("a stop at {stop_s} s would have ended the motion already")));
+        }
+        let motion = Some(ActiveMotion { motion, start_tick: m.start_tick, offset_m: m.offset_m, end_tick });
+        Ok(Self {
+            dim: self.dim,
+            phi: self.phi.clone(),
+            gamma_u: self.gamma_u.clone(),
+            gamma_a: self.gamma_a.clone(),
+            c_tip: self.c_tip.clone(),
+            participation: self.participation.clone(),
+            x: self.x.clone(),
+            scratch: self.scratch.clone(),
+            period_s: self.period_s,
+            tick: self.tick,
+            chain: self.chain.clone(),
+            applied: self.applied,
+            last_applied: self.last_applied,
+            pending: self.pending,
+            motion,
+            held_base_m: self.held_base_m,
+            base_now: self.base_now,
+            modes: self.modes,
+        })
     }
 
     /// Stop a motion that has reached its end, from the velocity it had just

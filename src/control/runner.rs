@@ -367,7 +367,99 @@ impl<B: Bench, C: Clock> ControlLoop<B, C> {
     }
 }
 
+impl<B: Bench, C: Clock> ControlLoop<B, C> {
+    /// The start of [`Self::run_procedure`]: `on_start` and the procedure's
+    /// first `frames` frames, exactly as that run has them, every frame to
+    /// `sink`; the loop is then left in the middle of the run (on an exact
+    /// clock the clock and statistics not yet caught up, the bench as the
+    /// procedure left it), for [`Self::resume_procedure`] on it or on a
+    /// fork of it ([`ControlLoop::fork_restopped`]). Nothing else should
+    /// tick it before that. An error, or the procedure finishing before its
+    /// `frames`-th frame, ends the run as `run_procedure` would (made safe,
+    /// caught up) and is returned; a finish as [`LoopError::Procedure`].
+    pub fn start_procedure<P: Procedure + ?Sized, S: FnMut(&Frame) + ?Sized>(
+        &mut self,
+        procedure: &mut P,
+        frames: u64,
+        sink: &mut S,
+    ) -> Result<(), LoopError> {
+        let mut guard = SafeExit { lp: self, done: false };
+        let name = procedure.name().to_string();
+        let limit = TimeLimit::of(procedure.time_limit_s(), guard.lp.period_s, guard.lp.ticks);
+        let started = match procedure.on_start(&mut guard.lp.context()) {
+            ProcedureStatus::Running => drive_frames(guard.lp, procedure, sink, name.clone(), limit, frames),
+            ProcedureStatus::Done(value) => Ok(Some(value)),
+            ProcedureStatus::Failed(message) => Err(LoopError::Procedure { name: name.clone(), message }),
+        };
+        let message = match started {
+            Ok(None) => {
+                // Still running: the run goes on, so the guard must not end it.
+                guard.done = true;
+                return Ok(());
+            }
+            Ok(Some(_)) => format!("finished within its first {frames} frames"),
+            Err(e) => {
+                // As `run_procedure`: the procedure's error comes first.
+                let _ = guard.finish();
+                return Err(e);
+            }
+        };
+        guard.finish()?;
+        Err(LoopError::Procedure { name, message })
+    }
+
+    /// The rest of a run begun by [`Self::start_procedure`] (on this loop or
+    /// on the loop this one was forked from) with the procedure in the state
+    /// that run left it, when the loop had done `started_at_tick` ticks at
+    /// its start: every further frame to `sink`, and the result, exactly as
+    /// [`Self::run_procedure`] from the start would give them (the same
+    /// time limit, the same safe stop and catch-up on every way out).
+    pub fn resume_procedure<P: Procedure + ?Sized, S: FnMut(&Frame) + ?Sized>(
+        &mut self,
+        procedure: &mut P,
+        started_at_tick: u64,
+        sink: &mut S,
+    ) -> Result<serde_json::Value, LoopError> {
+        let guard = SafeExit { lp: self, done: false };
+        let name = procedure.name().to_string();
+        let limit = TimeLimit::of(procedure.time_limit_s(), guard.lp.period_s, started_at_tick);
+        let result = drive_frames(guard.lp, procedure, sink, name, limit, u64::MAX);
+        let safe = guard.finish();
+        let value = result?.unwrap_or_default();
+        safe?;
+        Ok(value)
+    }
+}
+
 impl ControlLoop<SimBench, SimClock> {
+    /// A copy of this loop as it is, in the middle of a run too (ticks,
+    /// clock, statistics, the ticks whose bookkeeping is deferred, the next
+    /// deadline), with gain `kp` and its bench's base motion brought to rest
+    /// at `stop_s` of the motion's own time over `ramp_s` instead
+    /// ([`SimBench::restopped`]): what a run that had set that gain and
+    /// started that stopping motion from the beginning would hold now, as
+    /// long as nothing so far depended on either (the controller disarmed,
+    /// every grid instant before `stop_s`). Resumed with
+    /// [`Self::resume_procedure`], it ends with the clock and `LoopStats`
+    /// of that run. A bad gain or a motion that cannot be restopped is an error.
+    pub fn fork_restopped(&self, kp: f64, stop_s: f64, ramp_s: f64) -> Result<Self, LoopError> {
+        let io = self.io();
+        let bench = io.bench.restopped(stop_s, ramp_s)?;
+        let mut controller = self.controller.clone();
+        controller.set_kp(kp)?;
+        Ok(Self {
+            io: Some(Io { bench, clock: io.clock }),
+            controller,
+            period: self.period,
+            period_s: self.period_s,
+            ticks: self.ticks,
+            next_deadline: self.next_deadline,
+            deferred: self.deferred,
+            stats: self.stats.clone(),
+            record_truth: self.record_truth,
+        })
+    }
+
     /// The headless loop of a profile: its simulated bench (chain held to the
     /// controller's limit) at its sample rate, its controller (disarmed), in
     /// simulated time.
@@ -395,7 +487,22 @@ fn drive<B: Bench, C: Clock, P: Procedure + ?Sized, S: FnMut(&Frame) + ?Sized>(
         ProcedureStatus::Done(value) => return Ok(value),
         ProcedureStatus::Failed(message) => return Err(LoopError::Procedure { name, message }),
     }
-    loop {
+    drive_frames(lp, procedure, sink, name, limit, u64::MAX).map(|done| done.unwrap_or_default())
+}
+
+/// The frames of [`drive`] after `on_start`, at most `frames` of them:
+/// `Some(result)` when the procedure finished, `None` when it was still
+/// running after the last one.
+#[inline(always)]
+fn drive_frames<B: Bench, C: Clock, P: Procedure + ?Sized, S: FnMut(&Frame) + ?Sized>(
+    lp: &mut ControlLoop<B, C>,
+    procedure: &mut P,
+    sink: &mut S,
+    name: String,
+    limit: TimeLimit,
+    frames: u64,
+) -> Result<Option<serde_json::Value>, LoopError> {
+    for _ in 0..frames {
         if limit.expired(lp.ticks) {
             return Err(LoopError::TimedOut { name, limit_s: limit.limit_s() });
         }
@@ -405,8 +512,9 @@ fn drive<B: Bench, C: Clock, P: Procedure + ?Sized, S: FnMut(&Frame) + ?Sized>(
         sink(&frame);
         match procedure.on_frame(&frame, &mut lp.context()) {
             ProcedureStatus::Running => {}
-            ProcedureStatus::Done(value) => return Ok(value),
+            ProcedureStatus::Done(value) => return Ok(Some(value)),
             ProcedureStatus::Failed(message) => return Err(LoopError::Procedure { name, message }),
         }
     }
+    Ok(None)
 }

@@ -190,6 +190,12 @@ impl Sine {
         self.amplitude_m
     }
 
+    /// The instant of the latest grid evaluation, `i·h` (`None` before the
+    /// first): the grid is walked forwards, so nothing later was evaluated.
+    fn latest_on_grid_s(&self) -> Option<f64> {
+        (self.rotor.h != 0.0).then_some(self.rotor.i as f64 * self.rotor.h)
+    }
+
     /// When the drive stops (start of the ramp), s.
     pub fn stop_s(&self) -> Option<f64> {
         self.stop.map(|s| s.at_s)
@@ -229,6 +235,22 @@ impl BaseMotion for Sine {
         } else {
             (self.state_on_grid(2 * j + 1, h), self.state_on_grid(2 * j + 2, h))
         }
+    }
+
+    /// A sine without a stop, brought to rest at `stop_s`: `stopping_at` on
+    /// a copy, rotor included. Before its stop a stopped sine makes exactly
+    /// the evaluations of the unstopped one (a period rotates while its later
+    /// instant `(2j + 2)·h` is before the stop), so as long as the latest
+    /// one, `i·h`, is before `stop_s`, the copy is bit for bit the sine that
+    /// had been stopping at `stop_s` from the start. A sine that already has
+    /// a stop is refused: it may have started its ramp, which leaves no trace
+    /// in the rotor.
+    fn restopped(&self, stop_s: f64, ramp_s: f64) -> Option<Box<dyn BaseMotion>> {
+        if self.stop.is_some() || self.latest_on_grid_s().is_some_and(|t| t >= stop_s) {
+            return None;
+        }
+        let stopped = (*self).stopping_at(stop_s, ramp_s).ok()?;
+        Some(Box::new(stopped))
     }
 
     fn state_on_grid(&mut self, i: u64, h: f64) -> BaseState {

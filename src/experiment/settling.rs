@@ -101,6 +101,36 @@ impl Settling {
         })
     }
 
+    /// The procedure of a sine-stop case in the state it has after
+    /// `on_start` on a fresh loop (loop time 0) of period `period_s` and its
+    /// first `frames` frames, all of them spent waiting for the stop: the
+    /// stop scheduled, nothing measured, never armed. The loop is not
+    /// touched (it comes from [`SharedExcitation`] and a fork). Refused
+    /// (with why) for a transient start or when frame `frames` would already
+    /// feed the meter or arm.
+    pub fn after_shared_excitation(spec: SettlingSpec, period_s: f64, frames: u64) -> Result<Self, String> {
+        let (_, _, stop) =
+            sine_and_stop(&spec).ok_or("only a sine-stop settling run shares its excitation")?;
+        let mut settling = Self::new(spec).map_err(|e| e.to_string())?;
+        // `on_frame`'s conditions for frame `frames`, as it computes them.
+        let stop_at_s = 0.0 + stop;
+        let counts_from_s = stop_at_s - settling.before_stop_window_s - 2.0 * period_s;
+        let t = frames as f64 * period_s;
+        if !(t <= counts_from_s && t + 0.5 * period_s < stop_at_s) {
+            return Err(format!(
+                "frame {frames} at {t} s is not before the stop at {stop_at_s} s and its meter window"
+            ));
+        }
+        settling.stage = Some(Stage::Exciting { stop_at_s });
+        Ok(settling)
+    }
+
+    /// Where a sine-stop case stops its sine, s of the motion's own time
+    /// (its start on a fresh loop is loop time 0), and the ramp.
+    pub fn sine_stop(&self) -> Option<(f64, f64)> {
+        sine_and_stop(&self.spec).map(|(_, _, stop)| (stop, DEFAULT_STOP_RAMP_S))
+    }
+
     fn begin_recording(&mut self, stop_at_s: f64) -> Result<(), String> {
         let detector = SettlingDetector::new(stop_at_s, self.spec.band).map_err(|e| e.to_string())?;
         // Only without control and on the true relative tip: a sensor reading
@@ -114,6 +144,173 @@ impl Settling {
         };
         self.stage = Some(Stage::Recording { stop_at_s, detector, decay });
         Ok(())
+    }
+}
+
+/// Ticks kept in hand below the last tick the cases are proven to share
+/// ([`shared_excitation_ticks`]). The proof re-derives, from the stop times,
+/// three thresholds that other code evaluates on its own terms: the sine's
+/// test of whether a period is still before its stop (`excitation::sine`),
+/// and the procedure's tests of when to start feeding its meter and when to
+/// arm ([`Settling`]'s `on_frame`). They are computed here with the same
+/// expressions, but a few ticks of margin keep the fork point safe if one of
+/// them is ever rewritten in a way that moves it by a rounding, at the cost
+/// of four ticks of each case simulated again; the forks check the bench's
+/// and the procedure's own conditions exactly ([`crate::bench::sim::SimBench::restopped`],
+/// [`Settling::after_shared_excitation`]).
+pub const SHARED_EXCITATION_MARGIN_TICKS: u64 = 4;
+
+/// The largest `k` for which `holds(1..=k)` all hold, for a predicate that
+/// holds up to some `k` and not after, starting the search at `estimate`.
+fn last_tick_where(estimate: f64, holds: impl Fn(u64) -> bool) -> u64 {
+    let mut k = if estimate.is_finite() { estimate.clamp(0.0, 1e15) as u64 } else { 0 };
+    while k > 0 && !holds(k) {
+        k -= 1;
+    }
+    while holds(k + 1) {
+        k += 1;
+    }
+    k
+}
+
+/// The sine a sine-stop settling case drives, and its stop (motion time, s).
+fn sine_and_stop(spec: &SettlingSpec) -> Option<(f64, f64, f64)> {
+    match spec.start {
+        SettlingStart::StopSine { frequency_hz, amplitude_m, excite_s, stop_phase_rad } => {
+            Some((frequency_hz, amplitude_m, stop_time(frequency_hz, excite_s, stop_phase_rad)))
+        }
+        SettlingStart::Transient { .. } => None,
+    }
+}
+
+/// The last frame `k` of a sine-stop settling case started on a fresh loop
+/// (loop time 0) whose frames `1..=k` the procedure and the bench spend
+/// waiting: frame `k` (at `k·T`) is before the meter's window
+/// (`counts_from_s`) and before the arming condition, and the bench's
+/// latest grid instant after it, `2k·T/2`, is before the stop.
+fn waiting_frames(stop_s: f64, frequency_hz: f64, period_s: f64) -> u64 {
+    // `Settling::on_frame`'s thresholds, as it computes them (`t0 = 0`).
+    let stop_at_s = 0.0 + stop_s;
+    let counts_from_s = stop_at_s - 1.0 / frequency_hz - 2.0 * period_s;
+    let frame_s = |k: u64| k as f64 * period_s;
+    let waiting = last_tick_where(counts_from_s / period_s, |k| {
+        frame_s(k) <= counts_from_s && frame_s(k) + 0.5 * period_s < stop_at_s
+    });
+    // `SimBench::step` of frame k walks `period_on_grid(k − 1, T/2)`, whose
+    // later instant is `(2(k − 1) + 2)·T/2`: the sine rotates while it is before the stop.
+    let h = 0.5 * period_s;
+    let rotating = last_tick_where(stop_s / period_s, |k| ((2 * (k - 1) + 2) as f64 * h) < stop_s);
+    waiting.min(rotating)
+}
+
+/// The last tick `F` up to which every case of `specs` — sine-stop settling
+/// cases run on the same bench, each on a fresh loop of period `period_s` —
+/// computes exactly the same thing, so that one run of the first `F`
+/// ticks can be forked into all of them ([`SharedExcitation`]). `None`
+/// when they do not qualify: fewer than two cases, a transient start, a
+/// different sine (frequency or amplitude) or signal, a gain the controller
+/// refuses, or no tick to share.
+///
+/// Why the cases agree up to `F`: they set their own gain, disarm, and start
+/// the same sine with its own stop (`on_start`). While disarmed the
+/// controller commands 0 V whatever the gain (only `Frame::kp` differs, which
+/// nothing reads before the stop), the chain sees the same plant (its noise
+/// generator included), and a stopped sine evaluates exactly what the
+/// unstopped one does before its stop. The procedure only waits: no meter
+/// sample before `counts_from_s`, no actuator use while disarmed, no arming
+/// before the stop. So `F` is the least over the cases of their last such
+/// frame ([`waiting_frames`]), less [`SHARED_EXCITATION_MARGIN_TICKS`]. The
+/// band, the record length, the margin inside and the actuator limit are
+/// used only from the stop on, so they may differ; so may `excite_s` and the
+/// stop phase, which only move the stop.
+pub fn shared_excitation_ticks(specs: &[&SettlingSpec], period_s: f64) -> Option<u64> {
+    if specs.len() < 2 || !(period_s.is_finite() && period_s > 0.0) {
+        return None;
+    }
+    let (f0, a0, _) = sine_and_stop(specs[0])?;
+    let mut shared = u64::MAX;
+    for spec in specs {
+        let (f, a, stop_s) = sine_and_stop(spec)?;
+        let same =
+            f.to_bits() == f0.to_bits() && a.to_bits() == a0.to_bits() && spec.signal == specs[0].signal;
+        let valid = crate::control::Controller::new(spec.kp, 0.0).is_ok()
+            && stop_s.is_finite()
+            && stop_s > 0.0
+            && Sine::new(f, a).and_then(|s| s.stopping_at(stop_s, DEFAULT_STOP_RAMP_S)).is_ok()
+            && (1.0 / f).is_finite();
+        if !(same && valid) {
+            return None;
+        }
+        shared = shared.min(waiting_frames(stop_s, f, period_s));
+    }
+    shared.checked_sub(SHARED_EXCITATION_MARGIN_TICKS).filter(|&f| f >= 1)
+}
+
+/// The excitation a family of sine-stop settling cases shares
+/// ([`shared_excitation_ticks`]), as a procedure: its `on_start` does to the
+/// loop what theirs does (the gain of the first case set, disarmed, the sine
+/// started, but without a stop: each case's fork puts its own in,
+/// [`crate::control::ControlLoop::fork_restopped`]), and its frames check
+/// what theirs check before the stop (the signal is observable). It never
+/// finishes: run its [`Self::ticks`] with
+/// [`crate::control::ControlLoop::start_procedure`], fork the loop for each
+/// case, and resume each case's [`Settling::after_shared_excitation`].
+#[derive(Debug, Clone)]
+pub struct SharedExcitation {
+    kp: f64,
+    frequency_hz: f64,
+    amplitude_m: f64,
+    signal: Signal,
+    ticks: u64,
+    name: String,
+}
+
+impl SharedExcitation {
+    /// The shared excitation of `specs`, or `None` when they share none.
+    pub fn new(specs: &[&SettlingSpec], period_s: f64) -> Option<Self> {
+        let ticks = shared_excitation_ticks(specs, period_s)?;
+        let (frequency_hz, amplitude_m, _) = sine_and_stop(specs[0])?;
+        Some(Self {
+            kp: specs[0].kp,
+            frequency_hz,
+            amplitude_m,
+            signal: specs[0].signal,
+            ticks,
+            name: format!("shared excitation of {} settling runs", specs.len()),
+        })
+    }
+
+    /// The ticks the cases share.
+    pub fn ticks(&self) -> u64 {
+        self.ticks
+    }
+}
+
+impl Procedure for SharedExcitation {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn on_start(&mut self, ctx: &mut LoopContext<'_>) -> ProcedureStatus {
+        // `Settling::on_start` with a `StopSine`, in the same order.
+        if let Err(e) = ctx.set_kp(self.kp) {
+            return ProcedureStatus::Failed(e.to_string());
+        }
+        let started =
+            Sine::new(self.frequency_hz, self.amplitude_m).map_err(|e| e.to_string()).and_then(|m| {
+                ctx.disarm().and_then(|()| ctx.start_base_motion(Box::new(m))).map_err(|e| e.to_string())
+            });
+        match started {
+            Ok(()) => ProcedureStatus::Running,
+            Err(e) => ProcedureStatus::Failed(e),
+        }
+    }
+
+    fn on_frame(&mut self, frame: &Frame, ctx: &mut LoopContext<'_>) -> ProcedureStatus {
+        if self.signal.value(frame).is_none() {
+            return ProcedureStatus::Failed(unobservable(self.signal, &ctx.bench_description()));
+        }
+        ProcedureStatus::Running
     }
 }
 

@@ -1,8 +1,10 @@
 //! The plan cut into independent cases, and the workers that run them.
 
+use std::fs::File;
+use std::io::{BufWriter, Write};
 use std::path::Path;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::{Arc, Mutex, OnceLock};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, Condvar, Mutex, OnceLock};
 
 use super::{HeadlessError, HeadlessOptions};
 use crate::bench::sim::SimBench;
@@ -10,7 +12,7 @@ use crate::bench::BaseMotion;
 use crate::control::{ControlLoop, Controller, Frame, LoopContext, Procedure, ProcedureStatus, SimClock};
 use crate::excitation;
 use crate::excitation::stepped::{SteppedAmplitude, SteppedSine};
-use crate::experiment::settling::{Settling, SettlingResult, SettlingSpec, SettlingStart};
+use crate::experiment::settling::{Settling, SettlingResult, SettlingSpec, SettlingStart, SharedExcitation};
 use crate::experiment::sustained::{Sustained, SustainedResult, SustainedSpec};
 use crate::experiment::sweep::{StepMotion, Sweep, SweepRefine, SweepResult, SweepSpec};
 use crate::experiment::{reading_full_scale_v, Signal};
@@ -165,7 +167,12 @@ pub struct CaseRun {
     /// Relative tip and sensor reading (channel 0 − channel 1) over time,
     /// min/max-decimated, kept for the time plots of the first stop phase.
     pub trace: BoundedTrace,
+    /// Control ticks of the case, from its t = 0 (those it shared included).
     pub ticks: u64,
+    /// The first of them, run once for all the cases of its experiment that
+    /// share their excitation (settling on a sine; [`SharedExcitation`]) and
+    /// forked from there: 0 for a case run whole.
+    pub shared_ticks: u64,
     pub simulated_s: f64,
 }
 
@@ -266,6 +273,41 @@ fn procedure(
         .map_err(|err| err.to_string())?;
     let full_scale_v = reading_full_scale_v(&chain);
     match case.kind {
+        CaseKind::Settling { .. } => {
+            let spec = settling_spec(profile, case, base_dir, robot_motions)?;
+            Ok(Box::new(Settling::new(spec).map_err(|err| err.to_string())?))
+        }
+        CaseKind::Sustained => {
+            let excite_s = e.excite_s.unwrap_or(DEFAULT_SUSTAINED_EXCITE_S);
+            let signal = Signal::from(e.measure.unwrap_or(MeasureOn::RelativeTip));
+            let total = excite_s + record_s;
+            let spec = SustainedSpec {
+                kp: case.kp,
+                signal,
+                motion: motion(total + 1.0)?,
+                excite_s,
+                record_s,
+                limit_v,
+                reading_full_scale_v: full_scale_v,
+            };
+            Ok(Box::new(Sustained::new(spec)))
+        }
+        CaseKind::Sweep => Ok(Box::new(sweep(profile, case, base_dir, robot_motions)?)),
+    }
+}
+
+/// The spec of a `CaseKind::Settling` case.
+fn settling_spec(
+    profile: &Profile,
+    case: &Case,
+    base_dir: &Path,
+    robot_motions: &RobotMotions,
+) -> Result<SettlingSpec, String> {
+    let motion = |duration_s: f64| motion(profile, case.experiment, base_dir, duration_s, robot_motions);
+    let e = &profile.experiments[case.experiment];
+    let limit_v = profile.controller.actuator_limit_v;
+    let record_s = e.record_s.unwrap_or(DEFAULT_RECORD_S);
+    match case.kind {
         CaseKind::Settling { phase_rad, .. } => {
             let criterion = e.criterion.as_ref().ok_or("a settling experiment needs a criterion")?;
             let (signal, band) = signal_of_criterion(criterion);
@@ -285,7 +327,7 @@ fn procedure(
                     SettlingStart::Transient { motion: Some(m) }
                 }
             };
-            let spec = SettlingSpec {
+            Ok(SettlingSpec {
                 kp: case.kp,
                 signal,
                 band,
@@ -293,25 +335,9 @@ fn procedure(
                 min_inside_s: (0.25 * record_s).min(2.0),
                 limit_v,
                 start,
-            };
-            Ok(Box::new(Settling::new(spec).map_err(|err| err.to_string())?))
+            })
         }
-        CaseKind::Sustained => {
-            let excite_s = e.excite_s.unwrap_or(DEFAULT_SUSTAINED_EXCITE_S);
-            let signal = Signal::from(e.measure.unwrap_or(MeasureOn::RelativeTip));
-            let total = excite_s + record_s;
-            let spec = SustainedSpec {
-                kp: case.kp,
-                signal,
-                motion: motion(total + 1.0)?,
-                excite_s,
-                record_s,
-                limit_v,
-                reading_full_scale_v: full_scale_v,
-            };
-            Ok(Box::new(Sustained::new(spec)))
-        }
-        CaseKind::Sweep => Ok(Box::new(sweep(profile, case, base_dir, robot_motions)?)),
+        _ => Err("not a settling case".into()),
     }
 }
 
@@ -402,6 +428,72 @@ pub const CSV_COLUMNS: [Column<'static>; 9] = [
     Column::new("actuator1_cmd", "V"),
 ];
 
+/// Where a case's time series goes: its file, or memory for a shared
+/// excitation (copied into the file of every case forked from it).
+enum CsvOut {
+    File(BufWriter<File>),
+    Memory(Vec<u8>),
+}
+
+impl Write for CsvOut {
+    #[inline]
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        match self {
+            CsvOut::File(f) => f.write(buf),
+            CsvOut::Memory(m) => m.write(buf),
+        }
+    }
+
+    #[inline]
+    fn write_all(&mut self, buf: &[u8]) -> std::io::Result<()> {
+        match self {
+            CsvOut::File(f) => f.write_all(buf),
+            CsvOut::Memory(m) => m.write_all(buf),
+        }
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        match self {
+            CsvOut::File(f) => f.flush(),
+            CsvOut::Memory(m) => m.flush(),
+        }
+    }
+}
+
+/// A shared excitation that has run ([`SharedExcitation`]): the loop to fork
+/// each case from, and what the cases' sinks would have made of its frames.
+pub(crate) struct Prefix {
+    /// Behind a lock only to be shared between the workers (a base motion is
+    /// `Send`, not `Sync`); each fork takes it for the copy.
+    lp: Mutex<ControlLoop<SimBench, SimClock>>,
+    /// Frames (= ticks) of the excitation.
+    frames: u64,
+    /// The plot trace of the frames, for the cases that keep one.
+    trace: BoundedTrace,
+    /// The CSV of the frames, header included, its rows and the sink's next
+    /// row tick, for the cases that write one.
+    csv: Option<(Vec<u8>, u64, u64)>,
+}
+
+/// How a case's run begins.
+enum Start<'a> {
+    /// At t = 0, the whole case.
+    Fresh,
+    /// A shared excitation, run for its ticks and kept as a [`Prefix`]
+    /// (`case` stands for the family: its CSV rate and trace).
+    Shared(SharedExcitation),
+    /// Forked from a shared excitation.
+    Fork(&'a Prefix),
+}
+
+/// What [`run_case`] gives for each [`Start`] (one per case: the size does not matter).
+#[allow(clippy::large_enum_variant)]
+enum Ran {
+    Case(CaseRun),
+    Prefix(Prefix),
+}
+
+#[allow(clippy::too_many_arguments)]
 fn run_case(
     profile: &Profile,
     model: &ModalModel,
@@ -410,26 +502,71 @@ fn run_case(
     csv_dir: &Path,
     robot_motions: &RobotMotions,
     stop: &AtomicBool,
-) -> Result<CaseRun, String> {
-    let inner = procedure(profile, case, base_dir, robot_motions)?;
-    let mut procedure = Stoppable { inner, stop, frames: 0 };
-    let bench = SimBench::from_profile(model, profile).map_err(|e| e.to_string())?;
-    let controller = Controller::from_profile(&profile.controller).map_err(|e| e.to_string())?;
+    start: Start<'_>,
+) -> Result<Ran, String> {
     let rate = profile.controller.sample_rate_hz;
-    let mut lp = ControlLoop::new(bench, SimClock::new(), controller, rate).map_err(|e| e.to_string())?;
-
     let keep_trace = match case.kind {
         CaseKind::Settling { phase_index, .. } => phase_index == 0,
         _ => !case.reference_only,
     };
-    let mut trace = BoundedTrace::new(1.0 / rate);
-    let mut csv = match case.csv_rate_hz {
-        Some(r) => {
-            let path = csv_dir.join(format!("{}.csv", case.csv_stem(profile)));
-            let w = CsvWriter::create(&path, &CSV_COLUMNS).map_err(|e| format!("{}: {e}", path.display()))?;
-            Some((w, ((rate / r).round() as u64).max(1), 0u64))
+    let csv_path = || csv_dir.join(format!("{}.csv", case.csv_stem(profile)));
+    let create_csv = |path: &Path| {
+        File::create(path)
+            .map(|f| BufWriter::with_capacity(crate::report::csv::WRITE_BUFFER_BYTES, f))
+            .map_err(|e| format!("{}: could not create CSV file `{}`: {e}", path.display(), path.display()))
+    };
+    let every = |r: f64| ((rate / r).round() as u64).max(1);
+    let (mut lp, mut procedure, mut trace, mut csv, frames) = match &start {
+        Start::Fresh | Start::Shared(_) => {
+            let inner: Box<dyn Procedure> = match &start {
+                Start::Shared(shared) => Box::new(shared.clone()),
+                _ => procedure(profile, case, base_dir, robot_motions)?,
+            };
+            let bench = SimBench::from_profile(model, profile).map_err(|e| e.to_string())?;
+            let controller = Controller::from_profile(&profile.controller).map_err(|e| e.to_string())?;
+            let lp = ControlLoop::new(bench, SimClock::new(), controller, rate).map_err(|e| e.to_string())?;
+            let csv = match case.csv_rate_hz {
+                Some(r) => {
+                    let path = csv_path();
+                    let out = match &start {
+                        Start::Shared(_) => CsvOut::Memory(Vec::new()),
+                        _ => CsvOut::File(create_csv(&path)?),
+                    };
+                    let w = CsvWriter::from_writer(out, &CSV_COLUMNS, &path)
+                        .map_err(|e| format!("{}: {e}", path.display()))?;
+                    Some((w, every(r), 0u64))
+                }
+                None => None,
+            };
+            (lp, Stoppable { inner, stop, frames: 0 }, BoundedTrace::new(1.0 / rate), csv, 0)
         }
-        None => None,
+        Start::Fork(prefix) => {
+            let spec = settling_spec(profile, case, base_dir, robot_motions)?;
+            let period_s = 1.0 / rate;
+            let settling = Settling::after_shared_excitation(spec, period_s, prefix.frames)?;
+            let (stop_s, ramp_s) = settling.sine_stop().ok_or("a shared excitation forks only sine stops")?;
+            let lp = prefix
+                .lp
+                .lock()
+                .map_err(|_| "a worker panicked while forking".to_string())?
+                .fork_restopped(case.kp, stop_s, ramp_s)
+                .map_err(|e| e.to_string())?;
+            let trace = if keep_trace { prefix.trace.clone() } else { BoundedTrace::new(1.0 / rate) };
+            let csv = match (case.csv_rate_hz, &prefix.csv) {
+                (Some(r), Some((bytes, rows, next))) => {
+                    let path = csv_path();
+                    let mut file = create_csv(&path)?;
+                    file.write_all(bytes).map_err(|e| format!("{}: {e}", path.display()))?;
+                    let w = CsvWriter::resume(CsvOut::File(file), &CSV_COLUMNS, &path, *rows)
+                        .map_err(|e| format!("{}: {e}", path.display()))?;
+                    Some((w, every(r), *next))
+                }
+                (None, _) => None,
+                (Some(_), None) => return Err("the shared excitation kept no time series".into()),
+            };
+            let inner: Box<dyn Procedure> = Box::new(settling);
+            (lp, Stoppable { inner, stop, frames: prefix.frames }, trace, csv, prefix.frames)
+        }
     };
     let mut csv_error: Option<std::io::Error> = None;
     let mut sink = |f: &Frame| {
@@ -462,12 +599,39 @@ fn run_case(
             }
         }
     };
-    let value = lp.run_procedure(&mut procedure, &mut sink).map_err(|e| e.to_string())?;
+    let value = match start {
+        Start::Fresh => lp.run_procedure(&mut procedure, &mut sink),
+        Start::Fork(_) => lp.resume_procedure(&mut procedure, 0, &mut sink),
+        Start::Shared(shared) => {
+            lp.start_procedure(&mut procedure, shared.ticks(), &mut sink).map_err(|e| e.to_string())?;
+            if let Some(e) = csv_error {
+                return Err(format!("writing the time series: {e}"));
+            }
+            let csv = match csv {
+                Some((w, _, next)) => {
+                    let rows = w.rows();
+                    match w.into_inner().map_err(|e| format!("writing the time series: {e}"))? {
+                        CsvOut::Memory(bytes) => Some((bytes, rows, next)),
+                        CsvOut::File(_) => return Err("a shared excitation writes no file".into()),
+                    }
+                }
+                None => None,
+            };
+            let frames = shared.ticks();
+            return Ok(Ran::Prefix(Prefix { lp: Mutex::new(lp), frames, trace, csv }));
+        }
+    }
+    .map_err(|e| e.to_string())?;
     if let Some(e) = csv_error {
         return Err(format!("writing the time series: {e}"));
     }
     if let Some((w, _, _)) = csv {
-        w.finish().map_err(|e| format!("writing the time series: {e}"))?;
+        match w.into_inner().map_err(|e| format!("writing the time series: {e}"))? {
+            CsvOut::File(f) => {
+                f.into_inner().map_err(|e| format!("writing the time series: {}", e.into_error()))?;
+            }
+            CsvOut::Memory(_) => return Err("a case's time series went to memory".into()),
+        }
     }
     let outcome = match case.kind {
         CaseKind::Settling { .. } => serde_json::from_value(value).map(CaseOutcome::Settling),
@@ -475,7 +639,29 @@ fn run_case(
         CaseKind::Sweep => serde_json::from_value(value).map(CaseOutcome::Sweep),
     }
     .map_err(|e| format!("reading the procedure's result: {e}"))?;
-    Ok(CaseRun { outcome, trace, ticks: lp.ticks(), simulated_s: lp.time_s() })
+    Ok(Ran::Case(CaseRun {
+        outcome,
+        trace,
+        ticks: lp.ticks(),
+        shared_ticks: frames,
+        simulated_s: lp.time_s(),
+    }))
+}
+
+/// A run of `case` from t = 0.
+fn run_whole(
+    profile: &Profile,
+    model: &ModalModel,
+    base_dir: &Path,
+    case: &Case,
+    csv_dir: &Path,
+    robot_motions: &RobotMotions,
+    stop: &AtomicBool,
+) -> Result<CaseRun, String> {
+    match run_case(profile, model, base_dir, case, csv_dir, robot_motions, stop, Start::Fresh)? {
+        Ran::Case(run) => Ok(run),
+        Ran::Prefix(_) => Err("a case ran as a shared excitation".into()),
+    }
 }
 
 /// One case exactly as a headless run does it, without its CSV: for other
@@ -488,7 +674,7 @@ pub fn run_one(
 ) -> Result<CaseRun, String> {
     let robot_motions: Vec<_> = profile.experiments.iter().map(|_| OnceLock::new()).collect();
     let case = Case { csv_rate_hz: None, ..case.clone() };
-    run_case(profile, model, base_dir, &case, base_dir, &robot_motions, &AtomicBool::new(false))
+    run_whole(profile, model, base_dir, &case, base_dir, &robot_motions, &AtomicBool::new(false))
 }
 
 /// The procedure a headless run builds for `case`: the TUI starts the same one.
@@ -504,8 +690,309 @@ pub fn sweep_procedure(profile: &Profile, case: &Case, base_dir: &Path) -> Resul
     sweep(profile, case, base_dir, &robot_motions)
 }
 
+/// Whether cases that can share their excitation do ([`SharedExcitation`]).
+/// The results are the same either way, bit for bit; `Off` is for the tests
+/// that check it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sharing {
+    On,
+    Off,
+}
+
+/// Settling cases of one experiment that share their excitation.
+struct Family {
+    /// Indices into the plan's cases, in plan order.
+    cases: Vec<usize>,
+    shared: SharedExcitation,
+    /// The family's stand-in for its prefix run: its CSV rate and trace.
+    stand_in: Case,
+}
+
+/// The families of `cases`: for each settling experiment on a sine, its
+/// cases if [`SharedExcitation::new`] proves they share a prefix.
+fn families(profile: &Profile, base_dir: &Path, cases: &[Case], robot_motions: &RobotMotions) -> Vec<Family> {
+    let period_s = 1.0 / profile.controller.sample_rate_hz;
+    let mut out = Vec::new();
+    for e in 0..profile.experiments.len() {
+        let members: Vec<usize> = (0..cases.len())
+            .filter(|&i| cases[i].experiment == e && matches!(cases[i].kind, CaseKind::Settling { .. }))
+            .collect();
+        if members.len() < 2 {
+            continue;
+        }
+        let Ok(specs) = members
+            .iter()
+            .map(|&i| settling_spec(profile, &cases[i], base_dir, robot_motions))
+            .collect::<Result<Vec<_>, _>>()
+        else {
+            continue; // each case fails on its own
+        };
+        let refs: Vec<&SettlingSpec> = specs.iter().collect();
+        let Some(shared) = SharedExcitation::new(&refs, period_s) else { continue };
+        // One CSV rate for the cases that write one (the experiment's).
+        let mut rates = members.iter().filter_map(|&i| cases[i].csv_rate_hz);
+        let rate = rates.next();
+        if rates.any(|r| Some(r) != rate) {
+            continue;
+        }
+        let keeps_trace =
+            members.iter().any(|&i| matches!(cases[i].kind, CaseKind::Settling { phase_index: 0, .. }));
+        let first = &cases[members[0]];
+        let stand_in = Case {
+            kind: CaseKind::Settling {
+                phase_index: if keeps_trace { 0 } else { 1 },
+                phase_rad: first.kind_phase(),
+            },
+            csv_rate_hz: rate,
+            ..first.clone()
+        };
+        out.push(Family { cases: members, shared, stand_in });
+    }
+    out
+}
+
+impl Case {
+    fn kind_phase(&self) -> Option<f64> {
+        match self.kind {
+            CaseKind::Settling { phase_rad, .. } => phase_rad,
+            _ => None,
+        }
+    }
+}
+
+/// Work for a worker.
+enum Task {
+    /// Plan case `i` from t = 0.
+    Whole(usize),
+    /// The shared excitation of family `f`.
+    Shared(usize),
+    /// Plan case `i` forked from its family's shared excitation.
+    Fork(usize, Arc<Prefix>),
+}
+
+/// The tasks ready to run, the biggest first, and the shared excitations
+/// still running (their forks are yet to come).
+struct Queue {
+    /// (estimated seconds, plan order, task).
+    ready: Vec<(f64, usize, Task)>,
+    running_shared: usize,
+    failed: bool,
+}
+
+impl Queue {
+    /// The biggest ready task; the earliest in plan order among equals.
+    fn pop(&mut self) -> Option<Task> {
+        let best = (0..self.ready.len()).reduce(|a, b| {
+            let (x, y) = (&self.ready[a], &self.ready[b]);
+            if y.0 > x.0 || (y.0 == x.0 && y.1 < x.1) {
+                b
+            } else {
+                a
+            }
+        })?;
+        Some(self.ready.swap_remove(best).2)
+    }
+}
+
+fn lock_queue(q: &Mutex<Queue>) -> std::sync::MutexGuard<'_, Queue> {
+    q.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// Marks a shared excitation finished when dropped, panicking included, so
+/// that no worker waits for forks that will never come.
+struct SharedDone<'a> {
+    queue: &'a Mutex<Queue>,
+    wake: &'a Condvar,
+}
+
+impl Drop for SharedDone<'_> {
+    fn drop(&mut self) {
+        let mut q = lock_queue(self.queue);
+        q.running_shared -= 1;
+        drop(q);
+        self.wake.notify_all();
+    }
+}
+
+/// What [`run_pool`] gives: every case's run (`None`: not run, because
+/// another failed or the run was stopped) and the ticks of the shared
+/// excitations.
+pub(crate) struct PoolRuns {
+    pub runs: Vec<Option<Result<CaseRun, String>>>,
+    pub shared_ticks: u64,
+}
+
+/// Run `cases` on `jobs` workers. Settling cases that share their
+/// excitation (with [`Sharing::On`]) run it once: that task goes first, and
+/// once it is done every case of the family is forked from it and handed
+/// out like the others; the biggest tasks go first, so both cores stay busy
+/// to the end. A shared excitation that fails gives its cases back to be run
+/// whole (each then fails or not on its own). With `stop_on_failure` the
+/// first failure stops handing out work.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn run_pool(
+    profile: &Profile,
+    model: &ModalModel,
+    base_dir: &Path,
+    cases: &[Case],
+    jobs: usize,
+    csv_dir: &Path,
+    stop: &AtomicBool,
+    sharing: Sharing,
+    stop_on_failure: bool,
+    on_case_done: &(dyn Fn() + Sync),
+) -> PoolRuns {
+    let robot_motions: Vec<_> = profile.experiments.iter().map(|_| OnceLock::new()).collect();
+    let families = match sharing {
+        Sharing::On => families(profile, base_dir, cases, &robot_motions),
+        Sharing::Off => Vec::new(),
+    };
+    let seconds = |i: usize| super::cost::case_seconds(profile, cases[i].experiment, &cases[i].kind, None);
+    let period_s = 1.0 / profile.controller.sample_rate_hz;
+    let mut ready = Vec::new();
+    let mut in_family = vec![false; cases.len()];
+    for (f, family) in families.iter().enumerate() {
+        family.cases.iter().for_each(|&i| in_family[i] = true);
+        ready.push((f64::INFINITY, family.cases[0], Task::Shared(f)));
+    }
+    for i in (0..cases.len()).filter(|&i| !in_family[i]) {
+        ready.push((seconds(i), i, Task::Whole(i)));
+    }
+    let queue = Mutex::new(Queue { ready, running_shared: 0, failed: false });
+    let wake = Condvar::new();
+    let results: Mutex<Vec<Option<Result<CaseRun, String>>>> = Mutex::new(vec![None; cases.len()]);
+    let shared_ticks = AtomicU64::new(0);
+    let workers = jobs.clamp(1, cases.len().max(1));
+    std::thread::scope(|s| {
+        for _ in 0..workers {
+            s.spawn(|| loop {
+                let task = {
+                    let mut q = lock_queue(&queue);
+                    loop {
+                        if stop.load(Ordering::Relaxed) || q.failed {
+                            break None;
+                        }
+                        if let Some(task) = q.pop() {
+                            if matches!(task, Task::Shared(_)) {
+                                q.running_shared += 1;
+                            }
+                            break Some(task);
+                        }
+                        if q.running_shared == 0 {
+                            break None;
+                        }
+                        q = wake.wait(q).unwrap_or_else(|p| p.into_inner());
+                    }
+                };
+                let Some(task) = task else { break };
+                let finished = |i: usize, r: Result<CaseRun, String>| {
+                    let failed = r.is_err();
+                    if let Ok(mut all) = results.lock() {
+                        all[i] = Some(r);
+                    }
+                    on_case_done();
+                    if failed && stop_on_failure {
+                        // Stop handing out work: the run fails anyway.
+                        lock_queue(&queue).failed = true;
+                        wake.notify_all();
+                    }
+                };
+                match task {
+                    Task::Whole(i) => {
+                        let r = run_whole(profile, model, base_dir, &cases[i], csv_dir, &robot_motions, stop);
+                        finished(i, r);
+                    }
+                    Task::Fork(i, prefix) => {
+                        let case = &cases[i];
+                        let start = Start::Fork(&prefix);
+                        let r = match run_case(
+                            profile,
+                            model,
+                            base_dir,
+                            case,
+                            csv_dir,
+                            &robot_motions,
+                            stop,
+                            start,
+                        ) {
+                            Ok(Ran::Case(run)) => Ok(run),
+                            Ok(Ran::Prefix(_)) => Err("a fork ran as a shared excitation".into()),
+                            Err(e) => Err(e),
+                        };
+                        finished(i, r);
+                    }
+                    Task::Shared(f) => {
+                        let _done = SharedDone { queue: &queue, wake: &wake };
+                        let family = &families[f];
+                        let start = Start::Shared(family.shared.clone());
+                        let stand_in = &family.stand_in;
+                        let r = run_case(
+                            profile,
+                            model,
+                            base_dir,
+                            stand_in,
+                            csv_dir,
+                            &robot_motions,
+                            stop,
+                            start,
+                        );
+                        let mut q = lock_queue(&queue);
+                        match r {
+                            Ok(Ran::Prefix(prefix)) => {
+                                shared_ticks.fetch_add(prefix.frames, Ordering::Relaxed);
+                                let shared_s = prefix.frames as f64 * period_s;
+                                let prefix = Arc::new(prefix);
+                                for &i in &family.cases {
+                                    q.ready.push((
+                                        seconds(i) - shared_s,
+                                        i,
+                                        Task::Fork(i, Arc::clone(&prefix)),
+                                    ));
+                                }
+                            }
+                            // Cancelled, or something the cases will meet on their own.
+                            _ => {
+                                for &i in &family.cases {
+                                    q.ready.push((seconds(i), i, Task::Whole(i)));
+                                }
+                            }
+                        }
+                    }
+                }
+            });
+        }
+    });
+    let runs = results.into_inner().unwrap_or_else(|poisoned| poisoned.into_inner());
+    PoolRuns { runs, shared_ticks: shared_ticks.into_inner() }
+}
+
+/// Every case run as a headless plan runs it, without CSV files, sharing
+/// the excitation where it can, on up to `jobs` threads; every case runs
+/// even when another fails (for the identification, which reruns settling
+/// plans for each trial).
+pub fn run_all(
+    profile: &Profile,
+    model: &ModalModel,
+    base_dir: &Path,
+    cases: &[Case],
+    jobs: usize,
+) -> Vec<Result<CaseRun, String>> {
+    let cases: Vec<Case> = cases.iter().map(|c| Case { csv_rate_hz: None, ..c.clone() }).collect();
+    let stop = AtomicBool::new(false);
+    let pool = run_pool(profile, model, base_dir, &cases, jobs, base_dir, &stop, Sharing::On, false, &|| {});
+    pool.runs.into_iter().map(|r| r.unwrap_or_else(|| Err("not run".into()))).collect()
+}
+
+/// The runs of a plan's cases, and the ticks they shared.
+pub(crate) struct PlanRuns {
+    pub runs: Vec<CaseRun>,
+    /// Ticks of the shared excitations, each run once for its cases.
+    pub shared_ticks: u64,
+}
+
 /// Run every case on `options.jobs` workers; the first failure fails the run,
 /// and so does `stop` being set ([`HeadlessError::Cancelled`]).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn run_cases(
     profile: &Profile,
     model: &ModalModel,
@@ -514,41 +1001,19 @@ pub(crate) fn run_cases(
     options: &HeadlessOptions,
     csv_dir: &Path,
     stop: &AtomicBool,
-) -> Result<Vec<CaseRun>, HeadlessError> {
-    let next = AtomicUsize::new(0);
+    sharing: Sharing,
+) -> Result<PlanRuns, HeadlessError> {
     let done = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<Result<CaseRun, String>>>> = Mutex::new(vec![None; cases.len()]);
     let progress = super::output::Progress::new(options.progress, cases.len());
-    let workers = options.jobs.clamp(1, cases.len().max(1)); // as reported in the summary
-    let robot_motions: Vec<_> = profile.experiments.iter().map(|_| OnceLock::new()).collect();
-    std::thread::scope(|s| {
-        for _ in 0..workers {
-            s.spawn(|| loop {
-                if stop.load(Ordering::Relaxed) {
-                    break;
-                }
-                let i = next.fetch_add(1, Ordering::Relaxed);
-                let Some(case) = cases.get(i) else { break };
-                let r = run_case(profile, model, base_dir, case, csv_dir, &robot_motions, stop);
-                let failed = r.is_err();
-                if let Ok(mut all) = results.lock() {
-                    all[i] = Some(r);
-                }
-                progress.update(done.fetch_add(1, Ordering::Relaxed) + 1);
-                if failed {
-                    // Stop handing out work: the run fails anyway.
-                    next.store(cases.len(), Ordering::Relaxed);
-                }
-            });
-        }
-    });
+    let on_done = || progress.update(done.fetch_add(1, Ordering::Relaxed) + 1);
+    let pool =
+        run_pool(profile, model, base_dir, cases, options.jobs, csv_dir, stop, sharing, true, &on_done);
     progress.finish();
     if stop.load(Ordering::Relaxed) {
         return Err(HeadlessError::Cancelled);
     }
-    let results = results.into_inner().unwrap_or_else(|poisoned| poisoned.into_inner());
     let mut runs = Vec::with_capacity(cases.len());
-    for (case, r) in cases.iter().zip(results) {
+    for (case, r) in cases.iter().zip(pool.runs) {
         match r {
             Some(Ok(run)) => runs.push(run),
             Some(Err(message)) => {
@@ -569,7 +1034,7 @@ pub(crate) fn run_cases(
             message: "not every case ran".into(),
         });
     }
-    Ok(runs)
+    Ok(PlanRuns { runs, shared_ticks: pool.shared_ticks })
 }
 
 #[cfg(test)]

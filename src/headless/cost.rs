@@ -227,7 +227,12 @@ impl PlanCost {
 
 /// How long one case of experiment `e` runs, s (module docs); `recording`
 /// is the file its excitation names, if any.
-fn case_seconds(profile: &Profile, index: usize, kind: &CaseKind, recording: Option<&Recording>) -> f64 {
+pub(crate) fn case_seconds(
+    profile: &Profile,
+    index: usize,
+    kind: &CaseKind,
+    recording: Option<&Recording>,
+) -> f64 {
     let e = &profile.experiments[index];
     let record_s = e.record_s.unwrap_or(DEFAULT_RECORD_S);
     match kind {

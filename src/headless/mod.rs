@@ -35,7 +35,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-pub use cases::{plan_cases, Case, CaseKind, CaseOutcome, CANCEL_CHECK_TICKS};
+pub use cases::{plan_cases, Case, CaseKind, CaseOutcome, Sharing, CANCEL_CHECK_TICKS};
 pub use summary::{ResultRow, RunInfo, Summary};
 
 use crate::model::build::{build_model, ModelError};
@@ -102,6 +102,28 @@ pub fn run_plan_until(
     options: &HeadlessOptions,
     stop: &AtomicBool,
 ) -> Result<Summary, HeadlessError> {
+    run_plan_sharing(profile, profile_path, options, stop, Sharing::On)
+}
+
+/// [`run_plan`] with every case run whole from its t = 0, none forked from a
+/// shared excitation: the same results, bit for bit, more slowly (for the
+/// tests that check it; only `summary.run`'s ticks and wall time differ).
+#[doc(hidden)]
+pub fn run_plan_unshared(
+    profile: &Profile,
+    profile_path: &Path,
+    options: &HeadlessOptions,
+) -> Result<Summary, HeadlessError> {
+    run_plan_sharing(profile, profile_path, options, &AtomicBool::new(false), Sharing::Off)
+}
+
+fn run_plan_sharing(
+    profile: &Profile,
+    profile_path: &Path,
+    options: &HeadlessOptions,
+    stop: &AtomicBool,
+    sharing: Sharing,
+) -> Result<Summary, HeadlessError> {
     let stopped = || stop.load(Ordering::Relaxed);
     if profile.experiments.is_empty() {
         return Err(HeadlessError::EmptyPlan);
@@ -120,9 +142,11 @@ pub fn run_plan_until(
     if stopped() {
         return Err(HeadlessError::Cancelled);
     }
-    let outcomes = cases::run_cases(profile, &model, base_dir, &cases, options, out.path(), stop)?;
+    let ran = cases::run_cases(profile, &model, base_dir, &cases, options, out.path(), stop, sharing)?;
+    let outcomes = ran.runs;
     let workers = options.jobs.clamp(1, cases.len().max(1));
     let mut summary = Summary::assemble(profile, profile_path, &model, &cases, &outcomes, workers, started)?;
+    summary.run.simulated_ticks += ran.shared_ticks;
     summary.cost = Some(cost);
     finite::check(&summary)?;
     output::write_all(profile, &model, &summary, &cases, &outcomes, &out)?;

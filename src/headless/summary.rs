@@ -120,7 +120,13 @@ pub struct ReferenceRow {
 pub struct RunInfo {
     pub cases: usize,
     pub jobs: usize,
+    /// The cases' control ticks, each case from its t = 0.
     pub control_ticks: u64,
+    /// The control ticks actually stepped: fewer than `control_ticks` when
+    /// cases shared their excitation (settling on a sine: the part before
+    /// the earliest stop runs once per experiment and every case is forked
+    /// from it, with the same results bit for bit).
+    pub simulated_ticks: u64,
     pub simulated_s: f64,
     pub wall_s: f64,
 }
@@ -285,6 +291,8 @@ impl Summary {
                 cases: cases.len(),
                 jobs,
                 control_ticks: runs.iter().map(|r| r.ticks).sum(),
+                // Without the shared excitations, which the caller adds.
+                simulated_ticks: runs.iter().map(|r| r.ticks - r.shared_ticks).sum(),
                 simulated_s: runs.iter().map(|r| r.simulated_s).sum(),
                 wall_s: started.elapsed().as_secs_f64(),
             },

@@ -6,7 +6,7 @@
 //! amplitude, γ_v, the identified sensor corner — with its unit, source and
 //! a weight. [`evaluate`] reproduces every figure that applies to a profile by
 //! running the same headless procedures a `--headless` run uses
-//! ([`crate::headless::cases::run_one`]: settling over the experiment's stop
+//! ([`crate::headless::cases::run_all`]: settling over the experiment's stop
 //! phases, sustained runs against their Kp = 0 reference) with the unknowns
 //! set to given values; [`fit_figures`] minimises
 //! `Σ wᵢ (simulatedᵢ/publishedᵢ − 1)²` over the free unknowns with argmin's
@@ -29,7 +29,7 @@ use serde::Deserialize;
 
 use super::fit::identifiability;
 use super::IdentifyError;
-use crate::headless::cases::{run_one, Case, CaseKind, CaseOutcome};
+use crate::headless::cases::{run_all, Case, CaseKind, CaseOutcome};
 use crate::model::build::build_model;
 use crate::model::ModalModel;
 use crate::profile::load::read_input_text;
@@ -578,21 +578,12 @@ fn run_needs(
             )),
         }
     }
-    let next = AtomicUsize::new(0);
-    let out: Mutex<Vec<Option<Result<CaseOutcome, String>>>> = Mutex::new(vec![None; cases.len()]);
-    std::thread::scope(|s| {
-        for _ in 0..workers().min(cases.len()) {
-            s.spawn(|| loop {
-                let k = next.fetch_add(1, Ordering::Relaxed);
-                let Some((_, case)) = cases.get(k) else { break };
-                let r = run_one(profile, model, base_dir, case).map(|run| run.outcome);
-                if let Ok(mut o) = out.lock() {
-                    o[k] = Some(r);
-                }
-            });
-        }
-    });
-    let out = out.into_inner().unwrap_or_else(|p| p.into_inner());
+    // As a headless run: the settling phases of an experiment share their excitation.
+    let plan: Vec<Case> = cases.iter().map(|(_, c)| c.clone()).collect();
+    let out: Vec<Option<Result<CaseOutcome, String>>> = run_all(profile, model, base_dir, &plan, workers())
+        .into_iter()
+        .map(|r| Some(r.map(|run| run.outcome)))
+        .collect();
     let mut got: Vec<Option<Got>> = vec![None; needs.len()];
     for ((i, case), r) in cases.iter().zip(out) {
         let outcome = r.unwrap_or_else(|| Err("not run".into())).map_err(|m| {

@@ -24,7 +24,7 @@ use std::path::{Path, PathBuf};
 
 /// Bytes buffered before a write to the file: 64 KiB, a system call per
 /// about 400 rows of nine numbers (8 KiB, the default, made one per 50).
-const WRITE_BUFFER_BYTES: usize = 1 << 16;
+pub const WRITE_BUFFER_BYTES: usize = 1 << 16;
 
 /// One CSV column: the header reads `name_unit` (just `name` if the unit is empty).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -117,6 +117,14 @@ impl<W: Write> CsvWriter<W> {
             rows: 0,
             line: Vec::with_capacity(24 * columns.len()),
         })
+    }
+
+    /// A writer going on with an output that already holds the header of
+    /// `columns` and `rows` rows (written by another writer of the same
+    /// columns): nothing is written now, rows are counted on from `rows`.
+    pub fn resume(out: W, columns: &[Column<'_>], label: impl Into<PathBuf>, rows: u64) -> io::Result<Self> {
+        let probe = CsvWriter::from_writer(io::sink(), columns, label)?;
+        Ok(CsvWriter { out, label: probe.label, columns: probe.columns, rows, line: probe.line })
     }
 
     /// Writes one row; `values.len()` must equal the number of columns.
