@@ -373,6 +373,33 @@ mod tests {
     }
 
     #[test]
+    fn a_restopped_sine_is_the_sine_stopped_from_the_start() {
+        // 1500 Hz periods: the stop at 1 s is the grid instant 3000 of T/2.
+        let h = 0.5 / 1500.0;
+        let sine = Sine::new(3.59, 7.04e-5).expect("valid");
+        let mut stopped = sine.stopping_at(1.0, 0.05).expect("valid");
+        let mut unstopped = sine;
+        assert!(unstopped.restopped(1.0, 0.05).is_some(), "nothing evaluated yet");
+        // Periods 0..1499 end at instants 2..=3000: the last one at the stop.
+        for j in 0..1499 {
+            assert_eq!(stopped.period_on_grid(j, h), unstopped.period_on_grid(j, h));
+        }
+        let mut copy = unstopped.restopped(1.0, 0.05).expect("latest instant 2998·h, before 1 s");
+        assert_eq!(copy.duration_s(), Some(1.05));
+        for j in 1499..1700 {
+            assert_eq!(copy.period_on_grid(j, h), stopped.period_on_grid(j, h), "period {j}");
+        }
+        assert_eq!(copy.end_velocity_m_s(), stopped.end_velocity_m_s());
+        // Once an instant at the stop was evaluated, it is too late; a
+        // stopped sine is refused whatever the stop.
+        unstopped.period_on_grid(1499, h);
+        assert!(unstopped.restopped(1.0, 0.05).is_none());
+        assert!(unstopped.restopped(1.0 + 1e-9, 0.05).is_some());
+        assert!(stopped.restopped(2.0, 0.05).is_none());
+        assert!(unstopped.restopped(2.0, 0.0).is_none(), "a bad ramp");
+    }
+
+    #[test]
     fn invalid_stop_is_rejected() {
         assert!(Sine::new(1.0, 0.01).unwrap().stopping_at(1.0, 0.0).is_err());
         assert!(Sine::new(0.0, 0.01).is_err());

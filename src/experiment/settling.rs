@@ -432,7 +432,85 @@ impl Procedure for Settling {
 
 #[cfg(test)]
 mod tests {
-    use super::stop_time;
+    use super::*;
+
+    fn sine_spec(kp: f64, frequency_hz: f64, amplitude_m: f64, excite_s: f64, phase: f64) -> SettlingSpec {
+        SettlingSpec {
+            kp,
+            signal: Signal::RelativeTip,
+            band: 1e-3,
+            record_s: 1.0,
+            min_inside_s: 0.25,
+            limit_v: 350.0,
+            start: SettlingStart::StopSine { frequency_hz, amplitude_m, excite_s, stop_phase_rad: phase },
+        }
+    }
+
+    #[test]
+    fn the_fork_point_by_hand() {
+        // Numbers exact in binary: 4 Hz (a period of 0.25 s), 1024 Hz
+        // (T = 2⁻¹⁰ s), excite 2 s. Phase 0 stops at ⌈8⌉ = 8 cycles, 2 s;
+        // phase π at ⌈7.5⌉ + 0.5 = 8.5 cycles, 2.125 s. Phase 0's meter
+        // counts after 2 − 0.25 − 2/1024 = 1790/1024 s: frames 1..=1790 wait
+        // (frame 1790 is at the threshold, `>` counts only after it). The
+        // sine would rotate up to frame 2047 (2k/2048 < 2). F = 1790 − 4.
+        let (a, b) =
+            (sine_spec(0.0, 4.0, 1e-4, 2.0, 0.0), sine_spec(520.0, 4.0, 1e-4, 2.0, std::f64::consts::PI));
+        let period_s = 1.0 / 1024.0;
+        assert_eq!(shared_excitation_ticks(&[&a, &b], period_s), Some(1786));
+        assert_eq!(shared_excitation_ticks(&[&b, &a], period_s), Some(1786), "order does not matter");
+        // Phase π alone (with a copy): 2.125 − 0.25 − 2/1024 = 1918/1024 s.
+        let b2 = sine_spec(40.0, 4.0, 1e-4, 2.0, std::f64::consts::PI);
+        assert_eq!(shared_excitation_ticks(&[&b, &b2], period_s), Some(1914));
+        // What only matters after the stop may differ: band, record, limit.
+        let c = SettlingSpec {
+            band: 5.0,
+            record_s: 9.0,
+            min_inside_s: 1.0,
+            limit_v: 10.0,
+            ..sine_spec(1.0, 4.0, 1e-4, 2.0, 0.0)
+        };
+        assert_eq!(shared_excitation_ticks(&[&a, &b, &c], period_s), Some(1786));
+        let shared = SharedExcitation::new(&[&a, &b], period_s).expect("shares");
+        assert_eq!(shared.ticks(), 1786);
+        // The procedure after F frames, and refused one frame past the wait.
+        let after =
+            |frames| Settling::after_shared_excitation(sine_spec(0.0, 4.0, 1e-4, 2.0, 0.0), period_s, frames);
+        assert!(after(1790).is_ok());
+        assert!(after(1791).is_err());
+        assert_eq!(after(1786).expect("waiting").sine_stop(), Some((2.0, DEFAULT_STOP_RAMP_S)));
+    }
+
+    #[test]
+    fn cases_that_do_not_share() {
+        let period_s = 1.0 / 1024.0;
+        let a = sine_spec(0.0, 4.0, 1e-4, 2.0, 0.0);
+        let one = |s: SettlingSpec| shared_excitation_ticks(&[&a, &s], period_s);
+        assert_eq!(shared_excitation_ticks(&[&a], period_s), None, "one case");
+        assert_eq!(shared_excitation_ticks(&[], period_s), None, "none");
+        assert_eq!(one(sine_spec(0.0, 4.5, 1e-4, 2.0, 0.0)), None, "another frequency");
+        assert_eq!(one(sine_spec(0.0, 4.0, 2e-4, 2.0, 0.0)), None, "another amplitude");
+        assert_eq!(
+            one(SettlingSpec { signal: Signal::SensorVoltage, ..sine_spec(0.0, 4.0, 1e-4, 2.0, 0.0) }),
+            None
+        );
+        assert_eq!(one(sine_spec(-1.0, 4.0, 1e-4, 2.0, 0.0)), None, "a gain the controller refuses");
+        assert_eq!(one(sine_spec(f64::NAN, 4.0, 1e-4, 2.0, 0.0)), None);
+        let transient = SettlingSpec {
+            start: SettlingStart::Transient { motion: None },
+            ..sine_spec(0.0, 4.0, 1e-4, 2.0, 0.0)
+        };
+        assert_eq!(one(transient), None, "a transient start");
+        // Stop at 0.25 s, the meter counts from before the first frame.
+        let short = sine_spec(0.0, 4.0, 1e-4, 0.1, 0.0);
+        assert_eq!(shared_excitation_ticks(&[&short, &a], period_s), None, "nothing to share");
+        // Stop at 0.5 s: the meter counts after 0.25 − 2/1024 s, frames 1..=254
+        // wait: 250 to share.
+        let half = sine_spec(0.0, 4.0, 1e-4, 0.3, 0.0);
+        assert_eq!(shared_excitation_ticks(&[&half, &a], period_s), Some(250));
+        assert_eq!(shared_excitation_ticks(&[&a, &a], 0.0), None, "no period");
+        assert!(Settling::after_shared_excitation(sine_spec(0.0, 4.0, 1e-4, 0.1, 0.0), period_s, 1).is_err());
+    }
 
     #[test]
     fn stop_time_lands_on_the_phase_after_the_excitation() {
