@@ -273,3 +273,23 @@ fn a_forked_bench_steps_as_the_bench_that_had_the_stop_from_the_start() {
     let stopped = Sine::new(3.59, 1e-4).expect("sine").stopping_at(5.0, DEFAULT_STOP_RAMP_S).expect("stop");
     assert!(stopped.restopped(6.0, DEFAULT_STOP_RAMP_S).is_none(), "a sine with a stop already");
 }
+
+#[test]
+fn the_identification_gets_the_sharing_and_the_same_outcomes() {
+    // `fit --figures` runs its settling cases through `run_all`.
+    use avc_tui::headless::cases::{run_all, run_one};
+    let p = small(load_profile("bench_shaker").expect("shipped").chain, 1.0, 3, vec![0.0, 1040.0]);
+    let model = build_model(&p).expect("model");
+    let base_dir = resolve_profile_path("bench_shaker").expect("path").parent().expect("dir").to_path_buf();
+    let cases = avc_tui::headless::plan_cases(&p);
+    assert_eq!(cases.len(), 6);
+    let all = run_all(&p, &model, &base_dir, &cases, 2);
+    for (case, run) in cases.iter().zip(&all) {
+        let run = run.as_ref().expect("runs");
+        let alone = run_one(&p, &model, &base_dir, case).expect("runs alone");
+        assert_eq!(run.outcome, alone.outcome, "{case:?}");
+        assert_eq!(run.trace, alone.trace, "{case:?}");
+        assert_eq!((run.ticks, run.simulated_s), (alone.ticks, alone.simulated_s));
+        assert!(run.shared_ticks > 0 && alone.shared_ticks == 0, "{case:?} forked");
+    }
+}

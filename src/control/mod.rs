@@ -55,6 +55,6 @@ pub use messages::{
     Command, Frame, StopReason, Telemetry, ABORTED_BY_DISARM, ABORTED_BY_OPERATOR, ABORTED_BY_STOP_EXCITATION,
 };
 pub use procedure::{LoopContext, Procedure, ProcedureStatus};
-pub use runner::{ControlLoop, LoopError};
+pub use runner::{ControlLoop, LoopError, RunPart};
 pub use stats::{LoopStats, LoopStatsSnapshot};
 pub use thread::{DeadMan, LoopExit, LoopHandle, LoopJoin, SpawnOptions, ABORTED_BY_DEAD_MAN};

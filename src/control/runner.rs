@@ -383,29 +383,14 @@ impl<B: Bench, C: Clock> ControlLoop<B, C> {
         frames: u64,
         sink: &mut S,
     ) -> Result<(), LoopError> {
-        let mut guard = SafeExit { lp: self, done: false };
-        let name = procedure.name().to_string();
-        let limit = TimeLimit::of(procedure.time_limit_s(), guard.lp.period_s, guard.lp.ticks);
-        let started = match procedure.on_start(&mut guard.lp.context()) {
-            ProcedureStatus::Running => drive_frames(guard.lp, procedure, sink, name.clone(), limit, frames),
-            ProcedureStatus::Done(value) => Ok(Some(value)),
-            ProcedureStatus::Failed(message) => Err(LoopError::Procedure { name: name.clone(), message }),
-        };
-        let message = match started {
-            Ok(None) => {
-                // Still running: the run goes on, so the guard must not end it.
-                guard.done = true;
-                return Ok(());
-            }
-            Ok(Some(_)) => format!("finished within its first {frames} frames"),
-            Err(e) => {
-                // As `run_procedure`: the procedure's error comes first.
-                let _ = guard.finish();
-                return Err(e);
-            }
-        };
-        guard.finish()?;
-        Err(LoopError::Procedure { name, message })
+        let part = RunPart { start: true, started_at_tick: self.ticks, frames: Some(frames) };
+        match self.run_part(procedure, part, sink)? {
+            None => Ok(()),
+            Some(_) => Err(LoopError::Procedure {
+                name: procedure.name().to_string(),
+                message: format!("finished within its first {frames} frames"),
+            }),
+        }
     }
 
     /// The rest of a run begun by [`Self::start_procedure`] (on this loop or
@@ -420,15 +405,60 @@ impl<B: Bench, C: Clock> ControlLoop<B, C> {
         started_at_tick: u64,
         sink: &mut S,
     ) -> Result<serde_json::Value, LoopError> {
-        let guard = SafeExit { lp: self, done: false };
+        let part = RunPart { start: false, started_at_tick, frames: None };
+        Ok(self.run_part(procedure, part, sink)?.unwrap_or_default())
+    }
+
+    /// [`Self::run_procedure`], [`Self::start_procedure`] or
+    /// [`Self::resume_procedure`] as `part` says, in one function: a caller
+    /// that runs one sink in all three ways (the headless runner) has the
+    /// loop compiled once for it, with the sink inlined. `Ok(None)`: the
+    /// procedure is still running after `part.frames` frames (the loop left
+    /// in the middle of the run); otherwise the run has ended as
+    /// `run_procedure` ends it.
+    pub fn run_part<P: Procedure + ?Sized, S: FnMut(&Frame) + ?Sized>(
+        &mut self,
+        procedure: &mut P,
+        part: RunPart,
+        sink: &mut S,
+    ) -> Result<Option<serde_json::Value>, LoopError> {
+        let mut guard = SafeExit { lp: self, done: false };
         let name = procedure.name().to_string();
-        let limit = TimeLimit::of(procedure.time_limit_s(), guard.lp.period_s, started_at_tick);
-        let result = drive_frames(guard.lp, procedure, sink, name, limit, u64::MAX);
+        let started_at = if part.start { guard.lp.ticks } else { part.started_at_tick };
+        let limit = TimeLimit::of(procedure.time_limit_s(), guard.lp.period_s, started_at);
+        let frames = part.frames.unwrap_or(u64::MAX);
+        let result = if part.start {
+            match procedure.on_start(&mut guard.lp.context()) {
+                ProcedureStatus::Running => drive_frames(guard.lp, procedure, sink, name, limit, frames),
+                ProcedureStatus::Done(value) => Ok(Some(value)),
+                ProcedureStatus::Failed(message) => Err(LoopError::Procedure { name, message }),
+            }
+        } else {
+            drive_frames(guard.lp, procedure, sink, name, limit, frames)
+        };
+        if let Ok(None) = result {
+            // Still running: the run goes on, so the guard must not end it.
+            guard.done = true;
+            return Ok(None);
+        }
+        // As `run_procedure`: made safe first, the procedure's error first.
         let safe = guard.finish();
-        let value = result?.unwrap_or_default();
+        let value = result?;
         safe?;
         Ok(value)
     }
+}
+
+/// Which part of a procedure's run [`ControlLoop::run_part`] runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RunPart {
+    /// Start the procedure (`on_start`) first; otherwise it was started
+    /// when the loop (or the loop this one was forked from) had done
+    /// `started_at_tick` ticks, and its time limit counts from there.
+    pub start: bool,
+    pub started_at_tick: u64,
+    /// At most this many frames (`None`: to the procedure's end).
+    pub frames: Option<u64>,
 }
 
 impl ControlLoop<SimBench, SimClock> {
@@ -493,7 +523,6 @@ fn drive<B: Bench, C: Clock, P: Procedure + ?Sized, S: FnMut(&Frame) + ?Sized>(
 /// The frames of [`drive`] after `on_start`, at most `frames` of them:
 /// `Some(result)` when the procedure finished, `None` when it was still
 /// running after the last one.
-#[inline(always)]
 fn drive_frames<B: Bench, C: Clock, P: Procedure + ?Sized, S: FnMut(&Frame) + ?Sized>(
     lp: &mut ControlLoop<B, C>,
     procedure: &mut P,

@@ -9,7 +9,9 @@ use std::sync::{Arc, Condvar, Mutex, OnceLock};
 use super::{HeadlessError, HeadlessOptions};
 use crate::bench::sim::SimBench;
 use crate::bench::BaseMotion;
-use crate::control::{ControlLoop, Controller, Frame, LoopContext, Procedure, ProcedureStatus, SimClock};
+use crate::control::{
+    ControlLoop, Controller, Frame, LoopContext, Procedure, ProcedureStatus, RunPart, SimClock,
+};
 use crate::excitation;
 use crate::excitation::stepped::{SteppedAmplitude, SteppedSine};
 use crate::experiment::settling::{Settling, SettlingResult, SettlingSpec, SettlingStart, SharedExcitation};
@@ -428,34 +430,33 @@ pub const CSV_COLUMNS: [Column<'static>; 9] = [
     Column::new("actuator1_cmd", "V"),
 ];
 
-/// Where a case's time series goes: its file, or memory for a shared
-/// excitation (copied into the file of every case forked from it).
-enum CsvOut {
-    File(BufWriter<File>),
+/// Where a case's time series goes, behind its write buffer: its file, or
+/// memory for a shared excitation (copied into the file of every case forked
+/// from it). Only a full buffer's write looks at which.
+enum CsvSink {
+    File(File),
     Memory(Vec<u8>),
 }
 
-impl Write for CsvOut {
-    #[inline]
+impl Write for CsvSink {
     fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
         match self {
-            CsvOut::File(f) => f.write(buf),
-            CsvOut::Memory(m) => m.write(buf),
+            CsvSink::File(f) => f.write(buf),
+            CsvSink::Memory(m) => m.write(buf),
         }
     }
 
-    #[inline]
     fn write_all(&mut self, buf: &[u8]) -> std::io::Result<()> {
         match self {
-            CsvOut::File(f) => f.write_all(buf),
-            CsvOut::Memory(m) => m.write_all(buf),
+            CsvSink::File(f) => f.write_all(buf),
+            CsvSink::Memory(m) => m.write_all(buf),
         }
     }
 
     fn flush(&mut self) -> std::io::Result<()> {
         match self {
-            CsvOut::File(f) => f.flush(),
-            CsvOut::Memory(m) => m.flush(),
+            CsvSink::File(f) => f.flush(),
+            CsvSink::Memory(m) => m.flush(),
         }
     }
 }
@@ -510,9 +511,10 @@ fn run_case(
         _ => !case.reference_only,
     };
     let csv_path = || csv_dir.join(format!("{}.csv", case.csv_stem(profile)));
+    let buffered = |sink: CsvSink| BufWriter::with_capacity(crate::report::csv::WRITE_BUFFER_BYTES, sink);
     let create_csv = |path: &Path| {
         File::create(path)
-            .map(|f| BufWriter::with_capacity(crate::report::csv::WRITE_BUFFER_BYTES, f))
+            .map(|f| buffered(CsvSink::File(f)))
             .map_err(|e| format!("{}: could not create CSV file `{}`: {e}", path.display(), path.display()))
     };
     let every = |r: f64| ((rate / r).round() as u64).max(1);
@@ -529,8 +531,8 @@ fn run_case(
                 Some(r) => {
                     let path = csv_path();
                     let out = match &start {
-                        Start::Shared(_) => CsvOut::Memory(Vec::new()),
-                        _ => CsvOut::File(create_csv(&path)?),
+                        Start::Shared(_) => buffered(CsvSink::Memory(Vec::new())),
+                        _ => create_csv(&path)?,
                     };
                     let w = CsvWriter::from_writer(out, &CSV_COLUMNS, &path)
                         .map_err(|e| format!("{}: {e}", path.display()))?;
@@ -557,7 +559,7 @@ fn run_case(
                     let path = csv_path();
                     let mut file = create_csv(&path)?;
                     file.write_all(bytes).map_err(|e| format!("{}: {e}", path.display()))?;
-                    let w = CsvWriter::resume(CsvOut::File(file), &CSV_COLUMNS, &path, *rows)
+                    let w = CsvWriter::resume(file, &CSV_COLUMNS, &path, *rows)
                         .map_err(|e| format!("{}: {e}", path.display()))?;
                     Some((w, every(r), *next))
                 }
@@ -599,20 +601,25 @@ fn run_case(
             }
         }
     };
-    let value = match start {
-        Start::Fresh => lp.run_procedure(&mut procedure, &mut sink),
-        Start::Fork(_) => lp.resume_procedure(&mut procedure, 0, &mut sink),
-        Start::Shared(shared) => {
-            lp.start_procedure(&mut procedure, shared.ticks(), &mut sink).map_err(|e| e.to_string())?;
+    // One call for the three ways, so that the loop is compiled once with the sink inlined.
+    let part = match &start {
+        Start::Fresh => RunPart { start: true, started_at_tick: 0, frames: None },
+        Start::Shared(shared) => RunPart { start: true, started_at_tick: 0, frames: Some(shared.ticks()) },
+        Start::Fork(_) => RunPart { start: false, started_at_tick: 0, frames: None },
+    };
+    let ran = lp.run_part(&mut procedure, part, &mut sink).map_err(|e| e.to_string())?;
+    let value = match (ran, start) {
+        (None, Start::Shared(shared)) => {
             if let Some(e) = csv_error {
                 return Err(format!("writing the time series: {e}"));
             }
             let csv = match csv {
                 Some((w, _, next)) => {
                     let rows = w.rows();
-                    match w.into_inner().map_err(|e| format!("writing the time series: {e}"))? {
-                        CsvOut::Memory(bytes) => Some((bytes, rows, next)),
-                        CsvOut::File(_) => return Err("a shared excitation writes no file".into()),
+                    let sink = w.into_inner().and_then(|b| b.into_inner().map_err(|e| e.into_error()));
+                    match sink.map_err(|e| format!("writing the time series: {e}"))? {
+                        CsvSink::Memory(bytes) => Some((bytes, rows, next)),
+                        CsvSink::File(_) => return Err("a shared excitation writes no file".into()),
                     }
                 }
                 None => None,
@@ -620,17 +627,18 @@ fn run_case(
             let frames = shared.ticks();
             return Ok(Ran::Prefix(Prefix { lp: Mutex::new(lp), frames, trace, csv }));
         }
-    }
-    .map_err(|e| e.to_string())?;
+        (Some(_), Start::Shared(shared)) => {
+            return Err(format!("the shared excitation finished within its {} ticks", shared.ticks()))
+        }
+        (value, _) => value.unwrap_or_default(),
+    };
     if let Some(e) = csv_error {
         return Err(format!("writing the time series: {e}"));
     }
     if let Some((w, _, _)) = csv {
-        match w.into_inner().map_err(|e| format!("writing the time series: {e}"))? {
-            CsvOut::File(f) => {
-                f.into_inner().map_err(|e| format!("writing the time series: {}", e.into_error()))?;
-            }
-            CsvOut::Memory(_) => return Err("a case's time series went to memory".into()),
+        let sink = w.into_inner().and_then(|b| b.into_inner().map_err(|e| e.into_error()));
+        if let CsvSink::Memory(_) = sink.map_err(|e| format!("writing the time series: {e}"))? {
+            return Err("a case's time series went to memory".into());
         }
     }
     let outcome = match case.kind {

@@ -4,7 +4,22 @@
 //! The plan is cut into independent cases (experiment × Kp × stop phase), run
 //! in parallel on the available cores, each on its own simulated bench with an
 //! unpaced [`crate::control::SimClock`] — the same control loop and procedures
-//! the TUI drives in real time. Results go into the output directory through
+//! the TUI drives in real time.
+//!
+//! Shared excitation. The settling cases of an experiment on a sine (every
+//! gain, every stop phase) compute exactly the same thing until just before
+//! the earliest of their stops: the same sine with the controller disarmed.
+//! That part runs once ([`crate::experiment::settling::SharedExcitation`],
+//! its length proven by [`crate::experiment::settling::shared_excitation_ticks`]),
+//! and every case is forked from it (the bench's sine stopped at the case's
+//! own phase, the case's gain set) and runs on like any other, with the
+//! prefix's CSV rows and plot trace copied in: the files and `summary.json`
+//! are bit for bit those of every case run from t = 0; only
+//! `run.simulated_ticks` (the ticks actually stepped, against
+//! `run.control_ticks`, each case counted from its start) and the wall time
+//! show it. `bench_shaker`'s plan steps 7.9 M ticks instead of 15.0 M.
+//!
+//! Results go into the output directory through
 //! [`crate::report::OutputDir`], so a failed or interrupted run leaves nothing
 //! half-written, and a directory holding anything but an earlier result of
 //! this program is refused before any case runs (an earlier result is kept as
