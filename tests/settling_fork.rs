@@ -158,6 +158,21 @@ fn stops_close_to_the_excitation_end_and_one_thread() {
     assert_eq!(shared.run.simulated_ticks, shared.run.control_ticks, "nothing to share");
 }
 
+#[test]
+fn a_shared_time_series_too_long_to_hold_is_not_shared() {
+    use avc_tui::headless::cases::SHARED_CSV_MAX_ROWS;
+    // Rows at every tick of 1500 Hz: 12 s of excitation is 17 500 rows
+    // before the stop, over the 16 384 held; 10 s is under.
+    assert_eq!(SHARED_CSV_MAX_ROWS, 16_384);
+    for (excite_s, shared) in [(12.0, false), (10.0, true)] {
+        let mut p =
+            small(load_profile("bench_shaker").expect("shipped").chain, excite_s, 2, vec![0.0, 520.0]);
+        settling_mut(&mut p).csv_rate_hz = Some(1500.0);
+        let (s, _, _) = assert_same_both_ways(&p, 2);
+        assert_eq!(s.run.simulated_ticks < s.run.control_ticks, shared, "excite {excite_s} s");
+    }
+}
+
 fn spec(kp: f64, excite_s: f64, phase: f64) -> SettlingSpec {
     SettlingSpec {
         kp,

@@ -40,6 +40,11 @@ pub const TRACE_COLUMNS: usize = 4096;
 /// relaxed atomic load per 256 ticks costs nothing measurable, and even an
 /// unoptimised build runs 256 ticks in well under a millisecond.
 pub const CANCEL_CHECK_TICKS: u64 = 256;
+/// Most CSV rows a shared excitation holds in memory for the cases forked
+/// from it (about 2–4 MB, within the cost estimate's slack: 164 s at 100 Hz);
+/// a longer excitation is not shared, so memory stays independent of the
+/// simulated length.
+pub const SHARED_CSV_MAX_ROWS: u64 = 1 << 14;
 /// Why a stopped case failed (never shown: the run reports `Cancelled`).
 const STOPPED: &str = "stopped";
 
@@ -737,10 +742,15 @@ fn families(profile: &Profile, base_dir: &Path, cases: &[Case], robot_motions: &
         };
         let refs: Vec<&SettlingSpec> = specs.iter().collect();
         let Some(shared) = SharedExcitation::new(&refs, period_s) else { continue };
-        // One CSV rate for the cases that write one (the experiment's).
+        // One CSV rate for the cases that write one (the experiment's), and
+        // the shared rows few enough to hold in memory.
         let mut rates = members.iter().filter_map(|&i| cases[i].csv_rate_hz);
         let rate = rates.next();
         if rates.any(|r| Some(r) != rate) {
+            continue;
+        }
+        let every = rate.map(|r| ((profile.controller.sample_rate_hz / r).round() as u64).max(1));
+        if every.is_some_and(|every| shared.ticks() / every > SHARED_CSV_MAX_ROWS) {
             continue;
         }
         let keeps_trace =
