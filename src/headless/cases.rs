@@ -726,7 +726,11 @@ struct Family {
 fn families(profile: &Profile, base_dir: &Path, cases: &[Case], robot_motions: &RobotMotions) -> Vec<Family> {
     let period_s = 1.0 / profile.controller.sample_rate_hz;
     let mut out = Vec::new();
-    for e in 0..profile.experiments.len() {
+    for (e, experiment) in profile.experiments.iter().enumerate() {
+        // Only a sine is shared (a transient's motion is not even built here).
+        if !matches!(experiment.excitation, Excitation::Sine { .. }) {
+            continue;
+        }
         let members: Vec<usize> = (0..cases.len())
             .filter(|&i| cases[i].experiment == e && matches!(cases[i].kind, CaseKind::Settling { .. }))
             .collect();
