@@ -849,7 +849,8 @@ pub(crate) struct PoolRuns {
 /// once it is done every case of the family is forked from it and handed
 /// out like the others; the biggest tasks go first, so both cores stay busy
 /// to the end. A shared excitation that fails gives its cases back to be run
-/// whole (each then fails or not on its own). With `stop_on_failure` the
+/// whole (each then fails or not on its own), and so does a fork that fails
+/// (its run then has `CaseRun::shared_ticks` 0). With `stop_on_failure` the
 /// first failure stops handing out work.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn run_pool(
@@ -940,6 +941,15 @@ pub(crate) fn run_pool(
                             Ok(Ran::Case(run)) => Ok(run),
                             Ok(Ran::Prefix(_)) => Err("a fork ran as a shared excitation".into()),
                             Err(e) => Err(e),
+                        };
+                        // A fork that fails (it should not: the fork point is
+                        // proven) gives way to the case run whole, whose
+                        // result is the one that counts.
+                        let r = match r {
+                            Err(_) if !stop.load(Ordering::Relaxed) => {
+                                run_whole(profile, model, base_dir, case, csv_dir, &robot_motions, stop)
+                            }
+                            r => r,
                         };
                         finished(i, r);
                     }
