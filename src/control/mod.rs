@@ -55,7 +55,7 @@ pub use messages::{
     Command, Frame, StopReason, Telemetry, ABORTED_BY_DISARM, ABORTED_BY_OPERATOR, ABORTED_BY_STOP_EXCITATION,
 };
 pub use procedure::{LoopContext, Procedure, ProcedureStatus};
-pub use runner::{ControlLoop, LoopError};
+pub use runner::{ControlLoop, LoopError, RunPart};
 pub use stats::{LoopStats, LoopStatsSnapshot};
 pub use thread::{
     CpuRequest, DeadMan, LoopCpu, LoopExit, LoopHandle, LoopJoin, PinRefused, SpawnOptions,

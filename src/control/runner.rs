@@ -380,7 +380,129 @@ impl<B: Bench, C: Clock> ControlLoop<B, C> {
     }
 }
 
+impl<B: Bench, C: Clock> ControlLoop<B, C> {
+    /// The start of [`Self::run_procedure`]: `on_start` and the procedure's
+    /// first `frames` frames, exactly as that run has them, every frame to
+    /// `sink`; the loop is then left in the middle of the run (on an exact
+    /// clock the clock and statistics not yet caught up, the bench as the
+    /// procedure left it), for [`Self::resume_procedure`] on it or on a
+    /// fork of it ([`ControlLoop::fork_restopped`]). Nothing else should
+    /// tick it before that. An error, or the procedure finishing before its
+    /// `frames`-th frame, ends the run as `run_procedure` would (made safe,
+    /// caught up) and is returned; a finish as [`LoopError::Procedure`].
+    pub fn start_procedure<P: Procedure + ?Sized, S: FnMut(&Frame) + ?Sized>(
+        &mut self,
+        procedure: &mut P,
+        frames: u64,
+        sink: &mut S,
+    ) -> Result<(), LoopError> {
+        let part = RunPart { start: true, started_at_tick: self.ticks, frames: Some(frames) };
+        match self.run_part(procedure, part, sink)? {
+            None => Ok(()),
+            Some(_) => Err(LoopError::Procedure {
+                name: procedure.name().to_string(),
+                message: format!("finished within its first {frames} frames"),
+            }),
+        }
+    }
+
+    /// The rest of a run begun by [`Self::start_procedure`] (on this loop or
+    /// on the loop this one was forked from) with the procedure in the state
+    /// that run left it, when the loop had done `started_at_tick` ticks at
+    /// its start: every further frame to `sink`, and the result, exactly as
+    /// [`Self::run_procedure`] from the start would give them (the same
+    /// time limit, the same safe stop and catch-up on every way out).
+    pub fn resume_procedure<P: Procedure + ?Sized, S: FnMut(&Frame) + ?Sized>(
+        &mut self,
+        procedure: &mut P,
+        started_at_tick: u64,
+        sink: &mut S,
+    ) -> Result<serde_json::Value, LoopError> {
+        let part = RunPart { start: false, started_at_tick, frames: None };
+        Ok(self.run_part(procedure, part, sink)?.unwrap_or_default())
+    }
+
+    /// [`Self::run_procedure`], [`Self::start_procedure`] or
+    /// [`Self::resume_procedure`] as `part` says, in one function: a caller
+    /// that runs one sink in all three ways (the headless runner) has the
+    /// loop compiled once for it, with the sink inlined. `Ok(None)`: the
+    /// procedure is still running after `part.frames` frames (the loop left
+    /// in the middle of the run); otherwise the run has ended as
+    /// `run_procedure` ends it.
+    pub fn run_part<P: Procedure + ?Sized, S: FnMut(&Frame) + ?Sized>(
+        &mut self,
+        procedure: &mut P,
+        part: RunPart,
+        sink: &mut S,
+    ) -> Result<Option<serde_json::Value>, LoopError> {
+        let mut guard = SafeExit { lp: self, done: false };
+        let name = procedure.name().to_string();
+        let started_at = if part.start { guard.lp.ticks } else { part.started_at_tick };
+        let limit = TimeLimit::of(procedure.time_limit_s(), guard.lp.period_s, started_at);
+        let frames = part.frames.unwrap_or(u64::MAX);
+        let result = if part.start {
+            match procedure.on_start(&mut guard.lp.context()) {
+                ProcedureStatus::Running => drive_frames(guard.lp, procedure, sink, name, limit, frames),
+                ProcedureStatus::Done(value) => Ok(Some(value)),
+                ProcedureStatus::Failed(message) => Err(LoopError::Procedure { name, message }),
+            }
+        } else {
+            drive_frames(guard.lp, procedure, sink, name, limit, frames)
+        };
+        if let Ok(None) = result {
+            // Still running: the run goes on, so the guard must not end it.
+            guard.done = true;
+            return Ok(None);
+        }
+        // As `run_procedure`: made safe first, the procedure's error first.
+        let safe = guard.finish();
+        let value = result?;
+        safe?;
+        Ok(value)
+    }
+}
+
+/// Which part of a procedure's run [`ControlLoop::run_part`] runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RunPart {
+    /// Start the procedure (`on_start`) first; otherwise it was started
+    /// when the loop (or the loop this one was forked from) had done
+    /// `started_at_tick` ticks, and its time limit counts from there.
+    pub start: bool,
+    pub started_at_tick: u64,
+    /// At most this many frames (`None`: to the procedure's end).
+    pub frames: Option<u64>,
+}
+
 impl ControlLoop<SimBench, SimClock> {
+    /// A copy of this loop as it is, in the middle of a run too (ticks,
+    /// clock, statistics, the ticks whose bookkeeping is deferred, the next
+    /// deadline), with gain `kp` and its bench's base motion brought to rest
+    /// at `stop_s` of the motion's own time over `ramp_s` instead
+    /// ([`SimBench::restopped`]): what a run that had set that gain and
+    /// started that stopping motion from the beginning would hold now, as
+    /// long as nothing so far depended on either (the controller disarmed,
+    /// every grid instant before `stop_s`). Resumed with
+    /// [`Self::resume_procedure`], it ends with the clock and `LoopStats`
+    /// of that run. A bad gain or a motion that cannot be restopped is an error.
+    pub fn fork_restopped(&self, kp: f64, stop_s: f64, ramp_s: f64) -> Result<Self, LoopError> {
+        let io = self.io();
+        let bench = io.bench.restopped(stop_s, ramp_s)?;
+        let mut controller = self.controller.clone();
+        controller.set_kp(kp)?;
+        Ok(Self {
+            io: Some(Io { bench, clock: io.clock }),
+            controller,
+            period: self.period,
+            period_s: self.period_s,
+            ticks: self.ticks,
+            next_deadline: self.next_deadline,
+            deferred: self.deferred,
+            stats: self.stats.clone(),
+            record_truth: self.record_truth,
+        })
+    }
+
     /// The headless loop of a profile: its simulated bench (chain held to the
     /// controller's limit) at its sample rate, its controller (disarmed), in
     /// simulated time.
@@ -408,9 +530,23 @@ fn drive<B: Bench, C: Clock, P: Procedure + ?Sized, S: FnMut(&Frame) + ?Sized>(
         ProcedureStatus::Done(value) => return Ok(value),
         ProcedureStatus::Failed(message) => return Err(LoopError::Procedure { name, message }),
     }
+    drive_frames(lp, procedure, sink, name, limit, u64::MAX).map(|done| done.unwrap_or_default())
+}
+
+/// The frames of [`drive`] after `on_start`, at most `frames` of them:
+/// `Some(result)` when the procedure finished, `None` when it was still
+/// running after the last one.
+fn drive_frames<B: Bench, C: Clock, P: Procedure + ?Sized, S: FnMut(&Frame) + ?Sized>(
+    lp: &mut ControlLoop<B, C>,
+    procedure: &mut P,
+    sink: &mut S,
+    name: String,
+    limit: TimeLimit,
+    frames: u64,
+) -> Result<Option<serde_json::Value>, LoopError> {
     // Written in place by every tick.
     let mut frame = Frame::default();
-    loop {
+    for _ in 0..frames {
         if limit.expired(lp.ticks) {
             return Err(LoopError::TimedOut { name, limit_s: limit.limit_s() });
         }
@@ -424,8 +560,9 @@ fn drive<B: Bench, C: Clock, P: Procedure + ?Sized, S: FnMut(&Frame) + ?Sized>(
         sink(&frame);
         match procedure.on_frame(&frame, &mut lp.context()) {
             ProcedureStatus::Running => {}
-            ProcedureStatus::Done(value) => return Ok(value),
+            ProcedureStatus::Done(value) => return Ok(Some(value)),
             ProcedureStatus::Failed(message) => return Err(LoopError::Procedure { name, message }),
         }
     }
+    Ok(None)
 }

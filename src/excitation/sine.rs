@@ -223,6 +223,12 @@ impl Sine {
         }
     }
 
+    /// The instant of the latest grid evaluation, `i·h` (`None` before the
+    /// first): the grid is walked forwards, so nothing later was evaluated.
+    fn latest_on_grid_s(&self) -> Option<f64> {
+        (self.rotor.h != 0.0).then_some(self.rotor.i as f64 * self.rotor.h)
+    }
+
     /// When the drive stops (start of the ramp), s.
     pub fn stop_s(&self) -> Option<f64> {
         self.stop.map(|s| s.at_s)
@@ -260,6 +266,22 @@ impl BaseMotion for Sine {
             }
         }
         self.period_on_grid_otherwise(j, h, rotating)
+    }
+
+    /// A sine without a stop, brought to rest at `stop_s`: `stopping_at` on
+    /// a copy, rotor included. Before its stop a stopped sine makes exactly
+    /// the evaluations of the unstopped one (a period rotates while its later
+    /// instant `(2j + 2)·h` is before the stop), so as long as the latest
+    /// one, `i·h`, is before `stop_s`, the copy is bit for bit the sine that
+    /// had been stopping at `stop_s` from the start. A sine that already has
+    /// a stop is refused: it may have started its ramp, which leaves no trace
+    /// in the rotor.
+    fn restopped(&self, stop_s: f64, ramp_s: f64) -> Option<Box<dyn BaseMotion>> {
+        if self.stop.is_some() || self.latest_on_grid_s().is_some_and(|t| t >= stop_s) {
+            return None;
+        }
+        let stopped = (*self).stopping_at(stop_s, ramp_s).ok()?;
+        Some(Box::new(stopped))
     }
 
     fn state_on_grid(&mut self, i: u64, h: f64) -> BaseState {
@@ -379,6 +401,33 @@ mod tests {
                 assert_eq!(pair, single, "period {j}");
             }
         }
+    }
+
+    #[test]
+    fn a_restopped_sine_is_the_sine_stopped_from_the_start() {
+        // 1500 Hz periods: the stop at 1 s is the grid instant 3000 of T/2.
+        let h = 0.5 / 1500.0;
+        let sine = Sine::new(3.59, 7.04e-5).expect("valid");
+        let mut stopped = sine.stopping_at(1.0, 0.05).expect("valid");
+        let mut unstopped = sine;
+        assert!(unstopped.restopped(1.0, 0.05).is_some(), "nothing evaluated yet");
+        // Periods 0..1499 end at instants 2..=3000: the last one at the stop.
+        for j in 0..1499 {
+            assert_eq!(stopped.period_on_grid(j, h), unstopped.period_on_grid(j, h));
+        }
+        let mut copy = unstopped.restopped(1.0, 0.05).expect("latest instant 2998·h, before 1 s");
+        assert_eq!(copy.duration_s(), Some(1.05));
+        for j in 1499..1700 {
+            assert_eq!(copy.period_on_grid(j, h), stopped.period_on_grid(j, h), "period {j}");
+        }
+        assert_eq!(copy.end_velocity_m_s(), stopped.end_velocity_m_s());
+        // Once an instant at the stop was evaluated, it is too late; a
+        // stopped sine is refused whatever the stop.
+        unstopped.period_on_grid(1499, h);
+        assert!(unstopped.restopped(1.0, 0.05).is_none());
+        assert!(unstopped.restopped(1.0 + 1e-9, 0.05).is_some());
+        assert!(stopped.restopped(2.0, 0.05).is_none());
+        assert!(unstopped.restopped(2.0, 0.0).is_none(), "a bad ramp");
     }
 
     #[test]

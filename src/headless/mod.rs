@@ -4,7 +4,22 @@
 //! The plan is cut into independent cases (experiment × Kp × stop phase), run
 //! in parallel on the available cores, each on its own simulated bench with an
 //! unpaced [`crate::control::SimClock`] — the same control loop and procedures
-//! the TUI drives in real time. Results go into the output directory through
+//! the TUI drives in real time.
+//!
+//! Shared excitation. The settling cases of an experiment on a sine (every
+//! gain, every stop phase) compute exactly the same thing until just before
+//! the earliest of their stops: the same sine with the controller disarmed.
+//! That part runs once ([`crate::experiment::settling::SharedExcitation`],
+//! its length proven by [`crate::experiment::settling::shared_excitation_ticks`]),
+//! and every case is forked from it (the bench's sine stopped at the case's
+//! own phase, the case's gain set) and runs on like any other, with the
+//! prefix's CSV rows and plot trace copied in: the files and `summary.json`
+//! are bit for bit those of every case run from t = 0; only
+//! `run.simulated_ticks` (the ticks actually stepped, against
+//! `run.control_ticks`, each case counted from its start) and the wall time
+//! show it. `bench_shaker`'s plan steps 7.9 M ticks instead of 15.0 M.
+//!
+//! Results go into the output directory through
 //! [`crate::report::OutputDir`], so a failed or interrupted run leaves nothing
 //! half-written, and a directory holding anything but an earlier result of
 //! this program is refused before any case runs (an earlier result is kept as
@@ -35,7 +50,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-pub use cases::{plan_cases, Case, CaseKind, CaseOutcome, CANCEL_CHECK_TICKS};
+pub use cases::{plan_cases, Case, CaseKind, CaseOutcome, Sharing, CANCEL_CHECK_TICKS};
 pub use summary::{ResultRow, RunInfo, Summary};
 
 use crate::model::build::{build_model, ModelError};
@@ -102,6 +117,28 @@ pub fn run_plan_until(
     options: &HeadlessOptions,
     stop: &AtomicBool,
 ) -> Result<Summary, HeadlessError> {
+    run_plan_sharing(profile, profile_path, options, stop, Sharing::On)
+}
+
+/// [`run_plan`] with every case run whole from its t = 0, none forked from a
+/// shared excitation: the same results, bit for bit, more slowly (for the
+/// tests that check it; only `summary.run`'s ticks and wall time differ).
+#[doc(hidden)]
+pub fn run_plan_unshared(
+    profile: &Profile,
+    profile_path: &Path,
+    options: &HeadlessOptions,
+) -> Result<Summary, HeadlessError> {
+    run_plan_sharing(profile, profile_path, options, &AtomicBool::new(false), Sharing::Off)
+}
+
+fn run_plan_sharing(
+    profile: &Profile,
+    profile_path: &Path,
+    options: &HeadlessOptions,
+    stop: &AtomicBool,
+    sharing: Sharing,
+) -> Result<Summary, HeadlessError> {
     let stopped = || stop.load(Ordering::Relaxed);
     if profile.experiments.is_empty() {
         return Err(HeadlessError::EmptyPlan);
@@ -120,9 +157,11 @@ pub fn run_plan_until(
     if stopped() {
         return Err(HeadlessError::Cancelled);
     }
-    let outcomes = cases::run_cases(profile, &model, base_dir, &cases, options, out.path(), stop)?;
+    let ran = cases::run_cases(profile, &model, base_dir, &cases, options, out.path(), stop, sharing)?;
+    let outcomes = ran.runs;
     let workers = options.jobs.clamp(1, cases.len().max(1));
     let mut summary = Summary::assemble(profile, profile_path, &model, &cases, &outcomes, workers, started)?;
+    summary.run.simulated_ticks += ran.shared_ticks;
     summary.cost = Some(cost);
     finite::check(&summary)?;
     output::write_all(profile, &model, &summary, &cases, &outcomes, &out)?;

@@ -655,6 +655,16 @@ fn sibling(path: &Path, tag: &str) -> Result<PathBuf, ReportError> {
     suffixed(path, &format!(".{tag}-{}-{n}", std::process::id()))
 }
 
+/// Start `file`'s fsync on a thread of its own, so that the device writes it
+/// while the caller goes on (a finished CSV while the next cases run). Only
+/// a head start: whoever needs the file durable syncs it again and hears of
+/// any error then ([`OutputDir::commit`] syncs every file before its
+/// rename; a second fsync of a synced file costs next to nothing).
+pub fn sync_soon(file: File) {
+    // A thread that cannot start only loses the head start.
+    let _ = std::thread::Builder::new().name("sync-soon".into()).spawn(move || file.sync_data());
+}
+
 /// Threads that fsync a result's files at once (see [`sync_tree`]).
 const SYNC_THREADS: usize = 8;
 

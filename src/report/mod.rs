@@ -38,7 +38,9 @@ mod xml;
 use std::io;
 use std::path::PathBuf;
 
-pub use atomic::{write_atomic, write_own_file, OutputDir, MARKER_FILE, PREVIOUS_SUFFIX, SIGNATURE};
+pub use atomic::{
+    sync_soon, write_atomic, write_own_file, OutputDir, MARKER_FILE, PREVIOUS_SUFFIX, SIGNATURE,
+};
 pub use csv::{Column, CsvWriter};
 pub use decimate::{decimate_sorted, Decimator};
 pub use dots::{DotChart, DotGroup, DotRow};
