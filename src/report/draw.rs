@@ -6,7 +6,7 @@ use std::fmt::{self, Write as _};
 
 use super::geom::{polylines, Axis, Rect};
 use super::svg::{MarkerShape, Series, Style, OKABE_ITO};
-use super::xml::px;
+use super::xml::{push_px, px};
 
 /// A series resolved to pixels.
 pub(super) struct Drawn {
@@ -140,7 +140,10 @@ pub(super) fn render_series(out: &mut String, s: &Series, d: &Drawn) -> fmt::Res
         let mut path = String::new();
         for line in &d.lines {
             for (i, p) in line.iter().enumerate() {
-                write!(path, "{}{} {}", if i == 0 { 'M' } else { 'L' }, px(p.0), px(p.1))?;
+                path.push(if i == 0 { 'M' } else { 'L' });
+                push_px(&mut path, p.0);
+                path.push(' ');
+                push_px(&mut path, p.1);
             }
         }
         writeln!(
