@@ -668,42 +668,49 @@ pub fn sync_soon(file: File) {
 /// Threads that fsync a result's files at once (see [`sync_tree`]).
 const SYNC_THREADS: usize = 8;
 
-/// fsyncs every file under `dir`, then the directories themselves. The files
-/// are synced from several threads at once: each `fsync` still returns only
-/// once that file is on the device, but the file system commits concurrent
-/// syncs together (ext4's journal takes them in one transaction), so a result
-/// of 40 files costs about one device flush instead of 40 in a row.
+/// fsyncs every file under `dir` and the directories themselves, from
+/// several threads at once: each `fsync` still returns only once its file
+/// (or a directory's entries) is on the device, but the file system commits
+/// concurrent syncs together (ext4's journal takes them in one transaction),
+/// so a result of 40 files costs about one device flush instead of 40 in a
+/// row. A directory needs no order against the files it names: its sync
+/// makes the names durable, theirs the data, and all of it comes before the
+/// caller's rename.
 fn sync_tree(dir: &Path) -> Result<(), ReportError> {
     let mut files = Vec::new();
     let mut dirs = Vec::new();
     list_tree(dir, &mut files, &mut dirs)?;
     let next = std::sync::atomic::AtomicUsize::new(0);
     let first_error: std::sync::Mutex<Option<ReportError>> = std::sync::Mutex::new(None);
+    let total = files.len() + dirs.len();
     let sync_some = || loop {
         let i = next.fetch_add(1, Ordering::Relaxed);
-        let Some(path) = files.get(i) else { break };
+        let Some(path) = files.get(i) else {
+            // Directories: best effort, as `sync_dir` everywhere.
+            match dirs.get(i - files.len()) {
+                Some(d) => sync_dir(d),
+                None => break,
+            }
+            continue;
+        };
         if let Err(e) = File::open(path).and_then(|f| f.sync_all()) {
             if let Ok(mut slot) = first_error.lock() {
                 slot.get_or_insert(ReportError::io("sync", path, e));
             }
-            next.store(files.len(), Ordering::Relaxed);
+            next.store(total, Ordering::Relaxed);
         }
     };
-    let helpers = SYNC_THREADS.min(files.len()).saturating_sub(1);
+    let helpers = SYNC_THREADS.min(total).saturating_sub(1);
     std::thread::scope(|s| {
         for _ in 0..helpers {
             s.spawn(sync_some);
         }
         sync_some();
     });
-    if let Some(e) = first_error.into_inner().unwrap_or_else(|poisoned| poisoned.into_inner()) {
-        return Err(e);
+    match first_error.into_inner().unwrap_or_else(|poisoned| poisoned.into_inner()) {
+        Some(e) => Err(e),
+        None => Ok(()),
     }
-    // Deepest first, so a directory is synced after the entries it holds.
-    for d in dirs.iter().rev() {
-        sync_dir(d);
-    }
-    Ok(())
 }
 
 /// Every regular file under `dir`, and `dir` with its subdirectories (parents first).
