@@ -111,18 +111,19 @@ impl Decimator {
         }
     }
 
-    /// [`Decimator::growing`] that starts wide: at the widest
-    /// `initial_width·2^m` whose columns span at most `least_span` (plain
-    /// `initial_width` when even that is wider). When the samples do span
-    /// at least `least_span`, the width a plain growing decimator would
-    /// double its way to is at least this one and the columns end exactly
+    /// [`Decimator::growing`] that starts wide: at `initial_width·2^m` for
+    /// the first m whose columns span more than `least_span` (with a
+    /// relative margin of 1e-9). When the samples do span at least
+    /// `least_span`, a plain growing decimator would have to double past
+    /// every narrower width (its columns would not reach the last sample),
+    /// so it ends at this width or a wider one, and the columns end exactly
     /// the same (edges `origin + k·w` with w a power-of-two multiple of
-    /// `initial_width` are the same numbers, and merging is exact), without
+    /// `initial_width` are the same numbers, and merging is exact): without
     /// the merges and the column changes of the narrow start.
     pub fn growing_over(columns: usize, initial_width: f64, least_span: f64) -> Decimator {
         let mut d = Decimator::growing(columns, initial_width);
         let n = d.cells.len() as f64;
-        while least_span.is_finite() && 2.0 * d.width * n <= least_span {
+        while least_span.is_finite() && d.width * n * (1.0 + 1e-9) <= least_span {
             d.width *= 2.0;
         }
         // `clear` returns to this width.
@@ -659,7 +660,7 @@ mod tests {
         // decimator doubles from 1/1500 s to 2^11/1500 s (64·1024/1500 =
         // 43.7 s < 50 s ≤ 64·2048/1500 = 87.4 s). Started at any width its
         // run passes through, the columns end the same; a `least_span` of
-        // 49 s starts at 2^10/1500 (43.7 s ≤ 49 s < 87.4 s).
+        // 49 s starts at 2^11/1500 already (43.7 s ≤ 49 s < 87.4 s).
         let dt = 1.0 / 1500.0;
         let push_all = |d: &mut Decimator, e: &mut Decimator| {
             for i in 1..=75_000u32 {
@@ -674,7 +675,8 @@ mod tests {
         for least_span in [0.0, 1.0, 21.0, 43.0, 49.0, 50.0 - 2.0 * dt] {
             let mut wide = Decimator::growing_over(64, dt, least_span);
             let mut wide_b = wide.clone();
-            assert!(wide.column_width() * 64.0 <= least_span.max(64.0 * dt));
+            assert!(wide.column_width() / 2.0 * 64.0 <= least_span.max(32.0 * dt));
+            assert!(wide.column_width() <= plain.column_width());
             push_all(&mut wide, &mut wide_b);
             assert_eq!(wide.cells, plain.cells, "least span {least_span}");
             assert_eq!(wide_b.cells, plain_b.cells, "least span {least_span}");
@@ -683,13 +685,14 @@ mod tests {
             };
             assert_eq!(bits(&wide), bits(&plain), "the gaps' NaN too");
         }
-        assert_eq!(Decimator::growing_over(64, dt, 49.0).column_width(), 1024.0 * dt);
+        assert_eq!(Decimator::growing_over(64, dt, 49.0).column_width(), 2048.0 * dt);
+        assert_eq!(Decimator::growing_over(64, dt, 43.0).column_width(), 1024.0 * dt);
         // A bound longer than the samples turn out to be gives wider columns
-        // (64·4096/1500 = 174.8 s ≤ 200 s).
+        // (64·4096/1500 = 174.8 s ≤ 200 s < 349.5 s).
         let mut too_wide = Decimator::growing_over(64, dt, 200.0);
         let mut too_wide_b = too_wide.clone();
         push_all(&mut too_wide, &mut too_wide_b);
-        assert_eq!(too_wide.column_width(), 4096.0 * dt);
+        assert_eq!(too_wide.column_width(), 8192.0 * dt);
     }
 
     #[test]
