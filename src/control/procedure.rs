@@ -91,14 +91,17 @@ impl TimeLimit {
 pub struct LoopContext<'a> {
     pub(crate) controller: &'a mut Controller,
     pub(crate) bench: &'a mut dyn Bench,
-    pub(crate) time_s: f64,
+    /// Ticks done: the time is worked out only when asked for (most
+    /// frames never ask).
+    pub(crate) ticks: u64,
     pub(crate) period_s: f64,
 }
 
 impl LoopContext<'_> {
-    /// The latest sample instant, s (loop time, as in [`Frame::time_s`]).
+    /// The latest sample instant, s (loop time, as in [`Frame::time_s`]:
+    /// the same `ticks·T`).
     pub fn time_s(&self) -> f64 {
-        self.time_s
+        self.ticks as f64 * self.period_s
     }
 
     pub fn period_s(&self) -> f64 {

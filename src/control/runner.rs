@@ -305,11 +305,10 @@ impl<B: Bench, C: Clock> ControlLoop<B, C> {
 
     /// The procedure's view of the loop, at the latest sample.
     pub fn context(&mut self) -> LoopContext<'_> {
-        let time_s = self.time_s();
         LoopContext {
             controller: &mut self.controller,
             bench: &mut self.io.as_mut().expect(IO_PRESENT).bench,
-            time_s,
+            ticks: self.ticks,
             period_s: self.period_s,
         }
     }
