@@ -10,8 +10,9 @@
 //! that resolution (the method of oscilloscopes' "peak detect" mode and of
 //! plotting libraries' min/max downsampling).
 //!
-//! [`Decimator`] takes samples one at a time in fixed memory (one small
-//! record per column, allocated up front):
+//! [`Decimator`] takes samples one at a time in fixed memory (room for one
+//! small record per column allocated up front, each written when a sample
+//! first reaches it):
 //!
 //! - [`Decimator::with_range`]: a fixed x range, e.g. the scope's time window
 //!   or a plot's pixel columns; samples outside it are counted and dropped.
@@ -61,10 +62,14 @@ const NO_COLUMN: (usize, f64, f64) = (0, f64::INFINITY, f64::NEG_INFINITY);
 /// Streaming min/max decimation into a fixed number of columns. Column k
 /// covers `[x_lo + k·w, x_lo + (k+1)·w)` for width w (the last column of a
 /// fixed range also takes its right edge).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct Decimator {
-    /// One per column, allocated once.
+    /// Columns `0..cells.len()`, the rest empty: room for every column is
+    /// allocated at once, and a column's memory is first written when a
+    /// sample reaches it (a run that ends early touches only what it used).
     cells: Vec<Cell>,
+    /// Number of columns (fixed at creation).
+    columns: usize,
     /// x of the left edge of column 0; `None` until the first sample when growing.
     origin: Option<f64>,
     width: f64,
@@ -84,7 +89,8 @@ impl Decimator {
         let width = (x_hi - x_lo) / columns as f64;
         let ok = x_lo.is_finite() && width.is_finite() && width > 0.0;
         Decimator {
-            cells: vec![Cell::Empty; columns],
+            cells: Vec::with_capacity(columns),
+            columns,
             origin: ok.then_some(x_lo),
             width: if ok { width } else { 0.0 },
             initial_width: 0.0,
@@ -101,7 +107,8 @@ impl Decimator {
         let columns = columns.max(2);
         let width = if initial_width.is_finite() && initial_width > 0.0 { initial_width } else { 1e-9 };
         Decimator {
-            cells: vec![Cell::Empty; columns],
+            cells: Vec::with_capacity(columns),
+            columns,
             origin: None,
             width,
             initial_width: width,
@@ -122,7 +129,7 @@ impl Decimator {
     /// the merges and the column changes of the narrow start.
     pub fn growing_over(columns: usize, initial_width: f64, least_span: f64) -> Decimator {
         let mut d = Decimator::growing(columns, initial_width);
-        let n = d.cells.len() as f64;
+        let n = d.columns as f64;
         while least_span.is_finite() && d.width * n * (1.0 + 1e-9) <= least_span {
             d.width *= 2.0;
         }
@@ -133,7 +140,7 @@ impl Decimator {
 
     /// Number of columns (fixed at creation).
     pub fn columns(&self) -> usize {
-        self.cells.len()
+        self.columns
     }
 
     /// Current column width in x units.
@@ -149,7 +156,7 @@ impl Decimator {
     /// Forget every sample; a growing decimator also forgets its origin and
     /// returns to the width it started at.
     pub fn clear(&mut self) {
-        self.cells.fill(Cell::Empty);
+        self.cells.clear();
         if self.growing {
             self.origin = None;
             self.width = self.initial_width;
@@ -226,12 +233,15 @@ impl Decimator {
         self.current == other.current
             && self.origin == other.origin
             && self.width == other.width
-            && self.cells.len() == other.cells.len()
+            && self.columns == other.columns
     }
 
     /// The sample (x, y) into column `k`.
     #[inline]
     fn record(&mut self, k: usize, x: f64, y: f64) {
+        if k >= self.cells.len() {
+            self.cells.resize(k + 1, Cell::Empty);
+        }
         let cell = &mut self.cells[k];
         if !y.is_finite() {
             match cell {
@@ -266,7 +276,7 @@ impl Decimator {
         let (k, lo, hi) = self.current;
         let origin = self.origin?;
         let next = k + 1;
-        if lo < hi && x >= hi && next < self.cells.len() {
+        if lo < hi && x >= hi && next < self.columns {
             let next_hi = self.edge(origin, next + 1);
             (x < next_hi).then_some((next, next_hi))
         } else {
@@ -279,7 +289,7 @@ impl Decimator {
         if x < origin {
             return None;
         }
-        let n = self.cells.len();
+        let n = self.columns;
         let mut k = self.nominal_column(origin, x);
         if !self.growing {
             // The right edge belongs to the last column.
@@ -320,9 +330,8 @@ impl Decimator {
             let b = if 2 * i + 1 < n { self.cells[2 * i + 1] } else { Cell::Empty };
             self.cells[i] = merge(a, b);
         }
-        for c in &mut self.cells[n.div_ceil(2)..] {
-            *c = Cell::Empty;
-        }
+        // The columns past those written are empty, as they always are.
+        self.cells.truncate(n.div_ceil(2));
         self.width *= 2.0;
         self.current = NO_COLUMN;
     }
@@ -378,6 +387,31 @@ impl Decimator {
                 }
             }
         }
+    }
+}
+
+impl Decimator {
+    /// The columns up to the last one that is not empty.
+    fn written(&self) -> &[Cell] {
+        let end = self.cells.iter().rposition(|c| *c != Cell::Empty).map_or(0, |i| i + 1);
+        &self.cells[..end]
+    }
+}
+
+impl PartialEq for Decimator {
+    /// Equal columns (a column not written yet is an empty one) and state.
+    fn eq(&self, other: &Self) -> bool {
+        (self.columns, self.origin, self.width, self.initial_width, self.growing, self.dropped, self.current)
+            == (
+                other.columns,
+                other.origin,
+                other.width,
+                other.initial_width,
+                other.growing,
+                other.dropped,
+                other.current,
+            )
+            && self.written() == other.written()
     }
 }
 
@@ -571,6 +605,10 @@ pub fn decimate_sorted(points: &[(f64, f64)], x_lo: f64, x_hi: f64, columns: usi
 mod tests {
     use super::*;
 
+    fn written(d: &Decimator) -> &[Cell] {
+        d.written()
+    }
+
     #[test]
     fn the_next_column_shortcut_places_samples_where_the_lookup_does() {
         // Steps of a third, a whole and two widths, backwards, onto edges and
@@ -587,7 +625,7 @@ mod tests {
                 slow.push(x, y);
                 let hit = fast.next_column(x).is_some();
                 fast.push(x, y);
-                assert_eq!(fast.cells, slow.cells, "sample {i} at {x}, shortcut {hit}");
+                assert_eq!(written(&fast), written(&slow), "sample {i} at {x}, shortcut {hit}");
                 assert_eq!((fast.width, fast.dropped), (slow.width, slow.dropped));
             }
             assert!(fast.points().len() > 16);
@@ -678,8 +716,8 @@ mod tests {
             assert!(wide.column_width() / 2.0 * 64.0 <= least_span.max(32.0 * dt));
             assert!(wide.column_width() <= plain.column_width());
             push_all(&mut wide, &mut wide_b);
-            assert_eq!(wide.cells, plain.cells, "least span {least_span}");
-            assert_eq!(wide_b.cells, plain_b.cells, "least span {least_span}");
+            assert_eq!(written(&wide), written(&plain), "least span {least_span}");
+            assert_eq!(written(&wide_b), written(&plain_b), "least span {least_span}");
             let bits = |d: &Decimator| {
                 d.points().iter().map(|(x, y)| (x.to_bits(), y.to_bits())).collect::<Vec<_>>()
             };
