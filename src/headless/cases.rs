@@ -556,6 +556,9 @@ fn run_case(
             .map_err(|e| format!("{}: could not create CSV file `{}`: {e}", path.display(), path.display()))
     };
     let every = |r: f64| ((rate / r).round() as u64).max(1);
+    // One way to start a trace, whichever way the case starts (an unused
+    // one compares equal to an unused one).
+    let new_trace = || BoundedTrace::over(1.0 / rate, least_span_s(profile, case) - 2.0 / rate);
     let (mut lp, mut procedure, mut trace, mut csv, frames) = match &start {
         Start::Fresh | Start::Shared(_) => {
             let inner: Box<dyn Procedure> = match &start {
@@ -578,7 +581,7 @@ fn run_case(
                 }
                 None => None,
             };
-            let trace = BoundedTrace::over(1.0 / rate, least_span_s(profile, case) - 2.0 / rate);
+            let trace = new_trace();
             (lp, Stoppable { inner, stop, frames: 0 }, trace, csv, 0)
         }
         Start::Fork(prefix) => {
@@ -592,7 +595,7 @@ fn run_case(
                 .map_err(|_| "a worker panicked while forking".to_string())?
                 .fork_restopped(case.kp, stop_s, ramp_s)
                 .map_err(|e| e.to_string())?;
-            let trace = if keep_trace { prefix.trace.clone() } else { BoundedTrace::new(1.0 / rate) };
+            let trace = if keep_trace { prefix.trace.clone() } else { new_trace() };
             let csv = match (case.csv_rate_hz, &prefix.csv) {
                 (Some(r), Some((bytes, rows, next))) => {
                     let path = csv_path();
