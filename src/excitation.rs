@@ -78,10 +78,7 @@ pub fn from_profile(
             amplitude_m,
             constant_acceleration_m_s2,
         } => {
-            let amplitude = match constant_acceleration_m_s2 {
-                Some(a) => SteppedAmplitude::Acceleration(*a),
-                None => SteppedAmplitude::Displacement(*amplitude_m),
-            };
+            let amplitude = SteppedAmplitude::of(*amplitude_m, *constant_acceleration_m_s2);
             Box::new(SteppedSine::new(*start_hz, *stop_hz, *steps, *dwell_s, *settle_s, amplitude)?)
         }
         Excitation::Chirp { start_hz, stop_hz, duration_s, amplitude_m } => {

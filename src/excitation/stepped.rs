@@ -37,6 +37,17 @@ pub enum SteppedAmplitude {
     Acceleration(f64),
 }
 
+impl SteppedAmplitude {
+    /// A profile's `stepped_sine` amplitude: its `constant_acceleration_m_s2`
+    /// when given, else its `amplitude_m`.
+    pub fn of(amplitude_m: f64, constant_acceleration_m_s2: Option<f64>) -> Self {
+        match constant_acceleration_m_s2 {
+            Some(a) => SteppedAmplitude::Acceleration(a),
+            None => SteppedAmplitude::Displacement(amplitude_m),
+        }
+    }
+}
+
 /// Where `t` falls in the schedule.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepInfo {
@@ -256,6 +267,12 @@ impl BaseMotion for SteppedSine {
 mod tests {
     use super::*;
     use crate::excitation::test_util::assert_consistent;
+
+    #[test]
+    fn a_profiles_amplitude_is_its_acceleration_when_given() {
+        assert_eq!(SteppedAmplitude::of(7e-5, None), SteppedAmplitude::Displacement(7e-5));
+        assert_eq!(SteppedAmplitude::of(7e-5, Some(2.5)), SteppedAmplitude::Acceleration(2.5));
+    }
 
     #[test]
     fn schedule_hand_numbers() {

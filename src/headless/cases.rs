@@ -386,10 +386,7 @@ fn sweep(
                 amplitude_m,
                 constant_acceleration_m_s2,
             } => {
-                let amplitude = match constant_acceleration_m_s2 {
-                    Some(a) => SteppedAmplitude::Acceleration(a),
-                    None => SteppedAmplitude::Displacement(amplitude_m),
-                };
+                let amplitude = SteppedAmplitude::of(amplitude_m, constant_acceleration_m_s2);
                 let step = move |f: f64| {
                     SteppedSine::single_from_rest(f, dwell_s, settle_s, amplitude)
                         .map(|m| Box::new(m) as Box<dyn BaseMotion>)
