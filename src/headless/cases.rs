@@ -102,15 +102,11 @@ pub struct BoundedTrace {
 }
 
 impl BoundedTrace {
-    /// A trace of samples about `interval_s` apart.
-    pub fn new(interval_s: f64) -> Self {
-        Self::over(interval_s, 0.0)
-    }
-
     /// A trace of samples `interval_s` apart over at least `least_span_s`
-    /// (a lower bound of the run's length): the same trace as
-    /// [`Self::new`], started at the column width it would double its way
-    /// to ([`crate::report::Decimator::growing_over`]).
+    /// (a lower bound of the run's length, 0 if unknown), started at the
+    /// column width it would double its way to
+    /// ([`crate::report::Decimator::growing_over`]): the same columns as
+    /// from the sample interval up.
     pub fn over(interval_s: f64, least_span_s: f64) -> Self {
         Self { pair: DecimatorPair::growing_over(TRACE_COLUMNS, interval_s, least_span_s) }
     }
@@ -1115,7 +1111,7 @@ mod tests {
         // 100 s at 1 kHz into 4096 columns: the width doubles from 1 ms to
         // 32 ms (4096 · 32 ms = 131 s ≥ 100 s > 65.5 s). One spike of 1 m
         // at t = 57.3 s in a 0.1 m sine must survive.
-        let mut t = BoundedTrace::new(1e-3);
+        let mut t = BoundedTrace::over(1e-3, 0.0);
         let n = 100_000;
         for i in 0..n {
             let time = i as f64 * 1e-3;
