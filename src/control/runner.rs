@@ -278,12 +278,9 @@ impl<B: Bench, C: Clock> ControlLoop<B, C> {
         procedure: &mut P,
         sink: &mut S,
     ) -> Result<serde_json::Value, LoopError> {
-        let guard = SafeExit { lp: self, done: false };
-        let result = drive(guard.lp, procedure, sink);
-        let safe = guard.finish();
-        let value = result?;
-        safe?;
-        Ok(value)
+        // The whole run: a part that starts the procedure and has no frame limit.
+        let whole = RunPart { start: true, started_at_tick: 0, frames: None };
+        Ok(self.run_part(procedure, whole, sink)?.unwrap_or_default())
     }
 
     /// Disarm and drive both actuators to 0 V now. The base motion goes on
@@ -512,27 +509,7 @@ impl ControlLoop<SimBench, SimClock> {
     }
 }
 
-/// Generic over the procedure and the sink so the headless runner's
-/// per-frame sink and its stop-flag wrapper are inlined into the loop (no
-/// dynamic call per tick but the wrapped procedure's own).
-fn drive<B: Bench, C: Clock, P: Procedure + ?Sized, S: FnMut(&Frame) + ?Sized>(
-    lp: &mut ControlLoop<B, C>,
-    procedure: &mut P,
-    sink: &mut S,
-) -> Result<serde_json::Value, LoopError> {
-    let name = procedure.name().to_string();
-    let limit = TimeLimit::of(procedure.time_limit_s(), lp.period_s, lp.ticks);
-    // The status is matched where the procedure returned it: moving the
-    // whole enum every tick showed in the profile.
-    match procedure.on_start(&mut lp.context()) {
-        ProcedureStatus::Running => {}
-        ProcedureStatus::Done(value) => return Ok(value),
-        ProcedureStatus::Failed(message) => return Err(LoopError::Procedure { name, message }),
-    }
-    drive_frames(lp, procedure, sink, name, limit, u64::MAX).map(|done| done.unwrap_or_default())
-}
-
-/// The frames of [`drive`] after `on_start`, at most `frames` of them:
+/// The frames of a run after `on_start`, at most `frames` of them:
 /// `Some(result)` when the procedure finished, `None` when it was still
 /// running after the last one.
 fn drive_frames<B: Bench, C: Clock, P: Procedure + ?Sized, S: FnMut(&Frame) + ?Sized>(
