@@ -215,14 +215,14 @@ fn the_figures_fit_does_not_overwrite_a_file_it_did_not_write() {
     assert_eq!(std::fs::read_to_string(&out).expect("read"), "name = \"mine\"\n");
 }
 
-/// The README's table of the paper's figures against the simulation is what
-/// the figures evaluation gives on the committed profiles, row for row.
+/// The table of the paper's figures against the simulation (docs/results.md)
+/// is what the figures evaluation gives on the committed profiles, row for row.
 #[test]
-fn the_readme_figures_table_is_what_the_committed_profiles_give() {
+fn the_results_figures_table_is_what_the_committed_profiles_give() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let readme = std::fs::read_to_string(root.join("README.md")).expect("README");
+    let readme = std::fs::read_to_string(root.join("docs/results.md")).expect("docs/results.md");
     let begin = "<!-- figures table: generated, checked by tests/identify_figures.rs -->\n";
-    let from = readme.find(begin).expect("the README has the figures table") + begin.len();
+    let from = readme.find(begin).expect("docs/results.md has the figures table") + begin.len();
     let to = from + readme[from..].find("<!-- end of figures table -->").expect("its end");
     let set = FigureSet::from_file(&root.join("profiles/data/paper_figures.toml")).expect("figures");
     let mut expected = avc_tui::identify::figures::MARKDOWN_HEADER.to_string();

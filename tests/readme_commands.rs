@@ -1,6 +1,7 @@
-//! Every command the README shows runs as written on a fresh clone.
+//! Every command the README and the docs show runs as written on a fresh clone.
 //!
-//! The README's ```` ```sh ```` blocks are read; each line that starts with
+//! The ```` ```sh ```` blocks of `README.md` and of every `docs/*.md` (but
+//! [`NOT_RUN`], whose commands need the hardware) are read; each line that starts with
 //! `avc-tui ` or `cargo run --release -- ` (a trailing `# comment` removed)
 //! is run against the built binary, from a temporary directory holding a
 //! fresh copy of the crate's `profiles/` (so `./profiles` and relative paths
@@ -18,6 +19,23 @@ use std::path::Path;
 use std::process::Command;
 
 const PREFIXES: [&str; 2] = ["avc-tui ", "cargo run --release -- "];
+
+/// Files of `docs/` whose `sh` blocks are not run, with the reason.
+const NOT_RUN: [(&str, &str); 1] =
+    [("raspberry-pi.md", "its commands run on the Pi: --backend rpi, rustup, apt-get, systemctl")];
+
+/// `README.md` and the `docs/*.md` files whose commands are run, sorted.
+fn documents(root: &Path) -> Vec<std::path::PathBuf> {
+    let mut docs: Vec<_> = std::fs::read_dir(root.join("docs"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "md"))
+        .filter(|p| !NOT_RUN.iter().any(|(n, _)| p.file_name().is_some_and(|f| f == *n)))
+        .collect();
+    docs.sort();
+    docs.insert(0, root.join("README.md"));
+    docs
+}
 
 /// The arguments of every command line in the README's `sh` blocks, with the
 /// README line number.
@@ -88,14 +106,37 @@ fn a_placeholder_in_an_sh_block_is_refused() {
 }
 
 #[test]
-fn every_readme_command_runs_as_written() {
+fn the_files_not_run_exist_and_the_moved_docs_are_read() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for (name, _why) in NOT_RUN {
+        assert!(root.join("docs").join(name).is_file(), "docs/{name} is gone: drop it from NOT_RUN");
+    }
+    let docs = documents(root);
+    for name in ["README.md", "tui.md", "reference.md", "results.md", "identification.md", "safety.md"] {
+        assert!(docs.iter().any(|p| p.file_name().is_some_and(|f| f == name)), "{name} is not read");
+    }
+}
+
+#[test]
+fn every_documented_command_runs_as_written() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
     // The README starts with the newcomer's two commands.
     let first = readme.lines().find(|l| l.starts_with("cargo ")).unwrap();
     assert!(first.starts_with("cargo run --release -- --headless --profile kuka_circle"), "{first}");
-    let commands = readme_commands(&readme);
-    assert!(commands.len() >= 10, "only {} commands found in README.md", commands.len());
+    // ... and shows the TUI command in its first screen.
+    assert!(
+        readme.lines().take(40).any(|l| l.starts_with("cargo run --release -- --profile bench_shaker")),
+        "the README's first 40 lines do not show the TUI command"
+    );
+    let mut commands = Vec::new();
+    for doc in documents(root) {
+        let text = std::fs::read_to_string(&doc).unwrap();
+        let name = doc.strip_prefix(root).unwrap().display().to_string();
+        commands
+            .extend(readme_commands(&text).into_iter().map(|(line, args)| (format!("{name}:{line}"), args)));
+    }
+    assert!(commands.len() >= 10, "only {} commands found in README.md and docs/", commands.len());
     let work = tempfile::tempdir().unwrap();
     copy_dir(&root.join("profiles"), &work.path().join("profiles"));
     for (line, args) in &commands {
@@ -104,7 +145,7 @@ fn every_readme_command_runs_as_written() {
             let out = Path::new(&args[k + 1]);
             assert!(
                 out.is_relative() && !out.components().any(|c| c == std::path::Component::ParentDir),
-                "README line {line}: `{shown}`: --out must stay inside the working directory"
+                "{line}: `{shown}`: --out must stay inside the working directory"
             );
         }
         let o = Command::new(env!("CARGO_BIN_EXE_avc-tui"))
@@ -115,10 +156,10 @@ fn every_readme_command_runs_as_written() {
             .unwrap();
         assert!(
             o.status.success(),
-            "README line {line}: `avc-tui {shown}` exited with {:?}:\n{}",
+            "{line}: `avc-tui {shown}` exited with {:?}:\n{}",
             o.status.code(),
             String::from_utf8_lossy(&o.stderr)
         );
-        assert!(!o.stdout.is_empty(), "README line {line}: `avc-tui {shown}` printed nothing");
+        assert!(!o.stdout.is_empty(), "{line}: `avc-tui {shown}` printed nothing");
     }
 }
