@@ -192,11 +192,9 @@ fn unknown_name_lists_directories_and_available_profiles() {
     let out = run(&["model", "--profile", "no_such_profile"], Some(("AVC_PROFILES", extra.path())));
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{stderr}");
-    let shipped_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("profiles");
     for needle in [
         "profile \"no_such_profile\" not found: looked for no_such_profile.toml in ".to_string(),
-        extra.path().display().to_string(),
-        shipped_dir.display().to_string(),
+        format!("{}, profiles and among the profiles built into avc-tui;", extra.path().display()),
         "available profiles: ".to_string(),
         "bench_shaker, ".to_string(),
         "extra_bench".to_string(),

@@ -227,14 +227,17 @@ fn json_never_prints_negative_zero() {
 fn the_profile_help_gives_the_lookup_order_and_the_lookup_follows_it() {
     for args in [&["model", "--help"][..], &["--help"][..]] {
         let help = stdout(&avc(args));
-        let (env, cwd, krate) =
-            (help.find("$AVC_PROFILES"), help.find("./profiles"), help.find("the crate's profiles/"));
+        let (env, cwd, krate) = (
+            help.find("$AVC_PROFILES"),
+            help.find("./profiles"),
+            help.find("the profiles built into avc-tui"),
+        );
         assert!(env.is_some() && cwd.is_some() && krate.is_some(), "{help}");
         assert!(env < cwd && cwd < krate, "{help}");
     }
     // Three copies of `tiny` that differ in their calibrated first mode: one
-    // in $AVC_PROFILES, one in ./profiles; the crate has none, so use the
-    // shipped bench_shaker for the last step.
+    // in $AVC_PROFILES, one in ./profiles; the binary has none built in, so
+    // use the shipped bench_shaker for the last step.
     let root = tempfile::tempdir().unwrap();
     let env_dir = root.path().join("env");
     let cwd = root.path().join("work");
@@ -246,5 +249,5 @@ fn the_profile_help_gives_the_lookup_order_and_the_lookup_follows_it() {
     let local = avc_in(Some(&cwd), &[], &["model", "--profile", "tiny", "--json"]);
     assert!((first_mode(local) - 5.0).abs() < 1e-9, "then ./profiles");
     let shipped = avc_in(Some(&cwd), &[], &["model", "--profile", "bench_shaker", "--json"]);
-    assert!((first_mode(shipped) - 3.59).abs() < 1e-9, "then the crate's profiles/");
+    assert!((first_mode(shipped) - 3.59).abs() < 1e-9, "then the built-in profiles");
 }

@@ -381,6 +381,12 @@ fn fk_cli_text_and_json() {
     assert!((r - ry(180.0)).abs().max() < 1e-12);
     let rpy: Vec<f64> = serde_json::from_value(v["rpy_deg"].clone()).expect("rpy");
     assert_eq!(rpy.len(), 3);
+    // Rounded to 1e-12 (1e-9 degrees): no 6.4e-17 where the value is zero.
+    assert_eq!(pos, [0.8, 0.0, 0.214]);
+    assert_eq!(rot, [[-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]]);
+    assert_eq!(rpy, [180.0, 0.0, 180.0]);
+    let printed = String::from_utf8_lossy(&out.stdout);
+    assert!(!printed.contains("e-"), "{printed}");
     assert!(
         (rotation_from_rpy(&avc_tui::robot::Rpy::from_deg([rpy[0], rpy[1], rpy[2]])) - r).abs().max() < 1e-12
     );

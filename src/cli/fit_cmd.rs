@@ -103,8 +103,8 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
     let out =
         args.out.as_ref().ok_or_else(|| UsageError("--out FILE is required with --recording".into()))?;
     let profile_path = resolve_profile_path(&args.profile)?;
-    let profile_text = std::fs::read_to_string(&profile_path)
-        .with_context(|| format!("reading profile {}", profile_path.display()))?;
+    let profile_text = avc_tui::profile::load::read_input_text(&profile_path)
+        .with_context(|| format!("reading profile {}", avc_tui::profile::builtin::label(&profile_path)))?;
     let profile = parse_profile(&profile_text, &profile_path)?;
     check_out(out)?;
     if let Some(svg) = &args.svg {
@@ -652,7 +652,7 @@ fn fitted_profile(
         "{SIGNATURE} {}: fitted profile (avc-tui fit), {}\n# from profile {} by: {}\n# recordings:\n",
         env!("CARGO_PKG_VERSION"),
         utc_now(),
-        profile_path.display(),
+        avc_tui::profile::builtin::label(profile_path),
         command.join(" ")
     );
     for f in frfs {

@@ -65,8 +65,8 @@ pub struct FiguresArgs {
 
 fn load(name: &str) -> anyhow::Result<(Profile, String, PathBuf)> {
     let path = resolve_profile_path(name)?;
-    let text =
-        std::fs::read_to_string(&path).with_context(|| format!("reading profile {}", path.display()))?;
+    let text = avc_tui::profile::load::read_input_text(&path)
+        .with_context(|| format!("reading profile {}", avc_tui::profile::builtin::label(&path)))?;
     let profile = parse_profile(&text, &path)?;
     Ok((profile, text, path))
 }
@@ -170,6 +170,7 @@ pub fn run(args: &FitArgs, figures_path: &Path) -> anyhow::Result<()> {
                 &taken,
                 started.elapsed().as_secs_f64(),
                 out,
+                (&base_dir, &figs),
             )?;
         }
         if let Some((path, svg)) = svg {
@@ -211,7 +212,18 @@ pub fn run(args: &FitArgs, figures_path: &Path) -> anyhow::Result<()> {
         None => None,
     };
     if let Some(out) = &args.out {
-        write_fitted(args, figures_path, &text, &profile, &fit, &skipped, &taken, elapsed, out)?;
+        write_fitted(
+            args,
+            figures_path,
+            &text,
+            &profile,
+            &fit,
+            &skipped,
+            &taken,
+            elapsed,
+            out,
+            (&base_dir, &figs),
+        )?;
     }
     if let Some((path, svg)) = svg {
         fit_figures_svg::write(path, svg)?;
@@ -230,10 +242,15 @@ fn write_fitted(
     taken: &[Unknown],
     elapsed: f64,
     out: &Path,
+    (base_dir, figs): (&Path, &[&avc_tui::identify::figures::Figure]),
 ) -> anyhow::Result<()> {
     let f = &args.figures;
     let bad = |e: IdentifyError| anyhow::Error::from(UsageError(e.to_string()));
-    {
+    // The header gives the figures as the profile written reproduces them:
+    // its values are rounded (to 4 or 5 significant digits), so they are
+    // evaluated again once read back when that changed any of them.
+    let mut results = std::borrow::Cow::Borrowed(&fit.results);
+    for _round in 0..2 {
         let written = fitted_text(
             text,
             profile,
@@ -242,7 +259,7 @@ fn write_fitted(
                 figures: figures_path,
                 profile_path: Path::new(&args.profile),
                 free: &fit.free,
-                results: &fit.results,
+                results: &results,
                 skipped: &skipped.iter().map(|(f, w)| (f.id.clone(), w.clone())).collect::<Vec<_>>(),
                 warnings: &fit.warnings,
                 values_from: f.values_from.as_deref(),
@@ -265,10 +282,16 @@ fn write_fitted(
                 u.name()
             );
         }
+        let rounded = fit.values.iter().any(|(u, v)| back.get(u) != Some(v));
+        if rounded && matches!(results, std::borrow::Cow::Borrowed(_)) {
+            results = std::borrow::Cow::Owned(evaluate(&check, base_dir, figs, &back).map_err(bad)?);
+            continue;
+        }
         write_own_file(out, &written).map_err(output_error)?;
         outln!("wrote {}", out.display());
+        return Ok(());
     }
-    Ok(())
+    unreachable!("the second round writes")
 }
 
 /// An unknown named on the command line, which the profile must have.
@@ -487,7 +510,7 @@ fn fitted_text(
     head.push_str(&format!("# command: {}\n", command.join(" ")));
     head.push_str(&format!(
         "# from profile {} and the figures of {}\n",
-        p.profile_path.display(),
+        avc_tui::profile::builtin::label(p.profile_path),
         p.figures.display()
     ));
     if p.free.is_empty() {
@@ -510,7 +533,7 @@ fn fitted_text(
         };
         head.push_str(&format!("#   {:<26} {:<12} {how}\n", u.name(), significant(*v, 5)));
     }
-    head.push_str("# figure, Kp: paper → simulated (residual, weight):\n");
+    head.push_str("# figure, Kp: paper → simulated with the values as written (residual, weight):\n");
     for r in p.results {
         head.push_str(&format!(
             "#   {}, Kp {}: {} → {} ({:+.2} %, {})\n",

@@ -39,7 +39,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         Ok(s) => s,
         // A bad recording named by the profile is bad input, like the profile itself.
         Err(e @ (HeadlessError::Input { .. } | HeadlessError::EmptyPlan)) => {
-            return Err(UsageError(format!("{}: {e}", path.display())).into())
+            return Err(UsageError(format!("{}: {e}", avc_tui::profile::builtin::label(&path))).into())
         }
         // So is an --out that cannot be used; refused before any case ran.
         Err(HeadlessError::Output(e)) => return Err(UsageError(format!("--out: {e}")).into()),
@@ -69,7 +69,7 @@ fn preflight(
     jobs: usize,
     args: &RunArgs,
 ) -> anyhow::Result<PlanCost> {
-    let bad = |m: String| UsageError(format!("{}: {m}", path.display()));
+    let bad = |m: String| UsageError(format!("{}: {m}", avc_tui::profile::builtin::label(path)));
     if profile.experiments.is_empty() {
         return Err(bad(HeadlessError::EmptyPlan.to_string()).into());
     }

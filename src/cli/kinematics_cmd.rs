@@ -47,7 +47,8 @@ pub struct FkArgs {
     /// The seven joint angles in degrees, joint 1 first, comma separated (e.g. 0,30,0,-60,0,90,0).
     #[arg(long, value_name = "Q1,…,Q7", value_delimiter = ',', allow_hyphen_values = true, required = true)]
     pub deg: Vec<f64>,
-    /// Print `{"position", "rotation", "rpy_deg"}` as JSON.
+    /// Print `{"position", "rotation", "rpy_deg"}` as JSON: metres and matrix
+    /// entries rounded to 12 decimal places, degrees to 9 (a zero is 0.0).
     #[arg(long)]
     pub json: bool,
 }
@@ -67,7 +68,7 @@ pub struct PathArgs {
 #[derive(Debug, Args)]
 pub struct CircleArgs {
     /// Profile whose `[robot]` table gives the mount (default: the built-in mount pose).
-    /// A NAME is looked up in $AVC_PROFILES, ./profiles, then the crate's profiles/; or a .toml path.
+    /// A NAME is looked up in $AVC_PROFILES, ./profiles, then among the built-in profiles; or a .toml path.
     #[arg(long, short)]
     pub profile: Option<String>,
     /// Circle frequencies, Hz, comma separated (e.g. 3.59,4).
@@ -98,7 +99,7 @@ pub struct HelixArgs {
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
     /// Profile whose `[robot]` table gives the start pose (default: the built-in mount pose).
-    /// A NAME is looked up in $AVC_PROFILES, ./profiles, then the crate's profiles/; or a .toml path.
+    /// A NAME is looked up in $AVC_PROFILES, ./profiles, then among the built-in profiles; or a .toml path.
     #[arg(long, short)]
     pub profile: Option<String>,
     /// Helix radius, m.
@@ -156,7 +157,13 @@ fn fk(args: &FkArgs) -> anyhow::Result<()> {
     let rpy = rpy_from_rotation(r);
     let rows: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| r[(i, j)]));
     if args.json {
-        let out = FkJson { position: [p.x, p.y, p.z], rotation: rows, rpy_deg: rpy.to_deg() };
+        // Rounded (see `decimals`): the pose's own rounding error, 1e-16 in
+        // place of a zero, is not printed as a value.
+        let out = FkJson {
+            position: [p.x, p.y, p.z].map(|v| decimals(v, 12)),
+            rotation: rows.map(|r| r.map(|v| decimals(v, 12))),
+            rpy_deg: rpy.to_deg().map(|v| decimals(v, 9)),
+        };
         outln!("{}", avc_tui::report::json::to_string_pretty(&out)?);
         return Ok(());
     }
@@ -176,6 +183,20 @@ fn fk(args: &FkArgs) -> anyhow::Result<()> {
 }
 
 /// Rounding residue (|v| < 1e-12) printed as 0 rather than "-0.000000".
+/// `v` rounded to `n` decimal places (the nearest double to the decimal
+/// shown by `{:.n$}`): `fk --json` gives metres and matrix entries to 1e-12
+/// and angles to 1e-9 degrees, well above the kinematics' own error
+/// (about 1e-16 m) and far below anything a bench can resolve, so a zero
+/// prints as 0.0 and 0.214 as 0.214.
+fn decimals(v: f64, n: usize) -> f64 {
+    let r: f64 = format!("{v:.n$}").parse().unwrap_or(v);
+    if r == 0.0 {
+        0.0
+    } else {
+        r
+    }
+}
+
 fn tidy(v: f64) -> f64 {
     if v.abs() < 1e-12 {
         0.0

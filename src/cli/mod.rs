@@ -30,9 +30,8 @@ mod tui_cmd;
 /// `avc_tui::profile::profile_search_dirs`).
 pub(crate) const PROFILE_HELP: &str = concat!(
     "Profile: a NAME, looked up as NAME.toml in each directory of $AVC_PROFILES (a path list), then in ",
-    "./profiles, then in the crate's profiles/ (",
-    env!("CARGO_MANIFEST_DIR"),
-    "/profiles); or a path to a .toml file (anything containing / or ending in .toml)"
+    "./profiles, then among the profiles built into avc-tui (bench_dspace, bench_shaker, bench_sweep, ",
+    "kuka_circle, kuka_helix, kuka_impulse); or a path to a .toml file (anything containing / or ending in .toml)"
 );
 
 /// "1 mode", "2 modes": `n` and `noun`, plural unless `n` is 1.
@@ -49,17 +48,50 @@ pub(crate) fn plural(n: usize, noun: &str) -> String {
 #[error("{0}")]
 pub struct UsageError(pub String);
 
+/// `--help`'s paragraph on how to start (clap's long about).
+const HOW_TO_START: &str = "\
+Active vibration control bench: the model, a simulated twin of the bench, headless experiments, \
+and a terminal UI that runs the twin or the Raspberry Pi bench.
+
+How to start: with no subcommand and no --headless, avc-tui opens the terminal UI. \
+`avc-tui --profile bench_shaker` runs the simulated shaker bench live, disarmed: `a` arms, `x` \
+starts the sine, `+`/`-` and Enter set the gain, `S` measures the settling time, `?` lists every \
+key, `q` quits (every way out leaves the actuators at 0 V). `avc-tui --headless --profile \
+bench_shaker` runs the profile's experiment plan without a UI and writes out/bench_shaker; \
+`avc-tui model --profile bench_shaker` prints the model. The shipped profiles are built in. \
+docs/reference.md in the sources lists every flag.";
+
+/// `--help`'s examples (clap's after-help).
+const EXAMPLES: &str = "\
+Examples:
+  avc-tui --profile bench_shaker                    the terminal UI on the simulated shaker bench
+  avc-tui --profile bench_shaker --ascii            the same in ASCII only (NO_COLOR=1: no colours)
+  avc-tui --profile bench_shaker --backend rpi      the terminal UI on the Raspberry Pi bench
+  avc-tui --headless --profile kuka_circle          the robot's circle plan, results in out/kuka_circle
+  avc-tui --headless --profile bench_shaker --json  the Figs 5 and 7 plan, the summary as JSON
+  avc-tui model --profile bench_shaker              modes, FRF table, stability limit
+  avc-tui kinematics fk --deg 0,90,0,0,0,90,0       the flange pose of seven joint angles
+  avc-tui fit --help                                identification from recordings or figures";
+
+const HEADLESS: &str = "Headless (--headless)";
+const TUI: &str = "Terminal UI (no subcommand, no --headless)";
+const HARDWARE: &str = "Bench (both modes)";
+
 #[derive(Debug, Parser)]
 #[command(
     name = "avc-tui",
     version,
-    about = "Active vibration control bench: model, simulated bench, headless experiments"
+    about = "Active vibration control bench: model, simulated bench, headless experiments, terminal UI \
+             (no subcommand: the terminal UI; --help: how to start)",
+    long_about = HOW_TO_START,
+    after_help = "Examples: avc-tui --profile bench_shaker (the UI), avc-tui --headless --profile kuka_circle",
+    after_long_help = EXAMPLES
 )]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Option<Command>,
     /// Run the profile's experiment plan without a terminal UI.
-    #[arg(long)]
+    #[arg(long, help_heading = HEADLESS)]
     pub headless: bool,
     #[command(flatten)]
     pub run: RunArgs,
@@ -84,42 +116,42 @@ pub struct RunArgs {
     /// exit status 130, 143 or 129, DIR as it was. Leftovers
     /// `DIR.tmp-<pid>-<n>` of runs killed with SIGKILL are removed by the
     /// next run into the same place.
-    #[arg(long, value_name = "DIR")]
+    #[arg(long, value_name = "DIR", help_heading = HEADLESS)]
     pub out: Option<PathBuf>,
     /// Print the summary as JSON on stdout instead of a table.
-    #[arg(long)]
+    #[arg(long, help_heading = HEADLESS)]
     pub json: bool,
     /// Worker threads for independent cases (default: available cores).
-    #[arg(long)]
+    #[arg(long, help_heading = HEADLESS)]
     pub jobs: Option<usize>,
     /// Run a plan estimated at more control ticks than the cap (2e10, about
     /// an hour on a Raspberry Pi 3 B+), up to N.
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", help_heading = HEADLESS)]
     pub allow_ticks: Option<u64>,
     /// Run a plan estimated to need more memory than the cap (256 MB), up to N MB.
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", help_heading = HEADLESS)]
     pub allow_memory_mb: Option<u64>,
     /// Run a plan estimated to write more than the cap (1024 MB), up to N MB.
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", help_heading = HEADLESS)]
     pub allow_output_mb: Option<u64>,
     /// Which bench to run: the simulated twin, or the Raspberry Pi hardware
     /// (MCP3008 on SPI, PWM into the DRV2700s; see docs/raspberry-pi.md).
-    #[arg(long, value_enum, default_value_t = Backend::Sim)]
+    #[arg(long, value_enum, default_value_t = Backend::Sim, help_heading = HARDWARE)]
     pub backend: Backend,
     /// Terminal UI: most redraws per second (1..=60).
-    #[arg(long, default_value_t = 15.0)]
+    #[arg(long, default_value_t = 15.0, help_heading = TUI)]
     pub fps: f64,
     /// Terminal UI: disarm when the UI has sent no heartbeat for this long
     /// while armed, s (0.1..=60).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, help_heading = TUI)]
     pub dead_man_s: f64,
     /// Terminal UI: ASCII characters only (no braille dots, no box drawing);
     /// also chosen when TERM is linux, vt100 or dumb. NO_COLOR turns colours off.
-    #[arg(long)]
+    #[arg(long, help_heading = TUI)]
     pub ascii: bool,
     /// Terminal UI: log each make-safe, the first drive after it and the
     /// last actuator command at exit to this file, which must not exist yet.
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", help_heading = TUI)]
     pub actuator_log: Option<PathBuf>,
     /// Terminal UI: the wall clock sleeps to N µs before each deadline and
     /// spins the rest, for a loop on time on a host that wakes sleeping
@@ -127,7 +159,7 @@ pub struct RunArgs {
     /// 0 turns it off. Default on the simulated bench: 300 µs, at most half
     /// a period; with --backend rpi always off (the Pi's loop runs SCHED_FIFO,
     /// which the kernel throttles when it spins), and a non-zero N is refused.
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", help_heading = TUI)]
     pub spin_us: Option<u64>,
     /// Terminal UI: run the control thread alone on CPU N and the UI's
     /// threads on the others, or `off`. Default on the simulated bench with
@@ -135,17 +167,18 @@ pub struct RunArgs {
     /// the profile's `[chain.hardware] rt_cpu` pins the loop instead. A CPU
     /// given here or as rt_cpu that the kernel refuses stops the start
     /// (exit 2); a refused default warns and the loop runs unpinned.
-    #[arg(long, value_name = "N|off")]
+    #[arg(long, value_name = "N|off", help_heading = TUI)]
     pub loop_cpu: Option<String>,
     /// Terminal UI: where recordings (R) and the run log go (default: the
-    /// current directory). Created if missing; files are only ever created
-    /// new, never overwritten.
-    #[arg(long, value_name = "DIR")]
+    /// per-user state directory, $XDG_STATE_HOME/avc-tui or
+    /// ~/.local/state/avc-tui). Created if missing; files are only ever
+    /// created new, never overwritten. The UI's exit line names the directory.
+    #[arg(long, value_name = "DIR", help_heading = TUI)]
     pub record_dir: Option<PathBuf>,
     /// Terminal UI, simulated bench: the headless result whose settling
     /// times the settling-vs-Kp plot shows as the prediction (default:
     /// out/<profile>, when it holds a complete result of the same profile).
-    #[arg(long, value_name = "DIR")]
+    #[arg(long, value_name = "DIR", help_heading = TUI)]
     pub prediction: Option<PathBuf>,
 }
 
@@ -180,12 +213,61 @@ pub fn print_out(text: &str) -> anyhow::Result<()> {
 }
 
 pub fn run() -> anyhow::Result<()> {
-    let cli = Cli::parse();
+    use clap::{CommandFactory, FromArgMatches};
+    // The help names the state directory as it is for this user.
+    let here = tui_cmd::default_record_dir(std::env::var_os("XDG_STATE_HOME"), std::env::var_os("HOME"))
+        .map_or_else(
+            || "neither XDG_STATE_HOME nor HOME is set: give --record-dir".to_string(),
+            |d| format!("here: {}", d.display()),
+        );
+    let command = Cli::command().mut_arg("record_dir", |a| {
+        let long = a.get_long_help().map(|h| format!("{h} ({here})")).unwrap_or_default();
+        a.long_help(long)
+    });
+    let cli = Cli::from_arg_matches(&command.get_matches()).unwrap_or_else(|e| e.exit());
     match cli.command {
         Some(Command::Model(args)) => model_cmd::run(&args),
         Some(Command::Kinematics(args)) => kinematics_cmd::run(&args),
         Some(Command::Fit(args)) => fit_cmd::run(&args),
         None if cli.headless => headless_cmd::run(&cli.run),
         None => tui_cmd::run(&cli.run),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    /// `--help` says how to start and that no subcommand opens the UI, and
+    /// groups the flags under headless, TUI and bench headings.
+    #[test]
+    fn the_help_says_how_to_start_and_groups_the_flags() {
+        use clap::CommandFactory;
+        let help = super::Cli::command().render_long_help().to_string();
+        assert!(help
+            .contains("How to start: with no subcommand and no --headless, avc-tui opens the terminal UI"));
+        let at = |s: &str| help.find(s).unwrap_or_else(|| panic!("--help lacks {s:?}:\n{help}"));
+        let (headless, tui, bench) =
+            (at("Headless (--headless):"), at("Terminal UI (no subcommand"), at("Bench (both modes):"));
+        for (flag, heading) in [
+            ("--out <DIR>", headless),
+            ("--jobs", headless),
+            ("--fps", tui),
+            ("--record-dir", tui),
+            ("--backend", bench),
+        ] {
+            let f = at(flag);
+            let next =
+                [headless, tui, bench].into_iter().filter(|&h| h > heading).min().unwrap_or(help.len());
+            assert!(f > heading && f < next, "{flag} is not under its heading:\n{help}");
+        }
+        assert!(at("Examples:") > bench);
+    }
+
+    /// `--profile`'s help names every built-in profile.
+    #[test]
+    fn the_profile_help_names_the_built_in_profiles() {
+        let listed =
+            super::PROFILE_HELP.split("built into avc-tui (").nth(1).and_then(|r| r.split(')').next());
+        let names: Vec<&str> = avc_tui::profile::builtin::names().collect();
+        assert_eq!(listed, Some(names.join(", ").as_str()));
     }
 }

@@ -15,7 +15,7 @@ use super::{print_out, UsageError};
 pub struct ModelArgs {
     #[arg(long, short, help = super::PROFILE_HELP)]
     pub profile: String,
-    /// Print JSON for scripts (SI units; see the README).
+    /// Print JSON for scripts (SI units; the fields: docs/reference.md).
     #[arg(long)]
     pub json: bool,
     /// Gains for the FRF table, comma separated (e.g. 0,120), each ≥ 0.

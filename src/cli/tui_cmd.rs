@@ -181,7 +181,7 @@ fn pin_refused(args: &RunArgs, profile_path: &Path, refused: &PinRefused, allowe
         Backend::Rpi => UsageError(format!(
             "{}: [chain.hardware] rt_cpu = {cpu}: the control thread was not started: {refused}; \
              give a CPU this machine has (a Pi 3 B+ has 0..=3), or leave rt_cpu out to run the loop unpinned",
-            profile_path.display()
+            avc_tui::profile::builtin::label(profile_path)
         )),
         Backend::Sim => UsageError(format!(
             "--loop-cpu {cpu}: the control thread was not started: {refused}; give another of the CPUs \
@@ -198,16 +198,60 @@ struct Files {
     note: Option<String>,
 }
 
-/// `--record-dir` (created if missing) and `--prediction` (or the default
+/// The per-user directory of the TUI's files when `--record-dir` is not
+/// given (the XDG base directory rule for state): `$XDG_STATE_HOME/avc-tui`
+/// when that is an absolute path, else `$HOME/.local/state/avc-tui`; `None`
+/// when neither is set (the user must then give `--record-dir`).
+pub(crate) fn default_record_dir(
+    xdg_state_home: Option<std::ffi::OsString>,
+    home: Option<std::ffi::OsString>,
+) -> Option<PathBuf> {
+    let absolute = |v: Option<std::ffi::OsString>| v.map(PathBuf::from).filter(|p| p.is_absolute());
+    absolute(xdg_state_home)
+        .map(|d| d.join("avc-tui"))
+        .or_else(|| absolute(home).map(|h| h.join(".local/state/avc-tui")))
+}
+
+/// `--record-dir` (created if missing), or [`default_record_dir`] (created
+/// with mode 0700, as the XDG rule asks), and `--prediction` (or the default
 /// `out/<profile>`), checked before anything starts: a bad one exits 2.
 fn files_and_prediction(args: &RunArgs, profile: &Profile) -> anyhow::Result<Files> {
-    let record_dir = args.record_dir.clone().unwrap_or_else(|| PathBuf::from("."));
-    std::fs::create_dir_all(&record_dir).map_err(|e| {
-        UsageError(format!("--record-dir {}: cannot create it: {e} (give a directory)", record_dir.display()))
-    })?;
+    let record_dir = match &args.record_dir {
+        Some(dir) => {
+            std::fs::create_dir_all(dir).map_err(|e| {
+                UsageError(format!(
+                    "--record-dir {}: cannot create it: {e} (give a directory)",
+                    dir.display()
+                ))
+            })?;
+            dir.clone()
+        }
+        None => {
+            let dir = default_record_dir(std::env::var_os("XDG_STATE_HOME"), std::env::var_os("HOME"))
+                .ok_or_else(|| {
+                    UsageError(
+                        "neither XDG_STATE_HOME nor HOME is set (as an absolute path): give --record-dir DIR \
+                         for the run log and the recordings"
+                            .into(),
+                    )
+                })?;
+            let mut builder = std::fs::DirBuilder::new();
+            std::os::unix::fs::DirBuilderExt::mode(builder.recursive(true), 0o700);
+            builder.create(&dir).map_err(|e| {
+                UsageError(format!(
+                    "{}: cannot create the directory for the run log and the recordings: {e} \
+                     (give --record-dir DIR)",
+                    dir.display()
+                ))
+            })?;
+            dir
+        }
+    };
+    let record_dir = &record_dir;
     if !record_dir.is_dir() {
         return Err(UsageError(format!("--record-dir {}: not a directory", record_dir.display())).into());
     }
+    let record_dir = record_dir.clone();
     let settling = profile.experiments.iter().find(|e| e.kind == avc_tui::profile::ExperimentKind::Settling);
     let simulated = args.backend == Backend::Sim;
     let load = |dir: &Path| match settling {
@@ -389,11 +433,12 @@ fn start<B: Bench + 'static>(
     let factories = Factories {
         motions: motions.into_iter().map(|(_, make)| make).collect(),
         procedure: Some(Box::new(move |r| build_procedure_live(&measured, &dir, r, &live))),
-        files_dir: files.record_dir,
+        files_dir: files.record_dir.clone(),
     };
     let outcome = run_tui(app, handle, factories)?;
     // After a hang-up there may be no terminal left to tell: ignore write errors.
     let mut err = std::io::stderr();
+    let _ = writeln!(err, "avc-tui: run log and recordings (if any) in {}", files.record_dir.display());
     let safe = match &outcome.make_safe_error {
         None => "actuators at 0 V".to_string(),
         Some(e) => format!("COULD NOT MAKE THE BENCH SAFE: {e}"),
@@ -449,6 +494,19 @@ mod tests {
         super::super::Cli::try_parse_from(std::iter::once("avc-tui").chain(extra.iter().copied()))
             .unwrap()
             .run
+    }
+
+    #[test]
+    fn the_record_dir_defaults_to_the_xdg_state_directory() {
+        let os = |s: &str| Some(std::ffi::OsString::from(s));
+        let dir = |x, h| default_record_dir(x, h).map(|p| p.display().to_string());
+        assert_eq!(dir(os("/x/state"), os("/home/u")).as_deref(), Some("/x/state/avc-tui"));
+        assert_eq!(dir(None, os("/home/u")).as_deref(), Some("/home/u/.local/state/avc-tui"));
+        // A relative XDG_STATE_HOME is to be ignored (the XDG rule), as is an empty one.
+        assert_eq!(dir(os("state"), os("/home/u")).as_deref(), Some("/home/u/.local/state/avc-tui"));
+        assert_eq!(dir(os(""), os("/home/u")).as_deref(), Some("/home/u/.local/state/avc-tui"));
+        assert_eq!(dir(None, os("")), None);
+        assert_eq!(dir(None, None), None);
     }
 
     #[test]

@@ -437,6 +437,9 @@ pub fn read_recordings(
 }
 
 fn file_bytes(path: &Path) -> u64 {
+    if let Some(text) = crate::profile::builtin::file(path) {
+        return text.len() as u64;
+    }
     std::fs::metadata(path).map_or(0, |m| m.len())
 }
 

@@ -279,7 +279,7 @@ impl Summary {
             program: env!("CARGO_PKG_NAME"),
             version: env!("CARGO_PKG_VERSION"),
             profile: profile.name.clone(),
-            profile_file: profile_path.display().to_string(),
+            profile_file: crate::profile::builtin::label(profile_path),
             natural_frequency_hz: model.first().frequency_hz,
             model: ModelSummary {
                 report: ModelReport::new(model, profile.controller.sample_rate_hz, &[], &[], None)?,

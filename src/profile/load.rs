@@ -16,12 +16,15 @@
 //! at it; a missing key stays at the table's header, where it belongs.
 //!
 //! Not found: the error lists the directories searched and the names there.
+//! A name found nowhere on disk is looked up last among the profiles built
+//! into the binary ([`super::builtin`]).
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use toml::de::DeTable;
 
+use super::builtin;
 use super::schema::{Excitation, Profile};
 use super::validate::{validate, RangeProblem};
 
@@ -33,12 +36,14 @@ pub const PROFILES_ENV: &str = "AVC_PROFILES";
 #[derive(Debug, thiserror::Error)]
 pub enum ProfileError {
     /// No such profile name in the search directories, or no file at the path given.
-    #[error("{}", not_found_message(.name, .searched, .available))]
+    #[error("{}", not_found_message(.name, .searched, *.built_in, .available))]
     NotFound {
         name: String,
         /// The files or directories looked in, in search order.
         searched: Vec<PathBuf>,
-        /// Profile names (file stems) found in the search directories.
+        /// Whether the built-in profiles were looked in too, after `searched`.
+        built_in: bool,
+        /// Profile names (file stems) found in the search directories, and built in.
         available: Vec<String>,
     },
     /// The file exists but could not be read.
@@ -53,17 +58,18 @@ pub enum ProfileError {
 }
 
 /// The directories searched for a profile name, in order: each entry of
-/// `$AVC_PROFILES`, `./profiles`, then this crate's `profiles/`. Duplicates
-/// (the crate run from its own directory) are listed once.
+/// `$AVC_PROFILES`, then `profiles` (relative: in the current directory).
+/// Duplicates are listed once. After them a name is looked up among the
+/// profiles built into the binary, which are the crate's `profiles/` as it
+/// was built ([`resolve_profile_path`]); the crate's directory itself is not
+/// searched, so no path of the machine that built the binary is used or
+/// printed, and a copied binary behaves as it did where it was built.
 pub fn profile_search_dirs() -> Vec<PathBuf> {
     let mut dirs: Vec<PathBuf> = Vec::new();
     if let Some(list) = std::env::var_os(PROFILES_ENV) {
         dirs.extend(std::env::split_paths(&list).filter(|p| !p.as_os_str().is_empty()));
     }
-    let cwd_profiles =
-        std::env::current_dir().map_or_else(|_| PathBuf::from("profiles"), |d| d.join("profiles"));
-    dirs.push(cwd_profiles);
-    dirs.push(Path::new(env!("CARGO_MANIFEST_DIR")).join("profiles"));
+    dirs.push(PathBuf::from("profiles"));
     let mut unique: Vec<PathBuf> = Vec::new();
     for d in dirs {
         let same =
@@ -92,15 +98,29 @@ pub fn available_profiles(dirs: &[PathBuf]) -> Vec<String> {
 }
 
 /// A name containing `/` or ending in `.toml` is a path, used as given;
-/// otherwise `NAME.toml` is looked for in [`profile_search_dirs`].
+/// otherwise `NAME.toml` is looked for in [`profile_search_dirs`], then among
+/// the built-in profiles ([`builtin::path_of`]: `<built-in>/NAME.toml`).
 pub fn resolve_profile_path(name: &str) -> Result<PathBuf, ProfileError> {
-    resolve_in(name, &profile_search_dirs())
+    let dirs = profile_search_dirs();
+    match resolve_in(name, &dirs) {
+        Err(ProfileError::NotFound { searched, mut available, .. }) if !is_path_name(name) => {
+            if let Some(path) = builtin::path_of(name) {
+                return Ok(path);
+            }
+            available.extend(builtin::names().map(String::from));
+            available.sort();
+            available.dedup();
+            Err(ProfileError::NotFound { name: name.to_string(), searched, built_in: true, available })
+        }
+        other => other,
+    }
 }
 
 fn resolve_in(name: &str, dirs: &[PathBuf]) -> Result<PathBuf, ProfileError> {
     let not_found = |searched: Vec<PathBuf>| ProfileError::NotFound {
         name: name.to_string(),
         searched,
+        built_in: false,
         available: available_profiles(dirs),
     };
     if is_path_name(name) {
@@ -168,8 +188,16 @@ fn not_regular(meta: &std::fs::Metadata) -> String {
 /// opened, so a FIFO or a device is not read forever), at most
 /// [`MAX_INPUT_BYTES`], UTF-8 (an error gives the line and column of the
 /// first invalid byte); a UTF-8 byte-order mark at its start is dropped.
+///
+/// A path under [`builtin::ROOT`] is a file built into the binary (a shipped
+/// profile or its data), never read from the disk.
 pub fn read_input_text(path: &Path) -> std::io::Result<String> {
     use std::io::{Error, ErrorKind, Read};
+    if builtin::is_builtin(path) {
+        return builtin::file(path)
+            .map(str::to_string)
+            .ok_or_else(|| Error::new(ErrorKind::NotFound, "is not one of the files built into avc-tui"));
+    }
     let meta = std::fs::metadata(path)?;
     if !meta.is_file() {
         return Err(Error::new(ErrorKind::InvalidInput, not_regular(&meta)));
@@ -315,6 +343,9 @@ fn missing_files(profile: &Profile, path: &Path) -> Vec<RangeProblem> {
             continue; // reported by the range checks
         }
         let problem = match std::fs::metadata(&full) {
+            _ if builtin::is_builtin(&full) => builtin::file(&full)
+                .is_none()
+                .then(|| format!("one of the data files built into avc-tui (looked for {})", full.display())),
             Ok(m) if m.is_file() => None,
             Ok(m) => Some(format!("a regular file: {} {}", full.display(), not_regular(&m))),
             Err(_) => Some(format!(
@@ -334,13 +365,16 @@ fn missing_files(profile: &Profile, path: &Path) -> Vec<RangeProblem> {
     out
 }
 
-fn not_found_message(name: &str, searched: &[PathBuf], available: &[String]) -> String {
+fn not_found_message(name: &str, searched: &[PathBuf], built_in: bool, available: &[String]) -> String {
     let list = |v: &[PathBuf]| v.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ");
     let mut s = if is_path_name(name) {
         format!("profile file {name} does not exist")
     } else {
         format!("profile {name:?} not found: looked for {name}.toml in {}", list(searched))
     };
+    if built_in && !is_path_name(name) {
+        s.push_str(" and among the profiles built into avc-tui");
+    }
     if available.is_empty() {
         s.push_str("; no profiles are available there");
     } else {

@@ -61,6 +61,8 @@ impl Tui {
         cmd.cwd(env!("CARGO_MANIFEST_DIR"));
         cmd.env("TERM", "xterm-256color");
         cmd.env("NO_COLOR", "1");
+        // The run log and recordings without --record-dir: not the user's home.
+        cmd.env("XDG_STATE_HOME", Path::new(env!("CARGO_TARGET_TMPDIR")).join("xdg-state"));
         let child = pty.slave.spawn_command(cmd).expect("spawn avc-tui");
         drop(pty.slave);
         let mut reader = pty.master.try_clone_reader().expect("reader");
