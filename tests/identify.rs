@@ -185,7 +185,7 @@ fn fit_command_writes_a_profile_that_rebuilds_to_the_fit_and_refuses_foreign_fil
     let stdout = String::from_utf8_lossy(&with_decay.stdout);
     assert!(with_decay.status.success(), "{}", String::from_utf8_lossy(&with_decay.stderr));
     assert!(stdout.contains("decay.csv: ζ 0.01200 (log decrement"), "{stdout}");
-    assert!(plot.contains("<svg") && plot.contains("fitted Kp 40"), "svg");
+    assert!(plot.contains("<svg") && plot.contains("fitted model, Kp 40"), "svg");
 
     // A second run replaces its own output; a file of the user's is refused
     // with status 2 and left as it was.

@@ -729,6 +729,23 @@ fn headless_plots_show_references_instants_windows_and_phase() {
     let labels: Vec<&str> =
         ps[1].iter().filter(|e| e.attr("class") == Some("instant-label")).map(|e| e.text.as_str()).collect();
     assert!(labels.iter().any(|l| l.starts_with("Kp 20 settled: ")) && labels.len() == 2, "{labels:?}");
+    // Each label's white halo is a text of its own, under it (cairo-based
+    // renderers ignore paint-order and would paint the stroke over the glyphs).
+    let raw = fs::read_to_string(dir.join("settling_time.svg")).unwrap();
+    assert!(!raw.contains("paint-order"));
+    let halos: Vec<&str> =
+        ps[1].iter().filter(|e| e.attr("class") == Some("label-halo")).map(|e| e.text.as_str()).collect();
+    let all_labels: Vec<&str> = ps[1]
+        .iter()
+        .filter(|e| matches!(e.attr("class"), Some("instant-label" | "marker-label")))
+        .map(|e| e.text.as_str())
+        .collect();
+    assert!(all_labels.contains(&"stop"), "{all_labels:?}");
+    assert_eq!(halos, all_labels, "one halo per label, drawn first");
+    assert!(ps[1]
+        .iter()
+        .filter(|e| e.attr("class") == Some("instant-label"))
+        .all(|e| e.attr("stroke").is_none()));
     let legend = legend_texts(ps[0]);
     assert!(legend[0].starts_with("Kp 0: settled "), "{legend:?}");
     assert!(legend.iter().any(|l| l == "±0.35 mm band"), "{legend:?}");

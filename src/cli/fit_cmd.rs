@@ -24,7 +24,7 @@ use avc_tui::identify::{
 use avc_tui::model::build::build_model;
 use avc_tui::profile::load::parse_profile;
 use avc_tui::profile::{resolve_profile_path, Excitation, ExperimentKind, Profile};
-use avc_tui::report::{write_atomic, write_own_file, LinePlot, ReportError, Series, SIGNATURE};
+use avc_tui::report::{write_atomic, write_own_file, LinePlot, ReportError, Series, Style, SIGNATURE};
 
 use super::UsageError;
 
@@ -708,19 +708,36 @@ fn write_svg(
     frfs: &[MeasuredFrf],
     delay_s: f64,
 ) -> anyhow::Result<()> {
-    let mut plot =
-        LinePlot::new("Measured (markers) and fitted (lines) |tip/base|", "frequency (Hz)", "|tip / base|");
+    let mut plot = LinePlot::new(
+        "Measured (markers) and the fitted model (lines) |tip/base|",
+        "frequency (Hz)",
+        "|tip / base|",
+    );
     plot.y_log = true;
-    for f in frfs {
+    for (n, f) in frfs.iter().enumerate() {
+        // A recording and its model share a colour. A case left out of
+        // Eq 25 (no linear resonance at its gain) has its model dashed and
+        // says so: the line is the fitted model at that gain, not a fit to it.
+        let colour = avc_tui::report::OKABE_ITO[n % avc_tui::report::OKABE_ITO.len()];
+        let source = f.source.display().to_string();
+        let fitted_to = r.cases.iter().any(|c| c.kp == f.kp && c.source == source);
         let freqs: Vec<f64> = f.points.iter().map(|q| q.frequency_hz).collect();
         let measured: Vec<(f64, f64)> =
             f.points.iter().map(|q| (q.frequency_hz, q.tip_over_base.norm())).collect();
-        let fitted = model_tip_over_base(base, &r.params, f.kp, &freqs, delay_s);
-        plot = plot.with_series(Series::markers(format!("measured Kp {}", f.kp), measured)).with_series(
-            Series::line(
-                format!("fitted Kp {}", f.kp),
-                freqs.iter().zip(&fitted).map(|(&x, h)| (x, h.norm())).collect(),
-            ),
+        let model = model_tip_over_base(base, &r.params, f.kp, &freqs, delay_s);
+        let (name, style) = if fitted_to {
+            (format!("fitted model, Kp {}", f.kp), Style::Line)
+        } else {
+            (format!("model, Kp {} (left out of the fit)", f.kp), Style::Dashed)
+        };
+        let measured_name = if fitted_to {
+            format!("measured Kp {}", f.kp)
+        } else {
+            format!("measured Kp {} (not fitted)", f.kp)
+        };
+        plot = plot.with_series(Series::markers(measured_name, measured).with_colour(colour)).with_series(
+            Series::new(name, freqs.iter().zip(&model).map(|(&x, h)| (x, h.norm())).collect(), style)
+                .with_colour(colour),
         );
     }
     plot.check()?;

@@ -172,6 +172,9 @@ struct Quantity {
     y_label: &'static str,
     measured: fn(&SweepPoint) -> (f64, f64),
     model: fn(&Response) -> num_complex::Complex64,
+    /// Points whose sensor reading clipped drawn apart (triangles, their own
+    /// legend entry): their |v/base| is the ADC's full scale, too low.
+    clipped_apart: bool,
 }
 
 fn frf_plots(profile: &Profile, model: &ModalModel, e: &Experiment, rows: &[&ResultRow]) -> (Figure, Figure) {
@@ -193,12 +196,14 @@ fn frf_plots(profile: &Profile, model: &ModalModel, e: &Experiment, rows: &[&Res
             y_label: "|tip / base|",
             measured: |p| (p.tip_over_base, p.tip_phase_deg),
             model: |r| r.tip_over_base,
+            clipped_apart: false,
         },
         Quantity {
             title: format!("{}: sensor volts per metre of base motion ({})", profile.name, e.name),
             y_label: "|v / base| (V/m)",
             measured: |p| (p.sensor_volts_per_m, p.sensor_phase_deg),
             model: |r| r.sensor_volts_per_m,
+            clipped_apart: true,
         },
     ];
     let f1 = model.first().frequency_hz;
@@ -261,14 +266,35 @@ fn frf_plots(profile: &Profile, model: &ModalModel, e: &Experiment, rows: &[&Res
                 })
                 .collect();
             // Markers last, on top of the curves.
+            let clipped = |i: usize| q.clipped_apart && pts[i].reading_clipped;
+            let (kept, cut): (Vec<_>, Vec<_>) = measured.iter().enumerate().partition(|(i, _)| !clipped(*i));
+            let measured_phase: Vec<(f64, f64)> = measured_phase;
             mag.series.push(
                 Series::markers(
                     format!("Kp {kp} simulated bench"),
-                    measured.iter().map(|m| (m.0, m.1)).collect(),
+                    kept.iter().map(|(_, m)| (m.0, m.1)).collect(),
                 )
                 .with_colour(colour),
             );
-            phase.series.push(Series::markers("", measured_phase).with_colour(colour));
+            phase.series.push(
+                Series::markers("", kept.iter().map(|(i, _)| measured_phase[*i]).collect())
+                    .with_colour(colour),
+            );
+            if !cut.is_empty() {
+                mag.series.push(
+                    Series::markers(
+                        format!("Kp {kp} clipped, {} points (too low)", cut.len()),
+                        cut.iter().map(|(_, m)| (m.0, m.1)).collect(),
+                    )
+                    .with_colour(colour)
+                    .with_marker(MarkerShape::Triangle),
+                );
+                phase.series.push(
+                    Series::markers("", cut.iter().map(|(i, _)| measured_phase[*i]).collect())
+                        .with_colour(colour)
+                        .with_marker(MarkerShape::Triangle),
+                );
+            }
         }
         mag.vertical_markers.push(VerticalMarker::new(f1, format!("model f₁ {f1:.2} Hz")));
         phase.vertical_markers.push(VerticalMarker::new(f1, ""));
@@ -393,7 +419,28 @@ fn time_plot(e: &Experiment, index: usize, cases: &[Case], runs: &[CaseRun]) -> 
             Some(with_zoom(title, overview, zoom))
         }
         ExperimentKind::Sweep => {
-            let zoom = zoom_of(&overview, "Controlled gains only".into());
+            // The grid's steps come first; the steps the refinement inserts
+            // (at the peak, around the half-power points) are appended after
+            // them, often at a higher amplitude: mark where they start.
+            let grid_end = match &e.excitation {
+                crate::profile::Excitation::SteppedSine { steps, dwell_s, .. }
+                | crate::profile::Excitation::RobotCircleSweep { steps, dwell_s, .. } => {
+                    Some(*steps as f64 * dwell_s)
+                }
+                _ => None,
+            };
+            let last =
+                overview.series.iter().flat_map(|s| s.points.last()).map(|p| p.0).fold(f64::NAN, f64::max);
+            let refine = grid_end.filter(|&t| last > t + 1e-9);
+            if let Some(t) = refine {
+                overview.vertical_markers.push(VerticalMarker::new(t, "refinement steps from here"));
+            }
+            let zoom = zoom_of(&overview, "Controlled gains only".into()).map(|mut z| {
+                if let Some(t) = refine {
+                    z.vertical_markers.push(VerticalMarker::new(t, "refinement"));
+                }
+                z
+            });
             Some(with_zoom(title, overview, zoom))
         }
     }

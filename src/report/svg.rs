@@ -506,13 +506,24 @@ impl LinePlot {
                 None => ("marker-label", TEXT.to_string()),
                 Some(c) => ("instant-label", c.hex()),
             };
-            writeln!(
-                out,
-                r#"<text class="{class}" x="{}" y="{}" text-anchor="{anchor}" font-size="{MARKER_FONT}" fill="{fill}" stroke="white" stroke-width="3" paint-order="stroke">{}</text>"#,
-                px(tx),
-                px(*ty),
-                escape(label)
-            )?;
+            // The white halo is a text of its own drawn first, not
+            // `paint-order="stroke"`, which cairo-based renderers (rsvg,
+            // cairosvg) ignore, painting the stroke over the glyphs.
+            for (class, paint) in [
+                (
+                    "label-halo",
+                    r#"fill="white" stroke="white" stroke-width="3" stroke-linejoin="round""#.to_string(),
+                ),
+                (class, format!(r#"fill="{fill}""#)),
+            ] {
+                writeln!(
+                    out,
+                    r#"<text class="{class}" x="{}" y="{}" text-anchor="{anchor}" font-size="{MARKER_FONT}" {paint}>{}</text>"#,
+                    px(tx),
+                    px(*ty),
+                    escape(label)
+                )?;
+            }
         }
         let entries = self.legend_entries();
         match self.legend {
