@@ -20,6 +20,7 @@
 //! and the sign conventions.
 
 pub mod bench;
+pub mod commission;
 pub mod control;
 pub mod excitation;
 pub mod experiment;

@@ -16,6 +16,7 @@ macro_rules! out {
     ($($t:tt)*) => { $crate::cli::print_out(&format!($($t)*))? };
 }
 
+mod commission_cmd;
 mod fit_cmd;
 mod fit_figures;
 mod fit_figures_svg;
@@ -147,6 +148,12 @@ pub struct RunArgs {
     /// out/<profile>, when it holds a complete result of the same profile).
     #[arg(long, value_name = "DIR")]
     pub prediction: Option<PathBuf>,
+    /// Terminal UI, --backend rpi: the commissioning record to check
+    /// (default: beside the profile, <profile stem>.commissioning.json).
+    /// Without a passed hardware record that matches the profile, the UI
+    /// refuses to start with an actuator limit above 35 V.
+    #[arg(long, value_name = "FILE")]
+    pub commissioning: Option<PathBuf>,
 }
 
 /// The bench behind the loop.
@@ -167,6 +174,11 @@ pub enum Command {
     Kinematics(kinematics_cmd::KinematicsArgs),
     /// Identify f1, ζ1 and the sensor circuit from stepped-sine recordings; write a fitted profile.
     Fit(Box<fit_cmd::FitArgs>),
+    /// Commission the Raspberry Pi bench at a low voltage limit (rest noise,
+    /// driver table, sign test, damping check) and write its record; the
+    /// terminal UI on --backend rpi arms above 35 V only with a record that
+    /// matches the profile (docs/raspberry-pi.md, "Commissioning").
+    Commission(Box<commission_cmd::CommissionArgs>),
 }
 
 /// Write to stdout; a closed pipe (`| head`) ends the output quietly.
@@ -185,6 +197,7 @@ pub fn run() -> anyhow::Result<()> {
         Some(Command::Model(args)) => model_cmd::run(&args),
         Some(Command::Kinematics(args)) => kinematics_cmd::run(&args),
         Some(Command::Fit(args)) => fit_cmd::run(&args),
+        Some(Command::Commission(args)) => commission_cmd::run(&args),
         None if cli.headless => headless_cmd::run(&cli.run),
         None => tui_cmd::run(&cli.run),
     }

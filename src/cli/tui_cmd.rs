@@ -52,7 +52,13 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     // The hardware is opened first, so that off a Pi (or with SPI or the PWM
     // overlay not enabled) the message names the device whatever the terminal.
     let hardware = match args.backend {
-        Backend::Rpi => Some(super::rpi_cmd::open(&profile)?),
+        Backend::Rpi => {
+            // Before anything is opened: above the low limit only a passed
+            // commissioning of this very profile lets the hardware be armed.
+            avc_tui::commission::gate(&profile, &path, args.commissioning.as_deref(), name)
+                .map_err(|e| UsageError(e.0))?;
+            Some(super::rpi_cmd::open(&profile)?)
+        }
         Backend::Sim => None,
     };
     if !std::io::stdout().is_terminal() {

@@ -315,8 +315,20 @@ pub fn write_atomic(path: impl AsRef<Path>, bytes: impl AsRef<[u8]>) -> Result<(
 /// starts with it too (an earlier output of this program); anything else is
 /// refused with [`ReportError::NotOurs`] and left as it was.
 pub fn write_own_file(path: impl AsRef<Path>, bytes: impl AsRef<[u8]>) -> Result<(), ReportError> {
+    write_own_file_signed(path, bytes, SIGNATURE)
+}
+
+/// [`write_own_file`] for a format that cannot start with a `#` comment
+/// (JSON): `signature` is the text every file of that kind starts with
+/// (e.g. its first field), and an existing file is replaced only if it
+/// starts with it too.
+pub fn write_own_file_signed(
+    path: impl AsRef<Path>,
+    bytes: impl AsRef<[u8]>,
+    signature: &str,
+) -> Result<(), ReportError> {
     let path = path.as_ref();
-    debug_assert!(bytes.as_ref().starts_with(SIGNATURE.as_bytes()));
+    assert!(bytes.as_ref().starts_with(signature.as_bytes()), "the bytes must start with their signature");
     match path.symlink_metadata() {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
         Err(e) => return Err(ReportError::io("inspect", path, e)),
@@ -329,13 +341,14 @@ pub fn write_own_file(path: impl AsRef<Path>, bytes: impl AsRef<[u8]>) -> Result
         Ok(_) => {
             let mut head = Vec::new();
             File::open(path)
-                .and_then(|f| f.take(SIGNATURE.len() as u64).read_to_end(&mut head))
+                .and_then(|f| f.take(signature.len() as u64).read_to_end(&mut head))
                 .map_err(|e| ReportError::io("read", path, e))?;
-            if head != SIGNATURE.as_bytes() {
+            if head != signature.as_bytes() {
+                let first = signature.lines().last().unwrap_or(signature).trim();
                 return Err(not_ours(
                     path,
                     &format!(
-                        "it exists and was not written by {PROGRAM} (its first line is not `{SIGNATURE} …`)"
+                        "it exists and was not written by {PROGRAM} (it does not start with `{first} …`)"
                     ),
                     "give the path of a new file, or move that file away",
                 ));
