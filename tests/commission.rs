@@ -409,3 +409,85 @@ fn a_record_never_replaces_a_file_it_did_not_write() {
     let back: Record = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     assert_eq!(back, record);
 }
+
+// ── Through the binary ────────────────────────────────────────────────────
+
+fn commission_cmd(args: &[&str], dir: &Path) -> (Option<i32>, String, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_avc-tui"))
+        .arg("commission")
+        .args(args)
+        .current_dir(dir)
+        .stdin(std::process::Stdio::null())
+        .output()
+        .unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn the_command_rehearses_on_the_twin_and_refuses_what_it_must() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = profile_copy(dir.path(), |t| t);
+    let profile = path.to_str().unwrap();
+    let record = default_path(&path);
+    // The rehearsal: every step on the twin, its own output as the meter.
+    let (code, out, err) = commission_cmd(&["--profile", profile], dir.path());
+    assert_eq!(code, Some(0), "{out}\n{err}");
+    assert!(out.contains("damping check PASS") && out.contains("[chain.hardware.driver]"), "{out}");
+    assert!(out.contains(&format!("Commissioning record written: {}", record.display())), "{out}");
+    assert!(out.contains("does not unlock the hardware"), "{out}");
+    let r: Record = serde_json::from_str(&std::fs::read_to_string(&record).unwrap()).unwrap();
+    assert!(r.passed && r.backend == BackendKind::Sim, "{r:?}");
+
+    // Readings typed beforehand, one of them falling: exit 1, the record says so.
+    let meter = dir.path().join("meter.toml");
+    std::fs::write(
+        &meter,
+        "unpowered_volts = [0.0, 0.0]\nen_low_volts = [0.0, 0.0]\n\
+         driver_volts = [[0.0, 8.7, 17.5, 16.0, 34.6], [0.0, 8.7, 17.5, 25.9, 34.6]]\n",
+    )
+    .unwrap();
+    let (code, out, err) =
+        commission_cmd(&["--profile", profile, "--readings", meter.to_str().unwrap()], dir.path());
+    assert_eq!(code, Some(1), "{out}\n{err}");
+    assert!(
+        err.contains("commissioning FAILED at step 2 driver table") && err.contains("NOT MONOTONIC"),
+        "{err}"
+    );
+    let r: Record = serde_json::from_str(&std::fs::read_to_string(&record).unwrap()).unwrap();
+    assert!(!r.passed && r.steps.sign.is_none());
+
+    // A readings file with a missing field: exit 2 naming the file.
+    std::fs::write(&meter, "unpowered_volts = [0.0, 0.0]\n").unwrap();
+    let (code, _, err) =
+        commission_cmd(&["--profile", profile, "--readings", meter.to_str().unwrap()], dir.path());
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("meter.toml") && err.contains("en_low_volts"), "{err}");
+
+    // A record path holding someone else's file: exit 2 before the bench is touched, the file kept.
+    let theirs = dir.path().join("theirs.json");
+    std::fs::write(&theirs, "{}\n").unwrap();
+    let (code, out, err) =
+        commission_cmd(&["--profile", profile, "--commissioning", theirs.to_str().unwrap()], dir.path());
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("not a commissioning record written by avc-tui") && !out.contains("Step 1"),
+        "{out}\n{err}"
+    );
+    assert_eq!(std::fs::read_to_string(&theirs).unwrap(), "{}\n");
+
+    // The hardware off a Pi: the backend's own message, nothing written.
+    if !Path::new("/dev/spidev0.0").exists() {
+        let elsewhere = dir.path().join("rpi.json");
+        let (code, _, err) = commission_cmd(
+            &["--profile", profile, "--backend", "rpi", "--commissioning", elsewhere.to_str().unwrap()],
+            dir.path(),
+        );
+        assert_eq!(code, Some(2), "{err}");
+        assert!(err.contains("--backend rpi") && err.contains("/dev/spidev0.0"), "{err}");
+        assert!(!elsewhere.exists());
+    }
+}

@@ -643,3 +643,73 @@ fn pty_the_terminal_closing_exits_with_a_documented_status() {
     let status = close_the_terminal_while_driving("the terminal closing (status)");
     assert_eq!(status.exit_code(), 129, "{status:?}");
 }
+
+// ── Refusal to arm without a commissioning record (issue 19) ──────────────
+
+/// The terminal UI on the Raspberry Pi bench with the profile at `profile`: exit status and stderr.
+fn tui_rpi(profile: &std::path::Path) -> (Option<i32>, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_avc-tui"))
+        .args(["--profile", profile.to_str().unwrap(), "--backend", "rpi"])
+        .stdin(std::process::Stdio::null())
+        .output()
+        .unwrap();
+    (out.status.code(), String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+/// Row "refusal to arm without a commissioning record": the terminal UI on
+/// `--backend rpi` with an actuator limit above 35 V does not start (exit 2)
+/// without a passed hardware record that matches the profile, before the
+/// hardware is even looked for (nothing raises EN on an uncommissioned
+/// driver, which may give a high output at duty 0); the message names the
+/// record expected and the command that makes it. With the record it goes
+/// on to open the hardware (off a Pi: the devices named); edited afterwards,
+/// the profile is refused again. The twin's walk stands in for the
+/// hardware's here (the gate reads the record's bench, verdicts and
+/// fingerprint; tests/commission.rs walks the Pi bench on the mocks).
+#[test]
+fn rpi_refusal_to_arm_without_a_commissioning_record() {
+    use avc_tui::commission::record::default_path;
+    use avc_tui::commission::{self, BackendKind, Meter, Options, Record, Rig, Scripted};
+    let row = "refusal to arm without a commissioning record";
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bench_shaker.toml");
+    let shipped =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/profiles/bench_shaker.toml")).unwrap();
+    std::fs::write(&path, &shipped).unwrap();
+    let record = default_path(&path);
+
+    let (code, err) = tui_rpi(&path);
+    assert_eq!(code, Some(2), "{row}: {err}");
+    assert!(err.contains("arming refused") && err.contains(&record.display().to_string()), "{row}: {err}");
+    assert!(
+        err.contains(&format!("`avc-tui commission --profile {} --backend rpi`", path.display())),
+        "{row}: {err}"
+    );
+    assert!(!err.contains("/dev/spidev"), "{row}: the hardware was looked for: {err}");
+
+    let p = load_profile(path.to_str().unwrap()).unwrap();
+    let model = build_model(&p).unwrap();
+    let limited = commission::limited_profile(&p, commission::LOW_LIMIT_V);
+    let chain = avc_tui::bench::chain::SignalChain::for_profile(&limited.chain, &limited.controller).unwrap();
+    let twin = SimBench::with_chain(&model, chain, RATE).unwrap();
+    let conv = commission::rpi_conversion(&limited).unwrap();
+    let mut rig =
+        Rig::new(twin, avc_tui::control::SimClock::new(), RATE, commission::LOW_LIMIT_V, conv).unwrap();
+    let mut op = Scripted::new(Meter::Twin);
+    let steps = commission::walk(&mut rig, &model, p.controller.kp, &Options::default(), &mut op).unwrap();
+    assert!(steps.passed(), "{row}: {:?}", steps.failure());
+    let rec =
+        Record::new(&p, &path, BackendKind::Rpi, "twin".into(), std::time::SystemTime::now(), 35.0, steps);
+    rec.write(&record).unwrap();
+    let (code, err) = tui_rpi(&path);
+    assert_eq!(code, Some(2), "{row}: {err}");
+    assert!(!err.contains("arming refused"), "{row}: a matching record was refused: {err}");
+    if !std::path::Path::new("/dev/spidev0.0").exists() {
+        assert!(err.contains("/dev/spidev0.0"), "{row}: past the gate, the hardware is opened: {err}");
+    }
+
+    std::fs::write(&path, shipped.replace("kp = 120.0", "kp = 600.0")).unwrap();
+    let (code, err) = tui_rpi(&path);
+    assert_eq!(code, Some(2), "{row}: {err}");
+    assert!(err.contains("does not match the profile: [controller] changed"), "{row}: {err}");
+}

@@ -436,9 +436,16 @@ fn backend_rpi_off_a_pi_exits_2_naming_the_device() {
     }
     let out_dir = tempfile::tempdir().unwrap();
     let out = out_dir.path().join("out");
+    // The terminal UI opens the hardware only past the commissioning gate:
+    // at an actuator limit of 35 V no record is needed (tests/commission.rs).
+    let low = out_dir.path().join("bench_shaker_35v.toml");
+    let shipped =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("profiles/bench_shaker.toml"));
+    std::fs::write(&low, shipped.unwrap().replace("actuator_limit_v = 350.0", "actuator_limit_v = 35.0"))
+        .unwrap();
     for args in [
         vec!["--headless", "--profile", "bench_shaker", "--backend", "rpi", "--out", out.to_str().unwrap()],
-        vec!["--profile", "bench_shaker", "--backend", "rpi"],
+        vec!["--profile", low.to_str().unwrap(), "--backend", "rpi"],
     ] {
         let o = std::process::Command::new(BIN)
             .args(&args)

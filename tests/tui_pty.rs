@@ -175,7 +175,17 @@ fn refusals_exit_2_with_a_message() {
     // Off a Pi the hardware is refused before the terminal is looked at,
     // naming the device it could not open.
     if !std::path::Path::new("/dev/spidev0.0").exists() {
-        let out = run(&["--profile", "bench_shaker", "--backend", "rpi"]);
+        // At 35 V: past the commissioning gate without a record (tests/commission.rs).
+        let dir = tempfile::tempdir().expect("temporary directory");
+        let low = dir.path().join("bench_shaker_35v.toml");
+        let shipped = std::fs::read_to_string(
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("profiles/bench_shaker.toml"),
+        );
+        let text = shipped
+            .expect("bench_shaker.toml")
+            .replace("actuator_limit_v = 350.0", "actuator_limit_v = 35.0");
+        std::fs::write(&low, text).expect("write profile");
+        let out = run(&["--profile", low.to_str().expect("utf-8 path"), "--backend", "rpi"]);
         assert_eq!(out.status.code(), Some(2));
         assert!(String::from_utf8_lossy(&out.stderr).contains("/dev/spidev0.0"));
     }
