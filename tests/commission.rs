@@ -224,7 +224,10 @@ fn duty_of(p: &MockPwm) -> f64 {
 /// The Pi bench on the mocks, its ADC answered by the twin driven with the
 /// mock PWM's duties (the twin latches what it is written, so the harness
 /// has one period more delay than the hardware: 0.67 ms in a 279 ms period).
-fn mock_pi(p: &Profile, model: &ModalModel) -> (RpiBench<MockAdc, MockPwm>, [MockPwm; 2], MockEnablePin) {
+fn mock_pi(
+    p: &Profile,
+    model: &ModalModel,
+) -> (RpiBench<MockAdc, MockPwm>, [MockPwm; 2], MockEnablePin, MockAdc) {
     let limited = limited_profile(p, commission::LOW_LIMIT_V);
     let mut config = RpiConfig::from_profile(&limited).unwrap();
     config.rt = None;
@@ -245,14 +248,15 @@ fn mock_pi(p: &Profile, model: &ModalModel) -> (RpiBench<MockAdc, MockPwm>, [Moc
         codes[usize::from(input)]
     }));
     let en = MockEnablePin::new();
-    let bench = RpiBench::new(adc, pwm.clone(), Some(Box::new(en.clone())), config).unwrap();
-    (bench, pwm, en)
+    let bench = RpiBench::new(adc.clone(), pwm.clone(), Some(Box::new(en.clone())), config).unwrap();
+    (bench, pwm, en, adc)
 }
 
 /// The operator at the mock bench: the meter shows each mock driver's
 /// output, `transfer(duty)` volts.
 struct MockMeter {
     pwm: [MockPwm; 2],
+    en: MockEnablePin,
     transfer: fn(f64) -> f64,
 }
 
@@ -263,6 +267,7 @@ impl Operator for MockMeter {
     }
     fn meter(&mut self, request: &MeterRequest) -> Result<f64, CommissionError> {
         assert!(request.twin_v.is_none(), "the Pi bench has no twin to read");
+        assert!(self.en.is_high(), "the drivers are enabled while the walk runs");
         Ok(match request.what {
             MeterWhat::Duty { actuator, .. } => (self.transfer)(duty_of(&self.pwm[actuator])),
             MeterWhat::EnLow { .. } | MeterWhat::Unpowered { .. } => 0.0,
@@ -271,11 +276,20 @@ impl Operator for MockMeter {
 }
 
 fn walk_mock_pi(transfer: fn(f64) -> f64) -> (Steps, [MockPwm; 2], MockEnablePin) {
+    walk_mock_pi_with(transfer, |_| {})
+}
+
+/// The walk on the mock Pi bench, `adjust` applied to its ADC first.
+fn walk_mock_pi_with(
+    transfer: fn(f64) -> f64,
+    adjust: impl FnOnce(&MockAdc),
+) -> (Steps, [MockPwm; 2], MockEnablePin) {
     let p = profile();
     let model = build_model(&p).unwrap();
-    let (bench, pwm, en) = mock_pi(&p, &model);
+    let (bench, pwm, en, adc) = mock_pi(&p, &model);
+    adjust(&adc);
     let mut r = rig(&p, bench);
-    let mut op = MockMeter { pwm: pwm.clone(), transfer };
+    let mut op = MockMeter { pwm: pwm.clone(), en: en.clone(), transfer };
     let steps = commission::walk(&mut r, &model, p.controller.kp, &Options::default(), &mut op).unwrap();
     (steps, pwm, en)
 }
@@ -301,6 +315,30 @@ fn an_inverted_driver_on_the_pi_bench_is_stopped_at_duty_zero() {
     let (steps, pwm, _) = walk_mock_pi(|d| (1.0 - d) * FULL);
     let d = steps.driver.unwrap();
     assert!(!d.passed && d.verdict.contains("STOPPED"), "{}", d.verdict);
+    assert!(pwm.iter().all(|p| p.state().pulse_width_ns == 0 && !p.state().enabled));
+}
+
+#[test]
+fn an_open_miso_passes_rest_but_fails_the_sign_test() {
+    // All zeros on every input (MISO open, the MCP3008's answer pulled low):
+    // at rest that is a quiet link; under the pulses no channel leaves 0.
+    let (steps, pwm, _) = walk_mock_pi_with(|d| d * FULL, |adc| adc.state().responder = None);
+    assert!(steps.rest.as_ref().unwrap().passed && steps.driver.as_ref().unwrap().passed);
+    let s = steps.sign.unwrap();
+    assert!(
+        !s.passed
+            && !s.wrong_sign
+            && s.verdict.contains("never left code 0")
+            && s.verdict.contains("open MISO"),
+        "{}",
+        s.verdict
+    );
+    assert!(
+        s.pulses[0].measured_nonzero == [0, 0] && s.pulses[0].predicted_nonzero[0] > 0,
+        "{:?}",
+        s.pulses[0]
+    );
+    assert!(steps.damping.is_none());
     assert!(pwm.iter().all(|p| p.state().pulse_width_ns == 0 && !p.state().enabled));
 }
 

@@ -24,7 +24,8 @@
 //!   (the sensor sensitivity, ζ, the driver gain); outside it the profile
 //!   is not this bench (calibrate it first: `avc-tui fit`).
 //! - each sensor channel must leave code 0 when the model says it does:
-//!   a dead channel or an open MISO reads 0 for ever.
+//!   a dead channel or an open MISO reads 0 for ever (checked before the
+//!   correlation, which all zeros leave at 0).
 
 use serde::{Deserialize, Serialize};
 
@@ -177,13 +178,6 @@ pub fn judge(
         );
         return stats(false, true, why);
     }
-    if corr < CORRELATION_PASS {
-        let why = format!(
-            "{head}: INCONCLUSIVE: the response does not follow the model (correlation below {CORRELATION_PASS}): \
-             the link was not at rest, or the model's first mode is not this bench's (calibrate: avc-tui fit)"
-        );
-        return stats(false, false, why);
-    }
     for ch in 0..2 {
         if pn[ch] > 0 && mn[ch] == 0 {
             let why = format!(
@@ -193,6 +187,13 @@ pub fn judge(
             );
             return stats(false, false, why);
         }
+    }
+    if corr < CORRELATION_PASS {
+        let why = format!(
+            "{head}: INCONCLUSIVE: the response does not follow the model (correlation below {CORRELATION_PASS}): \
+             the link was not at rest, or the model's first mode is not this bench's (calibrate: avc-tui fit)"
+        );
+        return stats(false, false, why);
     }
     if !(SIZE_MIN..=SIZE_MAX).contains(&ratio) {
         let why = format!(
@@ -405,6 +406,10 @@ mod tests {
         // All zeros (an open MISO): no correlation, inconclusive, not passed.
         let zeros = vec![SensorReading::default(); 400];
         let j = judge(0, &zeros, &pred, small);
-        assert!(!j.passed && j.verdict.contains("INCONCLUSIVE"), "{}", j.verdict);
+        assert!(
+            !j.passed && !j.wrong_sign && j.verdict.contains("channel 0 never left code 0"),
+            "{}",
+            j.verdict
+        );
     }
 }
