@@ -342,6 +342,33 @@ fn an_open_miso_passes_rest_but_fails_the_sign_test() {
     assert!(pwm.iter().all(|p| p.state().pulse_width_ns == 0 && !p.state().enabled));
 }
 
+#[test]
+fn a_bench_error_in_the_middle_ends_the_walk_with_the_outputs_at_zero() {
+    // Channel 0's PWM starts failing its writes after 8000 conversions (5.3 s
+    // of bench time, in the driver table): the walk ends with the bench's
+    // error, and the other channel is at a 0 pulse width and disabled.
+    let p = profile();
+    let model = build_model(&p).unwrap();
+    let (bench, pwm, en, adc) = mock_pi(&p, &model);
+    let broken = pwm[0].clone();
+    let mut inner = adc.state().responder.take().unwrap();
+    adc.state().responder = Some(Box::new(move |k, input| {
+        if k == 8000 {
+            broken.state().fail = Some("EIO".into());
+        }
+        inner(k, input)
+    }));
+    let mut r = rig(&p, bench);
+    let mut op = MockMeter { pwm: pwm.clone(), en: en.clone(), transfer: |d| d * FULL };
+    let e = commission::walk(&mut r, &model, p.controller.kp, &Options::default(), &mut op).unwrap_err();
+    assert!(matches!(e, CommissionError::Bench(_)) && e.to_string().contains("EIO"), "{e}");
+    let st = pwm[1].state();
+    assert_eq!((st.pulse_width_ns, st.enabled), (0, false));
+    drop(st);
+    drop(r);
+    assert!(!en.is_high(), "EN low once the bench is dropped");
+}
+
 // ── The record and the gate ───────────────────────────────────────────────
 
 /// A profile copy in a fresh directory (so that records land there).

@@ -223,6 +223,7 @@ fn ring_and_decay<B: Bench, C: Clock>(
     wait_quiet(rig, f1, quiet_code)?;
     let mut burst_peak: f64 = 0.0;
     let mut last = SensorReading::default();
+    rig.set_driving(true);
     for c in burst(rig.limit_v(), options.burst_cycles, period) {
         last = rig.tick(c)?;
         burst_peak = burst_peak.max((last.volts[0] - last.volts[1]).abs());
@@ -235,6 +236,8 @@ fn ring_and_decay<B: Bench, C: Clock>(
     let quiet_ticks = rig.ticks_of(1.5 / f1);
     let mut readings = Vec::new();
     let (mut quiet, mut grew) = (0, false);
+    // The open decay drives nothing: the detectors see it disarmed.
+    rig.set_driving(kp > 0.0);
     for _ in 0..rig.ticks_of(options.decay_s) {
         let r = rig.tick(controller.command(&last))?;
         let s = (r.volts[0] - r.volts[1]).abs();

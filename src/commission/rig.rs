@@ -31,6 +31,9 @@ pub struct Rig<B: Bench, C: Clock> {
     ticks: u64,
     limit_v: f64,
     conversion: RpiConversion,
+    /// A drive is under way (a pulse train, a burst, a closed loop): the
+    /// bench's detectors see every tick as armed, zero commands included.
+    driving: bool,
 }
 
 impl<B: Bench, C: Clock> Rig<B, C> {
@@ -59,12 +62,15 @@ impl<B: Bench, C: Clock> Rig<B, C> {
             ticks: 0,
             limit_v,
             conversion,
+            driving: false,
         })
     }
 
     /// One tick: wait for the slot, read, then write `command` (clamped to
     /// the low limit; applied from the next sample on). The bench's
-    /// detectors see the tick as armed whenever the command is non-zero.
+    /// detectors see the tick as armed whenever the command is non-zero or
+    /// a drive is under way ([`Self::set_driving`]), so that they run on
+    /// through the zero half of a pulse train instead of restarting.
     pub fn tick(&mut self, command: ActuatorCommand) -> Result<SensorReading, CommissionError> {
         let now = self.clock.now();
         let mut missed_slots = 0;
@@ -80,7 +86,7 @@ impl<B: Bench, C: Clock> Rig<B, C> {
         self.clock.wait_until(deadline);
         self.next = Some(deadline + self.period);
         let volts = command.volts.map(|v| clamp(v, self.limit_v));
-        let armed = volts.iter().any(|&v| v > 0.0);
+        let armed = self.driving || volts.iter().any(|&v| v > 0.0);
         let result = (|| {
             self.bench.begin_tick(TickContext { armed, missed_slots })?;
             let reading = self.bench.read()?;
@@ -106,9 +112,15 @@ impl<B: Bench, C: Clock> Rig<B, C> {
         (0..n).map(|_| self.tick(command)).collect()
     }
 
-    /// Both actuators to 0 V now.
+    /// Both actuators to 0 V now; the drive, if any, is over.
     pub fn safe(&mut self) -> Result<(), CommissionError> {
+        self.driving = false;
         self.bench.make_safe().map_err(CommissionError::Bench)
+    }
+
+    /// A drive starts (`true`) or ends.
+    pub fn set_driving(&mut self, on: bool) {
+        self.driving = on;
     }
 
     /// Before waiting for a person: the next tick starts a new schedule

@@ -276,6 +276,7 @@ pub fn run<B: Bench, C: Clock>(
         wait_quiet(rig, f1, quiet_code)?;
         let commands = pulse_train(actuator, pulse_v, options.sign_pulses, period, half, tail);
         let mut measured = Vec::with_capacity(commands.len());
+        rig.set_driving(true);
         for &c in &commands {
             measured.push(rig.tick(c)?);
         }
