@@ -185,7 +185,19 @@ fn check_record_path(path: &Path) -> anyhow::Result<()> {
 pub fn run(args: &CommissionArgs) -> anyhow::Result<()> {
     let profile = load_profile(&args.profile)?;
     let profile_path = resolve_profile_path(&args.profile)?;
-    let record_path = args.commissioning.clone().unwrap_or_else(|| default_path(&profile_path));
+    let record_path = match &args.commissioning {
+        Some(p) => p.clone(),
+        None if avc_tui::profile::builtin::is_builtin(&profile_path) => {
+            return Err(UsageError(format!(
+                "--commissioning: profile {} is the copy built into the binary, which has no directory to \
+                 keep its record beside: give --commissioning FILE (a hardware bench needs a profile file of \
+                 its own anyway: its GPIOs and its measured driver table)",
+                args.profile
+            ))
+            .into())
+        }
+        None => default_path(&profile_path),
+    };
     check_record_path(&record_path)?;
     let options = Options {
         low_limit_v: args.low_limit_v,

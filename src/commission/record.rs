@@ -211,6 +211,15 @@ pub fn gate(
     if limit <= LOW_LIMIT_V {
         return Ok(GateOk::LowLimit { record: path });
     }
+    if record.is_none() && crate::profile::builtin::is_builtin(profile_path) {
+        return Err(GateRefusal(format!(
+            "--backend rpi: arming refused: [controller] actuator_limit_v = {limit} V is above the {LOW_LIMIT_V} V \
+             the hardware bench allows without commissioning, and profile {command_profile} is the copy built \
+             into the binary, which has no directory to keep a record beside. A hardware bench needs a profile \
+             of its own (its GPIOs, its measured driver table): copy it to a file, commission that with \
+             `avc-tui commission --profile FILE --backend rpi`, or give --commissioning RECORD"
+        )));
+    }
     let flag = record.map_or(String::new(), |r| format!(" --commissioning {}", r.display()));
     let refuse = |why: String| {
         GateRefusal(format!(
