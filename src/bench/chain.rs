@@ -11,10 +11,19 @@
 //!          ─► divider (two 10 MΩ): × ratio
 //!          ─► MCP3008: code = floor(V·1024/Vref), 0..=1023
 //!          ─► software: v̂ = code·Vref/1024/ratio + drop   (v̂ = 0 for code 0)
-//! command V ─► PWM duty = V/(full_scale·gain), rounded to 1/pwm_steps,
-//!              never above the output limit
-//!          ─► RC filter ─► DRV2700 × gain ─► actuator, 0..=350 V
+//! command V ─► PWM duty through the driver's transfer (below), rounded to
+//!              1/pwm_steps, never beyond the output limit
+//!          ─► RC filter ─► DRV2700 ─► actuator, 0..=350 V
 //! ```
+//!
+//! The driver's transfer, duty → output volts, is the measured table of
+//! `[chain.hardware.driver]` (piecewise linear between its points, rising
+//! or, `inverted`, falling with the duty), or without one the nominal linear
+//! stage `duty·pwm_full_scale_v·driver_gain_v_per_v`. A command is turned
+//! into a duty by inverse interpolation; the duty is never outside the
+//! table, and the command 0 V (NaN, negatives) gives the table's 0 V duty,
+//! the safe command ([`RpiConversion::safe_count`]), which every safe path
+//! of the hardware bench writes.
 //!
 //! Nothing below the diode drop passes, so a reading is either 0 or at least
 //! `drop + Vref/1024/ratio` (0.6098 V with the bench's parts): the dead zone
@@ -48,11 +57,14 @@ pub enum ChainError {
     #[error("{field} = {value}: {reason}")]
     InvalidParameter { field: &'static str, value: f64, reason: &'static str },
     #[error(
-        "two MCP3008 conversions take {read_us:.1} µs at chain.spi_clock_hz = {spi_clock_hz}, \
-         longer than the control period {period_us:.1} µs: lower controller.sample_rate_hz \
-         or raise chain.spi_clock_hz"
+        "one control tick of the Raspberry Pi bench takes about {budget_us:.0} µs at chain.spi_clock_hz = \
+         {spi_clock_hz} (54 SPI clocks at the {worst_spi_hz:.0} Hz the bus runs at when the Pi 3 B+ core \
+         clock drops to its 250 MHz floor, the 10 µs chip-select gap, the SPI ioctl, two PWM writes and the \
+         heartbeat), longer than the control period {period_us:.1} µs at controller.sample_rate_hz: lower \
+         the rate, or pin the core clock (core_freq=400 and core_freq_min=400, or force_turbo=1, in \
+         /boot/firmware/config.txt) and raise chain.spi_clock_hz"
     )]
-    TooSlowForRate { read_us: f64, period_us: f64, spi_clock_hz: f64 },
+    TooSlowForRate { budget_us: f64, period_us: f64, spi_clock_hz: f64, worst_spi_hz: f64 },
 }
 
 impl From<ChainError> for BenchError {
@@ -78,6 +90,126 @@ fn clamp_unipolar(v: f64, hi: f64) -> f64 {
     }
 }
 
+/// Most points of a driver table (the profile check's limit too).
+pub const DRIVER_POINTS_MAX: usize = crate::profile::validate::DRIVER_POINTS_MAX;
+
+/// The driver's transfer in PWM counts: piecewise linear through the
+/// measured points, or the one straight line of the nominal stage.
+///
+/// Each segment is `volts = V_i + (count − c_i)·s_i`; for the nominal stage
+/// (`c_0 = 0`, `V_0 = 0`, `s_0 = full_scale·gain/steps`) that is bit for bit
+/// `count·s_0`, the mapping before tables existed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct DriverCurve {
+    n: usize,
+    /// Each point's duty in counts, `duty·pwm_steps`.
+    counts: [f64; DRIVER_POINTS_MAX],
+    volts: [f64; DRIVER_POINTS_MAX],
+    /// Volts per count from point `i` to `i + 1` (negative when inverted).
+    slope: [f64; DRIVER_POINTS_MAX],
+    inverted: bool,
+}
+
+impl DriverCurve {
+    fn linear(steps: f64, volts_per_count: f64) -> Self {
+        let mut c = Self {
+            n: 2,
+            counts: [0.0; DRIVER_POINTS_MAX],
+            volts: [0.0; DRIVER_POINTS_MAX],
+            slope: [0.0; DRIVER_POINTS_MAX],
+            inverted: false,
+        };
+        c.counts[1] = steps;
+        c.volts[1] = steps * volts_per_count;
+        c.slope[0] = volts_per_count;
+        c
+    }
+
+    /// The measured table, checked (the profile check says the same in more words).
+    fn table(d: &profile::RpiDriver, steps: f64) -> Result<Self, ChainError> {
+        let field = "chain.hardware.driver";
+        let n = d.duty.len();
+        let bad = |value: f64, reason| Err(ChainError::InvalidParameter { field, value, reason });
+        if n != d.volts.len() || !(2..=DRIVER_POINTS_MAX).contains(&n) {
+            return bad(n as f64, "duty and volts: 2 to 32 points each, as many of one as of the other");
+        }
+        if d.duty.iter().any(|x| !(0.0..=1.0).contains(x)) || d.duty.windows(2).any(|w| w[1] <= w[0]) {
+            return bad(n as f64, "duty: each in [0, 1], strictly increasing");
+        }
+        if d.volts.iter().any(|v| !(0.0..=DRIVER_MAX_V).contains(v)) {
+            return bad(n as f64, "volts: each in [0, 350] V");
+        }
+        let ordered = if d.inverted {
+            d.volts.windows(2).all(|w| w[1] < w[0])
+        } else {
+            d.volts.windows(2).all(|w| w[1] > w[0])
+        };
+        if !ordered {
+            return bad(n as f64, "volts: strictly rising with the duty (falling with inverted = true)");
+        }
+        let rest = if d.inverted { d.volts[n - 1] } else { d.volts[0] };
+        if rest > crate::profile::validate::REST_MAX_V {
+            return bad(rest, "volts: no duty gives 0 V, so no command switches the actuator off");
+        }
+        let mut c = Self {
+            n,
+            counts: [0.0; DRIVER_POINTS_MAX],
+            volts: [0.0; DRIVER_POINTS_MAX],
+            slope: [0.0; DRIVER_POINTS_MAX],
+            inverted: d.inverted,
+        };
+        for i in 0..n {
+            c.counts[i] = d.duty[i] * steps;
+            c.volts[i] = d.volts[i];
+        }
+        for i in 0..n - 1 {
+            c.slope[i] = (c.volts[i + 1] - c.volts[i]) / (c.counts[i + 1] - c.counts[i]);
+        }
+        Ok(c)
+    }
+
+    /// The (unrounded) count that gives `v`: inverse interpolation, the end
+    /// segments extended beyond the table (the caller clamps). NaN → NaN.
+    #[inline]
+    fn count_for(&self, v: f64) -> f64 {
+        let last = self.n - 2;
+        let mut i = 0;
+        while i < last && (if self.inverted { v < self.volts[i + 1] } else { v > self.volts[i + 1] }) {
+            i += 1;
+        }
+        self.counts[i] + (v - self.volts[i]) / self.slope[i]
+    }
+
+    /// Output volts at a count within the table.
+    #[inline]
+    fn volts_at(&self, count: f64) -> f64 {
+        let last = self.n - 2;
+        let mut i = 0;
+        while i < last && count > self.counts[i + 1] {
+            i += 1;
+        }
+        self.volts[i] + (count - self.counts[i]) * self.slope[i]
+    }
+
+    fn first_count(&self) -> f64 {
+        self.counts[0]
+    }
+
+    fn last_count(&self) -> f64 {
+        self.counts[self.n - 1]
+    }
+}
+
+/// `x.ceil()` forgiving a rounding error of 1e-9 relative (a duty of 0.1
+/// times 1000 steps is 100.00000000000001, still count 100).
+fn ceil_tolerant(x: f64) -> f64 {
+    (x - 1e-9 * x.abs().max(1.0)).ceil()
+}
+
+fn floor_tolerant(x: f64) -> f64 {
+    (x + 1e-9 * x.abs().max(1.0)).floor()
+}
+
 /// The Raspberry Pi conversions of one face (both faces are identical).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RpiConversion {
@@ -85,13 +217,19 @@ pub struct RpiConversion {
     divider_ratio: f64,
     adc_vref_v: f64,
     spi_clock_hz: f64,
-    pwm_full_scale_v: f64,
     pwm_steps: u32,
-    driver_gain: f64,
-    /// Largest duty count whose output stays within the output limit.
-    max_count: u32,
-    /// Actuator volts per duty count.
-    volts_per_count: f64,
+    /// The driver's transfer.
+    curve: DriverCurve,
+    /// The counts inside the table, `[table_lo, table_hi]`.
+    table_lo: u32,
+    table_hi: u32,
+    /// The counts allowed: inside the table and within the output limit.
+    lo_count: u32,
+    hi_count: u32,
+    /// The count at which the table gives 0 V (its low-voltage end).
+    safe_count: u32,
+    /// What the actuator gets at the safe count, V (0 for the nominal stage).
+    safe_v: f64,
     /// ADC codes per rectified-and-divided volt, `1024/Vref`.
     codes_per_volt: f64,
     /// Sensor volts per code after undoing the divider, `Vref/1024/ratio`.
@@ -128,18 +266,34 @@ impl RpiConversion {
             "must be > 0",
         )?;
         let steps = f64::from(c.pwm_steps);
-        let volts_per_count = c.pwm_full_scale_v * c.driver_gain_v_per_v / steps;
+        let curve = match &c.hardware.driver {
+            Some(d) => DriverCurve::table(d, steps)?,
+            None => DriverCurve::linear(steps, c.pwm_full_scale_v * c.driver_gain_v_per_v / steps),
+        };
+        let table_lo = ceil_tolerant(curve.first_count()).clamp(0.0, steps) as u32;
+        let table_hi = floor_tolerant(curve.last_count()).clamp(0.0, steps) as u32;
+        if table_lo > table_hi {
+            return Err(ChainError::InvalidParameter {
+                field: "chain.hardware.driver.duty",
+                value: curve.last_count() - curve.first_count(),
+                reason: "spans no whole PWM step: measure over a wider range of duties",
+            });
+        }
+        let safe_count = if curve.inverted { table_hi } else { table_lo };
         let codes = f64::from(MCP3008_CODES);
         let mut conv = Self {
             diode_drop_v: c.diode_drop_v,
             divider_ratio: c.divider_ratio,
             adc_vref_v: c.adc_vref_v,
             spi_clock_hz: c.spi_clock_hz,
-            pwm_full_scale_v: c.pwm_full_scale_v,
             pwm_steps: c.pwm_steps,
-            driver_gain: c.driver_gain_v_per_v,
-            max_count: c.pwm_steps,
-            volts_per_count,
+            curve,
+            table_lo,
+            table_hi,
+            lo_count: table_lo,
+            hi_count: table_hi,
+            safe_count,
+            safe_v: clamp_unipolar(curve.volts_at(f64::from(safe_count)), DRIVER_MAX_V),
             codes_per_volt: codes / c.adc_vref_v,
             volts_per_code: c.adc_vref_v / codes / c.divider_ratio,
         };
@@ -147,13 +301,21 @@ impl RpiConversion {
         Ok(conv)
     }
 
-    /// Lower the output so that no duty count exceeds `limit_v` (≤ 350 V).
+    /// Narrow the counts so that no duty count's output exceeds `limit_v` (≤ 350 V).
     fn set_output_limit(&mut self, limit_v: f64) {
         let limit = clamp_unipolar(limit_v, DRIVER_MAX_V);
+        let at_limit = self.curve.count_for(limit);
         // The small tolerance keeps a limit that is exactly a PWM level reachable
-        // despite rounding in `volts_per_count`.
-        let counts = (limit / self.volts_per_count * (1.0 + 1e-12)).floor();
-        self.max_count = (counts.max(0.0) as u32).min(self.pwm_steps);
+        // despite rounding in the slope.
+        if self.curve.inverted {
+            let counts = (at_limit * (1.0 - 1e-12)).ceil();
+            self.lo_count = (counts.max(0.0) as u32).clamp(self.table_lo, self.table_hi);
+            self.hi_count = self.table_hi;
+        } else {
+            let counts = (at_limit * (1.0 + 1e-12)).floor();
+            self.lo_count = self.table_lo;
+            self.hi_count = (counts.max(0.0) as u32).clamp(self.table_lo, self.table_hi);
+        }
     }
 
     /// Half-wave rectifier: nothing passes below the diode drop. NaN → 0.
@@ -192,15 +354,18 @@ impl RpiConversion {
         self.reconstruct(1)
     }
 
-    /// PWM duty count (0..=pwm_steps) for requested actuator volts: nearest
-    /// level, never above the output limit. NaN and negatives → 0.
+    /// PWM duty count (0..=pwm_steps) for requested actuator volts: the
+    /// nearest level by inverse interpolation of the driver's transfer,
+    /// inside its table and never beyond the output limit. NaN and
+    /// negatives → the safe count (the table's 0 V).
     #[inline]
     pub fn duty_count_for(&self, actuator_v: f64) -> u32 {
-        let counts = round_inline(actuator_v / self.volts_per_count);
+        let counts = round_inline(self.curve.count_for(actuator_v));
         if counts.is_nan() {
-            0
+            self.safe_count
         } else {
-            (counts.max(0.0) as u32).min(self.max_count)
+            // `as` saturates; the clamp keeps the count inside the table and the limit.
+            (counts.max(0.0) as u32).clamp(self.lo_count, self.hi_count)
         }
     }
 
@@ -209,21 +374,48 @@ impl RpiConversion {
         f64::from(self.duty_count_for(actuator_v)) / f64::from(self.pwm_steps)
     }
 
-    /// Actuator volts produced by a duty: `duty·full_scale·gain`, within `0..=350`.
+    /// The duty count the table says gives 0 V: what every safe path writes
+    /// (0 for a driver whose output rises with the duty, the table's top
+    /// duty for an inverted one).
+    pub fn safe_count(&self) -> u32 {
+        self.safe_count
+    }
+
+    /// [`Self::safe_count`] as a duty, 0..=1.
+    pub fn safe_duty(&self) -> f64 {
+        f64::from(self.safe_count) / f64::from(self.pwm_steps)
+    }
+
+    /// A higher duty gives a lower output.
+    pub fn is_inverted(&self) -> bool {
+        self.curve.inverted
+    }
+
+    /// The duty counts the conversion may write, lowest and highest (inside
+    /// the table, within the output limit).
+    pub fn count_range(&self) -> (u32, u32) {
+        (self.lo_count, self.hi_count)
+    }
+
+    /// Actuator volts produced by a duty through the driver's transfer
+    /// (the duty held inside the table), within `0..=350`.
     pub fn volts_for_duty(&self, duty: f64) -> f64 {
-        clamp_unipolar(duty * self.pwm_full_scale_v * self.driver_gain, DRIVER_MAX_V)
+        let steps = f64::from(self.pwm_steps);
+        let count =
+            clamp_unipolar(duty * steps, steps).clamp(f64::from(self.table_lo), f64::from(self.table_hi));
+        clamp_unipolar(self.curve.volts_at(count), DRIVER_MAX_V)
     }
 
     /// Requested actuator volts to the volts the actuator actually gets.
     #[inline]
     pub fn apply(&self, actuator_v: f64) -> f64 {
         if actuator_v > 0.0 {
-            (f64::from(self.duty_count_for(actuator_v)) * self.volts_per_count).min(DRIVER_MAX_V)
+            self.curve.volts_at(f64::from(self.duty_count_for(actuator_v))).min(DRIVER_MAX_V)
         } else {
-            // 0 V, negative or NaN: the duty 0 and the 0 V the conversion
-            // gives, without it (the command is 0 while the opposite sensor
-            // reads 0, half the time).
-            0.0
+            // 0 V, negative or NaN: the safe count and what the driver gives
+            // there, without the conversion (the command is 0 while the
+            // opposite sensor reads 0, half the time).
+            self.safe_v
         }
     }
 
@@ -238,7 +430,82 @@ impl RpiConversion {
 
     /// Highest actuator voltage this chain can produce, V.
     pub fn output_max_v(&self) -> f64 {
-        f64::from(self.max_count) * self.volts_per_count
+        let top = if self.curve.inverted { self.lo_count } else { self.hi_count };
+        self.curve.volts_at(f64::from(top))
+    }
+
+    /// A realistic time for one control tick on the Raspberry Pi 3 B+, s,
+    /// with the SPI bus at `spi_hz` ([`TickBudget`]).
+    pub fn tick_time_s(&self, spi_hz: f64) -> f64 {
+        TickBudget::PI3B_PLUS.tick_s(spi_hz)
+    }
+}
+
+/// What one control tick of the Raspberry Pi bench costs, on a Pi 3 B+
+/// (Cortex-A53 at 1.4 GHz, Raspberry Pi OS, the loop on `SCHED_FIFO`):
+///
+/// - **SPI**: two 3-byte MCP3008 frames, 6 bytes; the BCM2835 SPI master
+///   leaves one idle clock after every byte, so 6 × 9 = 54 clocks (40 µs at
+///   1.35 MHz), not 48;
+/// - **chip-select gap**: the frames are two transfers with `cs_change`,
+///   and the kernel's SPI core waits its default 10 µs with CS high
+///   between them (`drivers/spi/spi.c`, `_spi_transfer_cs_change_delay`);
+/// - **the ioctl**: `SPI_IOC_MESSAGE` through spidev (copying the frames,
+///   queueing the message, the bcm2835 driver's set-up and completion),
+///   about 25 µs — an estimate, measure it on your Pi (`benches/README.md`);
+/// - **PWM**: 0 to 2 pulse-width writes, each a `pwrite` on a `duty_cycle`
+///   file kept open (sysfs parses the number and programs the PWM), about
+///   10 µs each: 2 counted;
+/// - **heartbeat**: one GPIO register write through `/dev/gpiomem`, under
+///   1 µs: 1 µs counted; the controller and the loop's bookkeeping, 4 µs.
+///
+/// About 100 µs at 1.35 MHz, in the 75–120 µs that such a tick takes on
+/// the Pi. The SPI divider is set once from the 400 MHz core clock; when
+/// the firmware lowers the core clock to its 250 MHz floor (a Pi 3 B+ does
+/// that when idle or hot, unless `core_freq` is pinned or `force_turbo=1`)
+/// the bus runs at 250/400 of `chain.spi_clock_hz`, 0.84 MHz instead of
+/// 1.35 MHz: [`SignalChain::check_rate`] takes that worst case.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TickBudget {
+    /// SPI clocks per tick (6 bytes × 9).
+    pub spi_clocks: f64,
+    /// Chip-select gap between the two frames, s.
+    pub cs_gap_s: f64,
+    /// One `SPI_IOC_MESSAGE` ioctl, s.
+    pub ioctl_s: f64,
+    /// PWM pulse-width writes counted per tick.
+    pub pwm_writes: f64,
+    /// One PWM write, s.
+    pub pwm_write_s: f64,
+    /// The heartbeat GPIO write, s.
+    pub heartbeat_s: f64,
+    /// The controller and the loop's own work, s.
+    pub compute_s: f64,
+}
+
+impl TickBudget {
+    /// A Raspberry Pi 3 B+ (the numbers above).
+    pub const PI3B_PLUS: Self = Self {
+        spi_clocks: 54.0,
+        cs_gap_s: 10e-6,
+        ioctl_s: 25e-6,
+        pwm_writes: 2.0,
+        pwm_write_s: 10e-6,
+        heartbeat_s: 1e-6,
+        compute_s: 4e-6,
+    };
+    /// The Pi 3 B+ core clock's floor over the clock the SPI divider is set
+    /// from: 250 MHz / 400 MHz.
+    pub const CORE_CLOCK_FLOOR_RATIO: f64 = 250.0 / 400.0;
+
+    /// One tick with the bus at `spi_hz`, s.
+    pub fn tick_s(&self, spi_hz: f64) -> f64 {
+        self.spi_clocks / spi_hz
+            + self.cs_gap_s
+            + self.ioctl_s
+            + self.pwm_writes * self.pwm_write_s
+            + self.heartbeat_s
+            + self.compute_s
     }
 }
 
@@ -381,6 +648,9 @@ impl SensorNoise {
 }
 
 /// Which conversions a chain applies.
+// The Pi's driver table is held inline (no pointer to chase per tick), which
+// makes that variant the big one; a chain holds one conversion.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Conversion {
     Rpi(RpiConversion),
@@ -429,15 +699,20 @@ impl SignalChain {
         Ok(self)
     }
 
-    /// Check that the chain can be read within one period at `sample_rate_hz`.
+    /// Check that one tick of the Raspberry Pi bench fits in a period at
+    /// `sample_rate_hz`, on the realistic budget of [`TickBudget`] with the
+    /// bus at its slowest (the core clock at its 250 MHz floor).
     pub fn check_rate(&self, sample_rate_hz: f64) -> Result<(), ChainError> {
         if let Conversion::Rpi(c) = &self.conversion {
             let period = 1.0 / sample_rate_hz;
-            if c.read_time_s() >= period {
+            let worst_spi_hz = c.spi_clock_hz * TickBudget::CORE_CLOCK_FLOOR_RATIO;
+            let budget = c.tick_time_s(worst_spi_hz);
+            if budget >= period {
                 return Err(ChainError::TooSlowForRate {
-                    read_us: c.read_time_s() * 1e6,
+                    budget_us: budget * 1e6,
                     period_us: period * 1e6,
                     spi_clock_hz: c.spi_clock_hz,
+                    worst_spi_hz,
                 });
             }
         }
@@ -588,7 +863,7 @@ mod tests {
         fn rpi_shortcuts_are_the_whole_conversion(bits in any::<u64>(), v in -12.0f64..12.0, a in -400.0f64..400.0) {
             let c = RpiConversion::new(&bench_rpi()).unwrap();
             let code = |x: f64| (floor_inline(c.rectify(x) * c.divider_ratio * c.codes_per_volt) as u16).min(MCP3008_CODES - 1);
-            let apply = |x: f64| (f64::from(c.duty_count_for(x)) * c.volts_per_count).min(DRIVER_MAX_V);
+            let apply = |x: f64| c.curve.volts_at(f64::from(c.duty_count_for(x))).min(DRIVER_MAX_V);
             for x in [f64::from_bits(bits), v, a, 0.0, -0.0, 0.6, f64::NAN, f64::NEG_INFINITY] {
                 prop_assert_eq!(c.code_for(x), code(x), "code of {}", x);
                 prop_assert_eq!(c.apply(x).to_bits(), apply(x).to_bits(), "apply {}", x);
@@ -638,6 +913,126 @@ mod tests {
         assert_eq!(c.apply(f64::INFINITY), c.output_max_v());
         // MCP3008 at 1.35 MHz: 2·24/1.35e6 = 35.56 µs per pair of reads.
         assert!((c.read_time_s() - 35.555_555_6e-6).abs() < 1e-12);
+        // The nominal stage rises from 0 V at duty 0: the safe count is 0.
+        assert_eq!((c.safe_count(), c.safe_duty(), c.is_inverted()), (0, 0.0, false));
+    }
+
+    fn with_table(inverted: bool, duty: &[f64], volts: &[f64]) -> profile::RpiChain {
+        let mut c = bench_rpi();
+        c.hardware.driver = Some(profile::RpiDriver {
+            configuration: profile::DriverConfiguration::Flyback,
+            inverted,
+            duty: duty.to_vec(),
+            volts: volts.to_vec(),
+            en_low_volts: 0.0,
+            unpowered_volts: 0.0,
+        });
+        c
+    }
+
+    #[test]
+    fn a_measured_table_is_inverted_by_interpolation() {
+        // Three points, a knee at duty 0.5: 0.2 V per count below it, 0.5 above.
+        let c = RpiConversion::new(&with_table(false, &[0.0, 0.5, 1.0], &[0.0, 100.0, 350.0])).unwrap();
+        // 50 V: 50/0.2 = 250 counts. 225 V: 500 + 125/0.5 = 750 counts.
+        assert_eq!(c.duty_count_for(50.0), 250);
+        assert_eq!(c.duty_count_for(225.0), 750);
+        assert!((c.apply(225.0) - 225.0).abs() < 1e-9);
+        // 100.3 V: 500 + 0.3/0.5 = 500.6 → 501 → 100.5 V.
+        assert_eq!(c.duty_count_for(100.3), 501);
+        assert!((c.apply(100.3) - 100.5).abs() < 1e-9);
+        assert!((c.volts_for_duty(0.25) - 50.0).abs() < 1e-9);
+        assert_eq!((c.safe_count(), c.output_max_v()), (0, 350.0));
+        for v in [0.0, -3.0, f64::NAN, f64::NEG_INFINITY] {
+            assert_eq!(c.duty_count_for(v), 0, "{v}");
+        }
+        assert_eq!(c.duty_count_for(f64::INFINITY), 1000);
+    }
+
+    #[test]
+    fn an_inverted_table_is_safe_at_its_top_duty() {
+        // A flyback commanded at its feedback node: duty 0.1 → 350 V, duty 0.9 → 0 V.
+        let chain = with_table(true, &[0.1, 0.5, 0.9], &[350.0, 150.0, 0.0]);
+        let c = RpiConversion::new(&chain).unwrap();
+        assert!(c.is_inverted());
+        // 0 V is at duty 0.9: count 900, whatever the command that asks for nothing.
+        assert_eq!(c.safe_count(), 900);
+        assert!((c.safe_duty() - 0.9).abs() < 1e-15);
+        for v in [0.0, -1.0, f64::NAN, f64::NEG_INFINITY] {
+            assert_eq!(c.duty_count_for(v), 900, "{v}");
+            assert_eq!(c.apply(v), 0.0, "{v}");
+        }
+        // 75 V on the lower segment (150 V over 400 counts, −0.375 V/count):
+        // 500 + (75 − 150)/−0.375 = 700 counts.
+        assert_eq!(c.duty_count_for(75.0), 700);
+        assert!((c.apply(75.0) - 75.0).abs() < 1e-9);
+        // Beyond the top: the table's 350 V end, count 100; never a duty outside the table.
+        assert_eq!(c.duty_count_for(1e9), 100);
+        assert_eq!(c.count_range(), (100, 900));
+        // Limited to 100 V: (100 − 150)/−0.375 = 633.3 → the first count at or under 100 V is 634.
+        let limited =
+            SignalChain::new(&profile::Chain::Rpi(chain)).unwrap().with_output_limit(100.0).unwrap();
+        let Conversion::Rpi(l) = *limited.conversion() else { unreachable!() };
+        assert_eq!(l.count_range(), (634, 900));
+        assert!(l.apply(1e9) <= 100.0 && l.apply(1e9) > 99.6, "{}", l.apply(1e9));
+        assert!(limited.output_limit_v() <= 100.0);
+    }
+
+    #[test]
+    fn tables_without_a_zero_or_out_of_order_are_refused() {
+        let refused =
+            |inv, d: &[f64], v: &[f64]| RpiConversion::new(&with_table(inv, d, v)).unwrap_err().to_string();
+        assert!(refused(false, &[0.0, 1.0], &[20.0, 350.0]).contains("no duty gives 0 V"));
+        assert!(refused(false, &[0.0, 0.5, 1.0], &[0.0, 200.0, 150.0]).contains("strictly rising"));
+        assert!(refused(true, &[0.0, 1.0], &[0.0, 350.0]).contains("falling with inverted"));
+        assert!(refused(false, &[0.0, 1.0], &[0.0, 400.0]).contains("[0, 350]"));
+        assert!(refused(false, &[0.5, 0.2], &[0.0, 350.0]).contains("strictly increasing"));
+        assert!(refused(false, &[0.0], &[0.0]).contains("2 to 32"));
+    }
+
+    /// The shipped bench_shaker table is today's linear stage (3.3 V ×
+    /// 106.07 V/V over 1000 steps, which tops out at count 999, 349.68 V,
+    /// the volts written to the last bit of 999 × 3.3 × 106.07 / 1000): every
+    /// count and every command gives, bit for bit, what the nominal stage gives.
+    #[test]
+    fn the_linear_table_is_the_nominal_stage() {
+        let nominal = RpiConversion::new(&bench_rpi_107()).unwrap();
+        let mut t = bench_rpi_107();
+        t.hardware.driver = Some(profile::RpiDriver {
+            configuration: profile::DriverConfiguration::Flyback,
+            inverted: false,
+            duty: vec![0.0, 0.999],
+            volts: vec![0.0, 349.680_968_999_999_95],
+            en_low_volts: 0.0,
+            unpowered_volts: 0.0,
+        });
+        let table = RpiConversion::new(&t).unwrap();
+        assert_eq!(nominal.count_range(), (0, 999));
+        assert_eq!(table.count_range(), (0, 999));
+        for k in 0..=400_000 {
+            let v = f64::from(k) * 0.000_9;
+            assert_eq!(table.duty_count_for(v), nominal.duty_count_for(v), "{v}");
+            assert_eq!(table.apply(v).to_bits(), nominal.apply(v).to_bits(), "{v}");
+        }
+    }
+
+    fn bench_rpi_107() -> profile::RpiChain {
+        profile::RpiChain { driver_gain_v_per_v: 106.07, ..bench_rpi() }
+    }
+
+    #[test]
+    fn the_tick_budget_by_hand() {
+        // 54/1.35e6 = 40 µs + 10 + 25 + 2·10 + 1 + 4 = 100 µs.
+        assert!((TickBudget::PI3B_PLUS.tick_s(1.35e6) - 100e-6).abs() < 1e-12);
+        // The bus at the 250 MHz floor: 1.35 MHz · 0.625 = 0.84375 MHz, 54 clocks = 64 µs: 124 µs.
+        assert!((TickBudget::PI3B_PLUS.tick_s(1.35e6 * 0.625) - 124e-6).abs() < 1e-12);
+        let chain = SignalChain::new(&profile::Chain::Rpi(bench_rpi())).unwrap();
+        // 1.5 kHz (667 µs) fits; 8 kHz (125 µs) just; 28 kHz (35.7 µs), which
+        // the 48 clocks of the frames alone would allow, does not.
+        chain.check_rate(1500.0).unwrap();
+        chain.check_rate(8000.0).unwrap();
+        let e = chain.check_rate(28e3).unwrap_err().to_string();
+        assert!(e.contains("about 124 µs") && e.contains("core_freq") && e.contains("250 MHz"), "{e}");
     }
 
     #[test]

@@ -262,8 +262,19 @@ pub struct RpiHardware {
     pub pwm_channels: [u8; 2],
     /// PWM carrier frequency, Hz (the RC filter in front of the DRV2700 removes it).
     pub pwm_frequency_hz: f64,
-    /// BCM GPIO driving both DRV2700 EN pins (high: enabled); absent: EN wired high.
+    /// BCM GPIO driving both DRV2700 EN pins (high: enabled), through the
+    /// heartbeat gate and the e-stop. Required by `--backend rpi`; the twin ignores it.
     pub enable_gpio: Option<u8>,
+    /// BCM GPIO the control loop toggles every tick, retriggering the
+    /// external monostable that lets EN through (docs/raspberry-pi.md).
+    /// Required by `--backend rpi`; the twin ignores it.
+    pub heartbeat_gpio: Option<u8>,
+    /// A watchdog device the loop feeds (`/dev/watchdog`); absent: none.
+    pub watchdog_device: Option<String>,
+    /// The drivers' measured transfer (`[chain.hardware.driver]`); absent:
+    /// the linear stage `duty · pwm_full_scale_v · driver_gain_v_per_v`.
+    /// Required by `--backend rpi`.
+    pub driver: Option<RpiDriver>,
     /// `SCHED_FIFO` priority of the control thread, 1..=99 (0: normal scheduling).
     pub rt_priority: u8,
     /// Lock the program's memory (`mlockall`) so the loop never waits for a page.
@@ -283,11 +294,47 @@ impl Default for RpiHardware {
             pwm_channels: [0, 1],
             pwm_frequency_hz: 20e3,
             enable_gpio: None,
+            heartbeat_gpio: None,
+            watchdog_device: None,
+            driver: None,
             rt_priority: 80,
             rt_lock_memory: true,
             rt_cpu: None,
         }
     }
+}
+
+/// How the DRV2700 is built (datasheet section 7.4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DriverConfiguration {
+    /// Boost + differential amplifier: the boost is at most 105 V, so the
+    /// output too (gain steps 28.8, 34.8, 38.4 and 40.7 dB).
+    Amplifier,
+    /// The boost converter as a flyback through a transformer (TI's
+    /// DRV2700EVM-HV500): the 0–350 V of this bench. Commanded through
+    /// the feedback node, where a higher control input may give a lower output.
+    Flyback,
+}
+
+/// The drivers' measured transfer, PWM duty → output volts, as measured with
+/// a meter before any patch is connected (docs/raspberry-pi.md). Both
+/// drivers are taken to be alike. The software's safe command is the duty
+/// at which the table gives 0 V.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RpiDriver {
+    pub configuration: DriverConfiguration,
+    /// `true`: a higher control (PWM) input gives a LOWER output (the volts fall along the table).
+    pub inverted: bool,
+    /// PWM duty of each measured point, 0..=1, strictly increasing, at least 2 points.
+    pub duty: Vec<f64>,
+    /// Output volts measured at each duty, 0..=350, strictly monotonic.
+    pub volts: Vec<f64>,
+    /// Output volts measured with EN low.
+    pub en_low_volts: f64,
+    /// Output volts measured with the Pi unpowered.
+    pub unpowered_volts: f64,
 }
 
 /// Fault thresholds of the hardware backend. Each fault disarms, drives

@@ -20,6 +20,7 @@ use super::schema::{Calibration, Link, ModelOptions, Patch, PatchRole, Profile, 
 
 mod chain;
 mod derived;
+mod driver;
 mod plan;
 
 pub use chain::{
@@ -27,6 +28,9 @@ pub use chain::{
     MCP3008_SPI_MAX_HZ,
 };
 pub use derived::derived_problems;
+pub use driver::{
+    gain_step_v_per_v, AMPLIFIER_BOOST_MAX_V, AMPLIFIER_GAIN_STEPS_DB, DRIVER_POINTS_MAX, REST_MAX_V,
+};
 pub use plan::{JOINT_MAX_VELOCITY_DEG_S, JOINT_ROM_DEG, MAX_EXPERIMENTS, MAX_GAINS, MAX_NAME_CHARS};
 
 /// One value outside its allowed range.

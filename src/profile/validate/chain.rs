@@ -106,7 +106,17 @@ fn rpi(c: &mut Checker, ctl: &Controller, r: &RpiChain) {
     // already below 10 kHz of carrier, too slow to filter for the driver.
     c.count("chain.pwm_steps", u64::from(r.pwm_steps), 2, Some(65_536), "a PWM duty resolution");
     driver_gain(c, r.driver_gain_v_per_v);
-    reach(c, "chain.pwm_full_scale_v", r.pwm_full_scale_v, r.driver_gain_v_per_v, ctl.actuator_limit_v);
+    match &r.hardware.driver {
+        // The measured table replaces the nominal linear stage.
+        Some(d) => driver_reach(c, d, ctl.actuator_limit_v),
+        None => reach(
+            c,
+            "chain.pwm_full_scale_v",
+            r.pwm_full_scale_v,
+            r.driver_gain_v_per_v,
+            ctl.actuator_limit_v,
+        ),
+    }
     noise(c, r.noise.as_ref());
     rpi_hardware(c, r, &r.hardware);
     rpi_faults(c, &r.faults);
@@ -154,6 +164,24 @@ fn dspace(c: &mut Checker, ctl: &Controller, d: &DspaceChain) {
             Interval { lo: End::Open(0.0), hi: End::Closed(DSPACE_SAMPLE_MAX_HZ), unit: "Hz" },
             "the dSPACE MicroLabBox loop is allowed up to 100 kHz",
         );
+    }
+}
+
+/// The measured driver table must reach the actuator limit (within the
+/// same 0.1 % as the linear stage).
+fn driver_reach(c: &mut Checker, d: &crate::profile::schema::RpiDriver, limit: f64) {
+    let limit_ok = limit > 0.0 && limit <= ACTUATOR_LIMIT_MAX_V;
+    if let Some(top) = super::driver::table_max_v(d) {
+        if limit_ok && top < limit * (1.0 - REACH_TOLERANCE) {
+            c.problem(
+                "controller.actuator_limit_v",
+                num(limit),
+                format!(
+                    "≤ {} V: the highest output in chain.hardware.driver.volts; the drivers cannot reach more",
+                    num(top)
+                ),
+            );
+        }
     }
 }
 
@@ -308,6 +336,24 @@ fn rpi_hardware(c: &mut Checker, r: &RpiChain, h: &RpiHardware) {
     );
     if let Some(g) = h.enable_gpio {
         c.count(f("enable_gpio"), u64::from(g), 0, Some(27), "a BCM GPIO number on the 40-pin header");
+    }
+    if let Some(g) = h.heartbeat_gpio {
+        c.count(f("heartbeat_gpio"), u64::from(g), 0, Some(27), "a BCM GPIO number on the 40-pin header");
+        if h.enable_gpio == Some(g) {
+            c.problem(f("heartbeat_gpio"), g.to_string(), "a GPIO other than chain.hardware.enable_gpio");
+        }
+    }
+    if let Some(w) = &h.watchdog_device {
+        if !w.starts_with("/dev/") || w.contains("..") {
+            c.problem(
+                f("watchdog_device"),
+                super::quoted(w),
+                "a watchdog device under /dev (\"/dev/watchdog\"), or left out",
+            );
+        }
+    }
+    if let Some(d) = &h.driver {
+        super::driver::driver(c, d, r.driver_gain_v_per_v);
     }
     c.count(
         f("rt_priority"),
