@@ -28,9 +28,29 @@ fn shaker_text() -> String {
     std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("profiles/bench_shaker.toml")).unwrap()
 }
 
-/// `bench_shaker` with extra `[chain.*]` tables appended.
+/// `bench_shaker` with extra `[chain.*]` tables appended. The shipped
+/// profile has a `[chain.hardware]` table of its own: keys given under an
+/// extra `[chain.hardware]` go into it (a key the profile has is replaced).
 fn shaker_with(extra: &str) -> Result<Profile, ProfileError> {
-    let text = format!("{}\n{extra}\n", shaker_text());
+    let mut text = shaker_text();
+    let mut rest = extra.to_string();
+    if let Some(body) = extra.strip_prefix("[chain.hardware]\n") {
+        let (keys, after) = match body.find("\n[") {
+            Some(i) => (&body[..i], &body[i + 1..]),
+            None => (body, ""),
+        };
+        for key in keys.lines() {
+            let name = key.split('=').next().unwrap_or("").trim();
+            text = text
+                .lines()
+                .filter(|l| l.split('=').next().map(str::trim) != Some(name) || l.starts_with('#'))
+                .collect::<Vec<_>>()
+                .join("\n");
+        }
+        text = text.replacen("[chain.hardware]\n", &format!("[chain.hardware]\n{keys}\n"), 1);
+        rest = after.to_string();
+    }
+    let text = format!("{text}\n{rest}\n");
     parse_profile(&text, &Path::new(env!("CARGO_MANIFEST_DIR")).join("profiles/bench_shaker_test.toml"))
 }
 
@@ -410,7 +430,9 @@ fn hardware_keys_parse_and_are_range_checked() {
     parse_profile(&fast, &path).unwrap();
     let low = fast.replace("adc_vref_v = 5.0", "adc_vref_v = 3.3");
     let m =
-        parse_profile(&format!("{low}\n[chain.hardware]\nadc_vdd_v = 3.3\n"), &path).unwrap_err().to_string();
+        parse_profile(&low.replacen("[chain.hardware]\n", "[chain.hardware]\nadc_vdd_v = 3.3\n", 1), &path)
+            .unwrap_err()
+            .to_string();
     assert!(m.contains("chain.spi_clock_hz") && m.contains("1350000"), "{m}");
     let m = bad("[chain.hardware]\nadc_channels = [4, 4]");
     assert!(m.contains("chain.hardware.adc_channels"), "{m}");

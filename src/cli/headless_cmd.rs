@@ -28,7 +28,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     }
     let profile = load_profile(name)?;
     if args.backend == super::Backend::Rpi {
-        return super::rpi_cmd::headless(&profile);
+        return super::rpi_cmd::headless(&profile, args.allow_no_rt);
     }
     let path = resolve_profile_path(name)?;
     let out_dir = args.out.clone().unwrap_or_else(|| PathBuf::from("out").join(&profile.name));

@@ -106,6 +106,11 @@ pub struct RunArgs {
     /// (MCP3008 on SPI, PWM into the DRV2700s; see docs/raspberry-pi.md).
     #[arg(long, value_enum, default_value_t = Backend::Sim)]
     pub backend: Backend,
+    /// With --backend rpi: arm even when the control thread could not get
+    /// SCHED_FIFO or locked memory (arming is refused without them: the
+    /// loop's deadlines are then not kept).
+    #[arg(long)]
+    pub allow_no_rt: bool,
     /// Terminal UI: most redraws per second (1..=60).
     #[arg(long, default_value_t = 15.0)]
     pub fps: f64,

@@ -2,14 +2,16 @@
 //! Pi (or with SPI or the PWM overlay not enabled) this fails at once,
 //! naming each device it could not open and what to enable: exit status 2.
 
-use avc_tui::bench::rpi::{self, HardwareBench};
+use avc_tui::bench::rpi::{self, HardwareBench, OpenOptions};
 use avc_tui::profile::Profile;
 
 use super::UsageError;
 
-/// The hardware bench, or a usage error naming the devices.
-pub fn open(profile: &Profile) -> anyhow::Result<HardwareBench> {
-    rpi::open(profile).map_err(|e| UsageError(format!("--backend rpi: {e}")).into())
+/// The hardware bench, or a usage error naming the devices (or the keys
+/// of `[chain.hardware]` it needs). `allow_no_rt`: `--allow-no-rt`.
+pub fn open(profile: &Profile, allow_no_rt: bool) -> anyhow::Result<HardwareBench> {
+    rpi::open_with(profile, OpenOptions { allow_no_rt })
+        .map_err(|e| UsageError(format!("--backend rpi: {e}")).into())
 }
 
 /// `--headless --backend rpi`: open the bench, then refuse the experiments
@@ -17,8 +19,8 @@ pub fn open(profile: &Profile) -> anyhow::Result<HardwareBench> {
 /// shaker and the robot have controllers of their own). Every experiment
 /// kind of the plan format names such a motion today, so each one is listed
 /// with what to do instead.
-pub fn headless(profile: &Profile) -> anyhow::Result<()> {
-    let bench = open(profile)?;
+pub fn headless(profile: &Profile, allow_no_rt: bool) -> anyhow::Result<()> {
+    let bench = open(profile, allow_no_rt)?;
     let needing: Vec<String> = profile
         .experiments
         .iter()

@@ -52,7 +52,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     // The hardware is opened first, so that off a Pi (or with SPI or the PWM
     // overlay not enabled) the message names the device whatever the terminal.
     let hardware = match args.backend {
-        Backend::Rpi => Some(super::rpi_cmd::open(&profile)?),
+        Backend::Rpi => Some(super::rpi_cmd::open(&profile, args.allow_no_rt)?),
         Backend::Sim => None,
     };
     if !std::io::stdout().is_terminal() {

@@ -1,9 +1,14 @@
 //! [`RpiBench`]: the Raspberry Pi bench behind [`Bench`], generic over the
-//! SPI bus and the PWM channels so that the same code runs on rppal and on
-//! the mocks.
+//! SPI bus and the PWM channels so that the same code runs on the hardware
+//! and on the mocks.
 //!
 //! Per tick (the loop calls `begin_tick`, `read`, then `write`):
 //!
+//! 0. `begin_tick`: the heartbeat GPIO toggles (every tick, while no fault
+//!    is latched: its edges keep the external monostable that gates EN
+//!    triggered; when the loop stalls or the process dies they stop and the
+//!    hardware drops EN within a few milliseconds), the watchdog is fed
+//!    (about every 50 ms), and the detectors hear of arming and missed slots.
 //! 1. `read` at `t_k`: one `transfer_segments` system call carries both
 //!    MCP3008 frames (chip select raised between the conversions); the codes
 //!    are checked ([`super::mcp3008::decode`], the fault detectors) and turned
@@ -14,23 +19,29 @@
 //!    twin's, so the sampled-loop model and its stability limit hold on the
 //!    hardware too (docs/model.md §3).
 //! 3. `write`: actuator volts → duty counts by [`RpiConversion::duty_count_for`]
-//!    (nearest PWM level, never above the output limit, NaN → 0), latched
-//!    for the next sample.
+//!    (the driver table inverted, never outside it or above the output
+//!    limit, NaN → the safe count), latched for the next sample.
 //!
 //! The PWM period is set once; afterwards only the pulse width is written,
-//! and only when a channel's duty count changes (each write is a sysfs file
-//! write on the Pi).
+//! and only when a channel's duty count changes.
 //!
-//! Safety: every fault (an SPI or PWM error, a bad frame, a detector) zeroes
-//! both outputs at once, before the error reaches the loop (which then
-//! disarms and calls `make_safe`). `make_safe` writes a 0 pulse width to both
-//! channels whatever the cache says and disables them. `Drop` does the same
-//! and then pulls the drivers' EN line low.
+//! Safety. "Safe" is the driver table's 0 V duty ([`RpiConversion::safe_count`]:
+//! 0 for a driver whose output rises with the duty, the table's top duty for
+//! an inverted one), never a literal 0. Every fault (an SPI, PWM, GPIO or
+//! watchdog error, a bad frame, a detector, a refused arm) first pulls EN
+//! low, then writes the safe duty to both channels, and latches: EN stays
+//! low and the heartbeat stopped until the operator arms again. `make_safe`
+//! (the loop's disarm) writes the safe duty whatever the cache says; if that
+//! fails, EN goes low and the fault latches. `Drop` pulls EN low, writes the
+//! safe duty, stops the heartbeat and closes the watchdog with the magic 'V'
+//! only if all of that succeeded. Arming is refused while the loop's thread
+//! runs without `SCHED_FIFO` and locked memory, unless the bench was opened
+//! with `--allow-no-rt`.
 
 use std::sync::{Arc, OnceLock};
 
 use super::faults::FaultDetector;
-use super::io::{AdcBus, EnablePin, FramePair, PwmOut};
+use super::io::{AdcBus, EnablePin, FramePair, HeartbeatPin, PwmOut, Watchdog};
 use super::mcp3008;
 use super::rt::{self, RtOptions, RtReport};
 use crate::bench::chain::{Conversion, RpiConversion, SignalChain};
@@ -49,6 +60,10 @@ pub struct RpiConfig {
     pub faults: RpiFaults,
     /// Real-time setup of the thread that runs the loop (`None`: none).
     pub rt: Option<RtOptions>,
+    /// Refuse to arm unless `SCHED_FIFO` and `mlockall` took effect on the
+    /// loop's thread: what [`super::open`] sets for the hardware (unless
+    /// `--allow-no-rt`); `false` from [`RpiConfig::from_profile`] (mocks, replays).
+    pub require_rt: bool,
     /// For `describe`.
     pub label: String,
 }
@@ -104,6 +119,7 @@ impl RpiConfig {
             sample_rate_hz: p.controller.sample_rate_hz,
             faults: r.faults.clone(),
             rt: Some(RtOptions::from_hardware(h)),
+            require_rt: false,
             label,
         })
     }
@@ -112,10 +128,27 @@ impl RpiConfig {
 /// Where the real-time report appears once the loop's thread has run its setup.
 pub type RtHandle = Arc<OnceLock<RtReport>>;
 
+/// Feed the watchdog about this often, s (its timeout is seconds).
+const WATCHDOG_FEED_S: f64 = 0.05;
+
 pub struct RpiBench<A: AdcBus, P: PwmOut> {
     adc: A,
     pwm: [P; 2],
     enable: Option<Box<dyn EnablePin>>,
+    heartbeat: Option<Box<dyn HeartbeatPin>>,
+    /// The heartbeat's level now.
+    beat: bool,
+    watchdog: Option<Box<dyn Watchdog>>,
+    /// Ticks between watchdog feeds, and since the last one.
+    feed_every: u64,
+    since_feed: u64,
+    /// A fault is latched: EN low, heartbeat stopped, until the next arm.
+    latched: bool,
+    /// The loop was armed at the last tick.
+    armed: bool,
+    require_rt: bool,
+    /// The duty count of the driver table's 0 V.
+    safe_count: u32,
     conv: RpiConversion,
     steps: u64,
     period_ns: u64,
@@ -134,8 +167,8 @@ pub struct RpiBench<A: AdcBus, P: PwmOut> {
 }
 
 impl<A: AdcBus, P: PwmOut> RpiBench<A, P> {
-    /// Take the devices, set both PWM channels to 0 at the carrier period,
-    /// then raise the drivers' EN line (if there is one).
+    /// Take the devices, set both PWM channels to the safe duty at the
+    /// carrier period, then raise the drivers' EN line (if there is one).
     pub fn new(
         adc: A,
         pwm: [P; 2],
@@ -151,16 +184,26 @@ impl<A: AdcBus, P: PwmOut> RpiBench<A, P> {
         if !(sample_rate_hz.is_finite() && sample_rate_hz > 0.0) {
             return Err(config_error(format!("sample rate {sample_rate_hz} Hz: must be a positive number")));
         }
+        let safe_count = config.conversion.safe_count();
         let mut bench = Self {
             adc,
             pwm,
             enable,
+            heartbeat: None,
+            beat: false,
+            watchdog: None,
+            feed_every: ((WATCHDOG_FEED_S * sample_rate_hz).round() as u64).max(1),
+            since_feed: 0,
+            latched: false,
+            armed: false,
+            require_rt: config.require_rt,
+            safe_count,
             conv: config.conversion,
             steps: u64::from(config.conversion.pwm_steps()),
             period_ns: config.pwm_period_ns,
             tx,
             rx: [[0; mcp3008::FRAME_LEN]; 2],
-            pending: [0; 2],
+            pending: [safe_count; 2],
             written: [None; 2],
             pwm_on: [false; 2],
             detector: FaultDetector::new(&config.faults, sample_rate_hz),
@@ -169,20 +212,55 @@ impl<A: AdcBus, P: PwmOut> RpiBench<A, P> {
             rt_report: Arc::default(),
             label: config.label,
         };
+        if let Some(en) = bench.enable.as_mut() {
+            // Whatever an earlier run left: drivers off while the PWM is set up.
+            en.set_enabled(false)?;
+        }
+        let safe_ns = bench.pulse_ns(safe_count);
         for p in &mut bench.pwm {
             // Pulse 0 first, in case a pulse left from before is longer than the new
             // period. On a fresh channel (period 0) the kernel refuses any pulse
             // width; that is fine, the write after the period must succeed.
             let _ = p.set_pulse_width_ns(0);
             p.set_period_ns(bench.period_ns)?;
-            p.set_pulse_width_ns(0)?;
-            p.disable()?;
+            p.set_pulse_width_ns(safe_ns)?;
+            if safe_count == 0 {
+                p.disable()?;
+            } else {
+                // An inverted driver's 0 V needs the duty on the pin.
+                p.enable()?;
+            }
         }
-        bench.written = [Some(0); 2];
+        bench.pwm_on = [safe_count > 0; 2];
+        bench.written = [Some(safe_count); 2];
         if let Some(en) = bench.enable.as_mut() {
             en.set_enabled(true)?;
         }
         Ok(bench)
+    }
+
+    /// Toggle `heartbeat` every tick while no fault is latched (the bench
+    /// takes it low now).
+    pub fn with_heartbeat(mut self, mut heartbeat: Box<dyn HeartbeatPin>) -> Result<Self, BenchError> {
+        heartbeat.set_level(false)?;
+        self.heartbeat = Some(heartbeat);
+        Ok(self)
+    }
+
+    /// Feed `watchdog` (already open, so already running) from the loop.
+    pub fn with_watchdog(mut self, watchdog: Box<dyn Watchdog>) -> Self {
+        self.watchdog = Some(watchdog);
+        self
+    }
+
+    /// Refuse to arm without `SCHED_FIFO` and locked memory (`true`), or arm anyway.
+    pub fn set_require_rt(&mut self, require: bool) {
+        self.require_rt = require;
+    }
+
+    /// A fault is latched (EN low, heartbeat stopped) until the next arm.
+    pub fn fault_latched(&self) -> bool {
+        self.latched
     }
 
     /// Pulse width of a duty count, ns (`count ≤ steps`, so never above the period).
@@ -209,21 +287,27 @@ impl<A: AdcBus, P: PwmOut> RpiBench<A, P> {
         Ok(())
     }
 
-    /// Both channels to a 0 pulse width (written whatever the cache says)
-    /// and disabled; every step is tried. The first error is returned.
-    fn zero_outputs(&mut self) -> Result<(), BenchError> {
-        self.pending = [0; 2];
+    /// Both channels to the safe duty (written whatever the cache says):
+    /// at count 0 also disabled, above it enabled (an inverted driver's 0 V
+    /// needs the duty on the pin). Every step is tried; the first error is
+    /// returned.
+    fn safe_outputs(&mut self) -> Result<(), BenchError> {
+        let safe = self.safe_count;
+        self.pending = [safe; 2];
+        let width = self.pulse_ns(safe);
         let mut first = None;
         for i in 0..2 {
             self.written[i] = None;
-            match self.pwm[i].set_pulse_width_ns(0) {
-                Ok(()) => self.written[i] = Some(0),
+            match self.pwm[i].set_pulse_width_ns(width) {
+                Ok(()) => self.written[i] = Some(safe),
                 Err(e) => {
                     first.get_or_insert(e);
                 }
             }
-            match self.pwm[i].disable() {
-                Ok(()) => self.pwm_on[i] = false,
+            let on = safe > 0;
+            let r = if on { self.pwm[i].enable() } else { self.pwm[i].disable() };
+            match r {
+                Ok(()) => self.pwm_on[i] = on,
                 Err(e) => {
                     first.get_or_insert(e);
                 }
@@ -232,21 +316,117 @@ impl<A: AdcBus, P: PwmOut> RpiBench<A, P> {
         first.map_or(Ok(()), Err)
     }
 
-    /// A fault: outputs to 0 at once, detectors restarted, the error passed on
-    /// (with a word if even zeroing failed).
+    /// EN low (drivers off); `Ok(false)` when there is no EN line.
+    fn enable_low(&mut self) -> Result<bool, BenchError> {
+        match self.enable.as_mut() {
+            Some(en) => en.set_enabled(false).map(|()| true),
+            None => Ok(false),
+        }
+    }
+
+    fn en_device(&self) -> String {
+        self.enable.as_ref().map_or_else(|| "EN".to_string(), |e| e.device())
+    }
+
+    /// A fault: EN low FIRST, then the safe duty on both outputs, the fault
+    /// latched (EN low, heartbeat stopped until the next arm), detectors
+    /// restarted, the error passed on with what the safe path achieved.
     #[cold]
     fn fault(&mut self, error: BenchError) -> BenchError {
+        self.latched = true;
         self.detector.reset();
-        match self.zero_outputs() {
-            Ok(()) => error,
-            Err(z) => BenchError::Device {
-                device: "Raspberry Pi bench".into(),
-                message: format!(
-                    "{error}; zeroing the outputs then failed too ({z}): switch the drivers off by hand \
-                     (emergency stop on the DRV2700 EN line)"
-                ),
-            },
+        let en = self.enable_low();
+        let outputs = self.safe_outputs();
+        let en_dev = self.en_device();
+        let message = match (en, outputs) {
+            (Ok(_), Ok(())) => {
+                // The hardware is safe: the watchdog need not reset the Pi
+                // while the operator reads the message (re-arming reopens it).
+                if let Some(w) = self.watchdog.as_mut() {
+                    let _ = w.close_clean();
+                }
+                return error;
+            }
+            (Ok(true), Err(z)) => format!(
+                "{error}; {en_dev} was pulled low first (the drivers are off), then writing the safe duty to \
+                 the outputs failed ({z}): the PWM may still hold its last duty, so EN stays low; do not \
+                 re-arm before the PWM is fixed"
+            ),
+            (Ok(false), Err(z)) => format!(
+                "{error}; writing the safe duty to the outputs then failed too ({z}) and there is no EN line: \
+                 switch the drivers off by hand (emergency stop)"
+            ),
+            (Err(e), Ok(())) => format!(
+                "{error}; the outputs are at the safe duty, but pulling {en_dev} low failed ({e}): the \
+                 heartbeat has stopped, so the monostable drops EN within milliseconds; check the e-stop"
+            ),
+            (Err(e), Err(z)) => format!(
+                "{error}; pulling {en_dev} low failed ({e}) and writing the safe duty failed ({z}): switch the \
+                 drivers off by hand (emergency stop); the heartbeat has stopped"
+            ),
+        };
+        BenchError::Device { device: "Raspberry Pi bench".into(), message }
+    }
+
+    /// Whether the loop's thread runs with `SCHED_FIFO` and locked memory;
+    /// `Err` names what is missing.
+    fn rt_in_effect(&self) -> Result<(), String> {
+        let report = self.rt_report.get();
+        let took = |prefix: &str| {
+            report.is_some_and(|r| r.steps.iter().any(|s| s.step.starts_with(prefix) && s.took_effect))
+        };
+        let detail = |prefix: &str| {
+            report
+                .and_then(|r| r.steps.iter().find(|s| s.step.starts_with(prefix)))
+                .map_or_else(|| "not asked for".to_string(), |s| s.detail.clone())
+        };
+        let mut missing = Vec::new();
+        if !took("SCHED_FIFO") {
+            missing.push(format!(
+                "SCHED_FIFO ({}; chain.hardware.rt_priority must be 1..=99)",
+                detail("SCHED_FIFO")
+            ));
         }
+        if !took("mlockall") {
+            missing.push(format!(
+                "locked memory ({}; chain.hardware.rt_lock_memory = true)",
+                detail("mlockall")
+            ));
+        }
+        if missing.is_empty() {
+            Ok(())
+        } else {
+            Err(missing.join(" and "))
+        }
+    }
+
+    /// The operator arms: refused without real-time (unless allowed); a
+    /// latched fault is cleared (watchdog reopened, EN high again).
+    fn on_arm(&mut self) -> Result<(), BenchError> {
+        if self.require_rt {
+            if let Err(missing) = self.rt_in_effect() {
+                return Err(BenchError::Device {
+                    device: "Raspberry Pi bench".into(),
+                    message: format!(
+                        "arming refused: the control loop runs without {missing}, so its deadlines are not \
+                         kept; set up the real-time steps (docs/raspberry-pi.md, Real-time setup) or pass \
+                         --allow-no-rt to arm without them"
+                    ),
+                });
+            }
+        }
+        if self.latched {
+            if let Some(w) = self.watchdog.as_mut() {
+                w.reopen()?;
+            }
+            // The outputs must be at the safe duty before EN comes back.
+            self.safe_outputs()?;
+            if let Some(en) = self.enable.as_mut() {
+                en.set_enabled(true)?;
+            }
+            self.latched = false;
+        }
+        Ok(())
     }
 
     /// The codes of the latest sample (sensor channel 0, sensor channel 1).
@@ -274,6 +454,30 @@ impl<A: AdcBus, P: PwmOut> Bench for RpiBench<A, P> {
         if let Some(opts) = self.rt.take() {
             // The first tick runs on the loop's own thread: set it up there.
             let _ = self.rt_report.set(rt::setup_current_thread(&opts));
+        }
+        if ctx.armed && !self.armed {
+            if let Err(e) = self.on_arm() {
+                // Refused: stay disarmed as far as the bench is concerned.
+                return Err(self.fault(e));
+            }
+        }
+        self.armed = ctx.armed;
+        if !self.latched {
+            if let Some(h) = self.heartbeat.as_mut() {
+                self.beat = !self.beat;
+                if let Err(e) = h.set_level(self.beat) {
+                    return Err(self.fault(e));
+                }
+            }
+            if let Some(w) = self.watchdog.as_mut() {
+                self.since_feed += 1;
+                if self.since_feed >= self.feed_every {
+                    self.since_feed = 0;
+                    if let Err(e) = w.feed() {
+                        return Err(self.fault(e));
+                    }
+                }
+            }
         }
         match self.detector.begin_tick(ctx) {
             Ok(()) => Ok(()),
@@ -317,7 +521,10 @@ impl<A: AdcBus, P: PwmOut> Bench for RpiBench<A, P> {
 
     fn make_safe(&mut self) -> Result<(), BenchError> {
         self.detector.reset();
-        self.zero_outputs()
+        match self.safe_outputs() {
+            Ok(()) => Ok(()),
+            Err(e) => Err(self.fault(e)),
+        }
     }
 
     fn set_base_motion(&mut self, motion: Option<Box<dyn BaseMotion>>) -> Result<(), BenchError> {
@@ -338,10 +545,18 @@ impl<A: AdcBus, P: PwmOut> Bench for RpiBench<A, P> {
 
 impl<A: AdcBus, P: PwmOut> Drop for RpiBench<A, P> {
     fn drop(&mut self) {
-        // Nobody to report to: each step is tried.
-        let _ = self.zero_outputs();
-        if let Some(en) = self.enable.as_mut() {
-            let _ = en.set_enabled(false);
+        // Nobody to report to: each step is tried, EN first.
+        let en = self.enable_low();
+        let outputs = self.safe_outputs();
+        if let Some(h) = self.heartbeat.as_mut() {
+            let _ = h.set_level(false);
+        }
+        if let Some(w) = self.watchdog.as_mut() {
+            // The magic close only when the bench is safe; otherwise the
+            // watchdog stays armed and resets the Pi after its timeout.
+            if en.is_ok() && outputs.is_ok() {
+                let _ = w.close_clean();
+            }
         }
     }
 }
@@ -360,6 +575,7 @@ mod tests {
             sample_rate_hz: 1000.0,
             faults: RpiFaults::default(),
             rt: None,
+            require_rt: false,
             label: "test".into(),
         }
     }
