@@ -13,6 +13,14 @@
 //! - the loop ends with the documented `StopReason` (or stays, for the
 //!   dead-man rule and a consumer that stops reading).
 //!
+//! The hardware rows of issue 19 (`hw_*`, the Pi bench on mocks with an EN
+//! line, a heartbeat line, a watchdog and one event log the mocks share, so
+//! the order of what the devices did is on record): EN low on a fault
+//! before the outputs are touched, and held until the next arm; a zeroing
+//! that fails (EIO) with EN already low and the error saying so; the
+//! heartbeat stopped on a fault, on a normal exit and on a panic; arming
+//! refused without `SCHED_FIFO` and locked memory unless allowed.
+//!
 //! The rows through the binary in a pseudo-terminal (Ctrl-C, SIGTERM, SIGHUP,
 //! the terminal closing) are at the end, on `common::Tui` (`tests/tui_pty.rs`
 //! has the same signals with the screen checked in more detail). A panic in
@@ -29,7 +37,8 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Duration;
 
-use avc_tui::bench::rpi::io::mock::{MockAdc, MockPwm};
+use avc_tui::bench::rpi::io::mock::{MockAdc, MockEvent, MockEvents, MockPin, MockPwm, MockWatchdog};
+use avc_tui::bench::rpi::rt::{RtReport, RtStep};
 use avc_tui::bench::rpi::{RpiBench, RpiConfig};
 use avc_tui::bench::sim::SimBench;
 use avc_tui::bench::{
@@ -642,4 +651,243 @@ fn pty_the_terminal_closing() {
 fn pty_the_terminal_closing_exits_with_a_documented_status() {
     let status = close_the_terminal_while_driving("the terminal closing (status)");
     assert_eq!(status.exit_code(), 129, "{status:?}");
+}
+
+/// The mock hardware of the `hw_*` rows.
+struct Hw {
+    events: MockEvents,
+    en: MockPin,
+    heartbeat: MockPin,
+    watchdog: MockWatchdog,
+}
+
+/// The Pi rig with EN, heartbeat and watchdog on one event log; `require_rt`
+/// as `--backend rpi` has it without `--allow-no-rt`.
+fn hw_rig(require_rt: bool) -> (Rig, Hw) {
+    hw_rig_with(require_rt, None)
+}
+
+/// [`hw_rig`], with a real-time report already in place (what the loop's
+/// thread would have achieved) instead of none.
+fn hw_rig_with(require_rt: bool, report: Option<RtReport>) -> (Rig, Hw) {
+    let mut r = rig(Backend::Rpi, Action::Nothing);
+    let events = MockEvents::new();
+    let hw = Hw {
+        en: MockPin::new().logging_to(&events),
+        heartbeat: MockPin::heartbeat().logging_to(&events),
+        watchdog: MockWatchdog::new().logging_to(&events),
+        events: events.clone(),
+    };
+    let mut config = RpiConfig::from_profile(&profile()).unwrap();
+    config.rt = None;
+    config.require_rt = require_rt;
+    let adc = r.adc.clone().unwrap();
+    let pwm = [MockPwm::with_events(0, &events), MockPwm::with_events(1, &events)];
+    let bench = RpiBench::new(adc, pwm.clone(), Some(Box::new(hw.en.clone())), config)
+        .unwrap()
+        .with_heartbeat(Box::new(hw.heartbeat.clone()))
+        .unwrap()
+        .with_watchdog(Box::new(hw.watchdog.clone()));
+    if let Some(report) = report {
+        bench.rt_handle().set(report).unwrap();
+    }
+    r.lp.bench_mut().inner = Box::new(bench);
+    r.pwm = Some(pwm);
+    (r, hw)
+}
+
+/// Index of the first event matching `f` at or after `from`.
+fn find(events: &[MockEvent], from: usize, f: impl Fn(&MockEvent) -> bool) -> Option<usize> {
+    events.iter().skip(from).position(f).map(|i| i + from)
+}
+
+fn is_en_low(e: &MockEvent) -> bool {
+    *e == MockEvent::Pin { line: "EN", high: false }
+}
+
+fn is_beat(e: &MockEvent) -> bool {
+    matches!(e, MockEvent::Pin { line: "heartbeat", .. })
+}
+
+/// The first driven pulse (a non-zero width) in the log.
+fn first_drive(events: &[MockEvent]) -> Option<usize> {
+    find(events, 0, |e| matches!(e, MockEvent::Pulse { ns, .. } if *ns > 0))
+}
+
+/// A stuck ADC while armed and driving: EN goes low first — before any PWM
+/// event of the safe path — and the heartbeat stops there; disarmed, EN
+/// stays low tick after tick; only an explicit arm raises it again.
+#[test]
+fn hw_en_low_first_on_a_fault_and_held_until_the_next_arm() {
+    let row = "EN low on a fault";
+    let (r, hw) = hw_rig(false);
+    r.adc.as_ref().unwrap().state().responder = Some(Box::new(|k, input| {
+        if k < 1500 {
+            live_code(k, input)
+        } else if input == 0 {
+            300
+        } else {
+            0
+        }
+    }));
+    let (reason, exit, rec) = rpi_to_fault(r);
+    assert!(matches!(&reason, StopReason::BenchError(m) if m.contains("stuck ADC")), "{reason:?}");
+    rec.assert_fail_safe(row, Duration::from_secs_f64(1.5));
+    let ev = hw.events.all();
+    let driven = first_drive(&ev).expect("driven before the fault");
+    let en_low = find(&ev, driven, is_en_low).expect("EN pulled low at the fault");
+    // EN low comes first; right after it, the safe duty (pulse 0, disabled) on both channels.
+    assert_eq!(
+        ev[en_low + 1..en_low + 5],
+        [
+            MockEvent::Pulse { channel: 0, ns: 0 },
+            MockEvent::PwmEnabled { channel: 0, on: false },
+            MockEvent::Pulse { channel: 1, ns: 0 },
+            MockEvent::PwmEnabled { channel: 1, on: false },
+        ],
+        "{row}: EN low, then the safe duty"
+    );
+    // The heartbeat stopped with the fault: no edge after EN went low.
+    assert_eq!(find(&ev, en_low, is_beat), None, "{row}: the heartbeat went on after the fault");
+    assert!(ev[..en_low].iter().filter(|e| is_beat(e)).count() > 1000, "{row}: it toggled every tick before");
+    // The hardware was safe, so the watchdog was closed with the magic 'V'.
+    assert!(hw.watchdog.state().closed_clean);
+    // Disarmed ticks keep EN low; an arm raises it, reopens the watchdog and the heartbeat resumes.
+    let mut lp = exit.control_loop;
+    let toggles = hw.heartbeat.toggles();
+    for _ in 0..300 {
+        lp.tick().unwrap();
+        assert!(!hw.en.is_high(), "{row}: EN rose while disarmed");
+    }
+    assert_eq!(
+        hw.heartbeat.toggles(),
+        toggles,
+        "{row}: the heartbeat stays stopped while the fault is latched"
+    );
+    r_arm_drives(&mut lp);
+    assert!(
+        hw.en.is_high() && hw.heartbeat.toggles() > toggles && hw.watchdog.state().open,
+        "{row}: re-armed"
+    );
+}
+
+fn r_arm_drives<C: Clock>(lp: &mut ControlLoop<Rec, C>) {
+    lp.controller_mut().arm();
+    let driven = (0..1500).any(|_| lp.tick().unwrap().actuator_v.iter().any(|v| *v > 0.0));
+    assert!(driven, "an explicit arm drives again");
+}
+
+/// The PWM fails with EIO at the 700th tick while driving (and keeps
+/// failing): the fault pulls EN low first, the safe-duty write then fails
+/// too, and the error says that EN is already low. EN stays low; the PWM is
+/// left at its last (non-zero) width, which is exactly why EN must be low.
+#[test]
+fn hw_a_zeroing_write_that_fails_with_en_already_low() {
+    let row = "zeroing failure with EN";
+    let (r, hw) = hw_rig(false);
+    let pwm = r.pwm.clone().unwrap();
+    r.adc.as_ref().unwrap().state().responder = Some(Box::new(move |k, input| {
+        if k == 700 {
+            for p in &pwm {
+                p.state().fail = Some("Input/output error (os error 5)".into());
+                p.state().fail_disable = Some("Input/output error (os error 5)".into());
+            }
+        }
+        live_code(k, input)
+    }));
+    let pwm = r.pwm.clone().unwrap();
+    let h = r.lp.spawn(options(None)).unwrap();
+    let reason = until_stopped(h.telemetry());
+    let StopReason::BenchError(m) = &reason else { panic!("{row}: {reason:?}") };
+    assert!(m.contains("os error 5"), "{m}");
+    assert!(m.contains("was pulled low first") && m.contains("EN stays low"), "{row}: {m}");
+    let exit = h.join().unwrap();
+    assert!(!hw.en.is_high(), "{row}: EN low");
+    let left = pwm.iter().map(|p| p.state().pulse_width_ns).max().unwrap();
+    let ev = hw.events.all();
+    let en_low = find(&ev, first_drive(&ev).unwrap(), is_en_low).unwrap();
+    // Nothing reached the PWM after EN went low (every write failed), and the heartbeat stopped.
+    assert_eq!(find(&ev, en_low, |e| matches!(e, MockEvent::Pulse { .. })), None, "{row}");
+    assert_eq!(find(&ev, en_low, is_beat), None, "{row}: the heartbeat stopped");
+    assert!(left > 0, "{row}: the mock kept the last width, {left} ns: EN is what holds the drivers off");
+    // Unsafe: the watchdog is not closed with the magic 'V' (it will reset the Pi).
+    assert!(!hw.watchdog.state().closed_clean, "{row}");
+    drop(exit);
+    assert!(!hw.watchdog.state().closed_clean && !hw.en.is_high(), "{row}: still no magic close at drop");
+}
+
+/// A normal quit: the heartbeat toggled every tick while the loop ran and
+/// stops with it; dropping the bench leaves it low, EN low, the PWM safe
+/// and the watchdog closed with 'V'.
+#[test]
+fn hw_the_heartbeat_stops_at_a_normal_exit() {
+    let row = "heartbeat stopped on exit";
+    let (mut r, hw) = hw_rig(false);
+    let (hand, hand_rx) = crossbeam_channel::bounded(1);
+    r.lp.bench_mut().action = Action::Send(hand_rx, Some(Command::Quit));
+    let (tx, rx, join) = r.lp.spawn(options(None)).unwrap().split();
+    hand.send(tx.clone()).unwrap();
+    assert_eq!(until_stopped(&rx), StopReason::Quit);
+    drop(tx);
+    let exit = join.join().unwrap();
+    let at_exit = hw.heartbeat.toggles();
+    assert!(at_exit >= AT, "{row}: one toggle per tick, {at_exit} for more than {AT} ticks");
+    assert!(hw.en.is_high() && !hw.watchdog.state().closed_clean, "{row}: a quit is no fault");
+    drop(exit);
+    // The drop only takes the line low (one more edge at most), then nothing moves it.
+    assert!(hw.heartbeat.toggles() <= at_exit + 1, "{row}");
+    assert!(!hw.heartbeat.is_high() && !hw.en.is_high(), "{row}: heartbeat and EN low after the drop");
+    assert!(hw.watchdog.state().closed_clean, "{row}: magic close on the clean exit");
+    let ev = hw.events.all();
+    let en_low = ev.iter().rposition(is_en_low).unwrap();
+    assert!(!ev[en_low..].iter().any(|e| *e == MockEvent::Pin { line: "heartbeat", high: true }), "{row}");
+}
+
+/// A panic in the control thread: the unwinding drops the bench, which
+/// stops the heartbeat, pulls EN low and writes the safe duty.
+#[test]
+fn hw_the_heartbeat_stops_on_a_panic() {
+    let row = "heartbeat stopped on a panic";
+    let (mut r, hw) = hw_rig(false);
+    r.lp.bench_mut().action = Action::Panic;
+    let pwm = r.pwm.clone().unwrap();
+    let h = r.lp.spawn(options(None)).unwrap();
+    assert_eq!(until_stopped(h.telemetry()), StopReason::Panicked);
+    assert!(matches!(h.join(), Err(LoopError::Panicked(_))));
+    let after = hw.heartbeat.toggles();
+    assert!(after >= AT, "{row}: it ran until the panic");
+    assert!(!hw.heartbeat.is_high() && !hw.en.is_high(), "{row}");
+    assert!(pwm.iter().all(|p| p.state().pulse_width_ns == 0 && !p.state().enabled), "{row}");
+    // The thread is gone: nothing toggles it any more.
+    assert_eq!(hw.heartbeat.toggles(), after);
+}
+
+/// Arming on the hardware bench needs SCHED_FIFO and locked memory: without
+/// them the first armed tick is refused (nothing driven, EN low, the message
+/// naming --allow-no-rt); allowed, or with both in effect, it arms.
+#[test]
+fn hw_arming_is_refused_without_real_time() {
+    let row = "refusal to arm without RT";
+    let (r, hw) = hw_rig(true);
+    let h = r.lp.spawn(options(None)).unwrap();
+    let reason = until_stopped(h.telemetry());
+    let StopReason::BenchError(m) = &reason else { panic!("{row}: {reason:?}") };
+    assert!(m.contains("arming refused") && m.contains("SCHED_FIFO") && m.contains("locked memory"), "{m}");
+    assert!(m.contains("--allow-no-rt"), "{m}");
+    drop(h.join().unwrap());
+    let ev = hw.events.all();
+    assert_eq!(first_drive(&ev), None, "{row}: nothing was driven: {ev:?}");
+    assert!(!hw.en.is_high(), "{row}");
+
+    // --allow-no-rt: the same arm drives.
+    let (mut r, hw) = hw_rig(false);
+    r.lp.run_for(0.5, &mut |_| {}).unwrap();
+    assert!(first_drive(&hw.events.all()).is_some() && hw.en.is_high(), "{row}: allowed");
+
+    // Both real-time steps in effect: it arms with the requirement on.
+    let took = |step: &str| RtStep { step: step.into(), took_effect: true, detail: String::new() };
+    let report = RtReport { steps: vec![took("SCHED_FIFO priority 80"), took("mlockall")] };
+    let (mut r, hw) = hw_rig_with(true, Some(report));
+    r.lp.run_for(0.5, &mut |_| {}).unwrap();
+    assert!(first_drive(&hw.events.all()).is_some(), "{row}: SCHED_FIFO and mlockall in effect");
 }

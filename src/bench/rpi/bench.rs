@@ -505,8 +505,10 @@ impl<A: AdcBus, P: PwmOut> Bench for RpiBench<A, P> {
             let e = f.into_bench_error(&self.adc.device());
             return Err(self.fault(e));
         }
-        // The command written after the previous sample takes effect at this one.
-        if let Err(e) = self.apply(self.pending) {
+        // The command written after the previous sample takes effect at this
+        // one; while a fault is latched, only the safe duty.
+        let counts = if self.latched { [self.safe_count; 2] } else { self.pending };
+        if let Err(e) = self.apply(counts) {
             return Err(self.fault(e));
         }
         Ok(SensorReading { volts: [self.conv.reconstruct(codes[0]), self.conv.reconstruct(codes[1])] })
@@ -565,6 +567,7 @@ impl<A: AdcBus, P: PwmOut> Drop for RpiBench<A, P> {
 mod tests {
     use super::super::io::mock::{MockAdc, MockEnablePin, MockPwm};
     use super::*;
+    use crate::bench::TickContext;
 
     fn config() -> RpiConfig {
         let chain = profile::RpiChain::paper();
@@ -594,6 +597,57 @@ mod tests {
         assert_eq!(p0.state().pulse_width_ns, 14_300);
         assert_eq!(p1.state().pulse_width_ns, 1_450);
         assert!(p0.state().enabled && p1.state().enabled);
+    }
+
+    /// An inverted driver (a flyback commanded at its feedback node): its
+    /// 0 V is at duty 0.9, so opening, make_safe, a fault and the drop all
+    /// leave 0.9 · 50 µs = 45 µs on the pin, enabled — never a literal 0,
+    /// which would be full output.
+    #[test]
+    fn an_inverted_driver_is_safe_at_its_top_duty_on_every_path() {
+        let mut chain = profile::RpiChain::paper();
+        chain.hardware.driver = Some(profile::RpiDriver {
+            configuration: profile::DriverConfiguration::Flyback,
+            inverted: true,
+            duty: vec![0.1, 0.9],
+            volts: vec![350.0, 0.0],
+            en_low_volts: 0.0,
+            unpowered_volts: 0.0,
+        });
+        let config = RpiConfig { conversion: RpiConversion::new(&chain).unwrap(), ..config() };
+        let (p0, p1, en) = (MockPwm::new(0), MockPwm::new(1), MockEnablePin::new());
+        let safe = |p: &MockPwm| {
+            let s = p.state();
+            s.pulse_width_ns == 45_000 && s.enabled
+        };
+        let mut b =
+            RpiBench::new(MockAdc::new(), [p0.clone(), p1.clone()], Some(Box::new(en.clone())), config)
+                .unwrap();
+        assert!(safe(&p0) && safe(&p1) && en.is_high(), "opened safe");
+        // 175 V: halfway, duty 0.5 → 25 µs.
+        b.write(ActuatorCommand { volts: [175.0, 0.0] }).unwrap();
+        b.read().unwrap();
+        assert_eq!((p0.state().pulse_width_ns, p1.state().pulse_width_ns), (25_000, 45_000));
+        b.make_safe().unwrap();
+        assert!(safe(&p0) && safe(&p1));
+        b.write(ActuatorCommand { volts: [175.0, 175.0] }).unwrap();
+        b.read().unwrap();
+        // A fault (the converter stops answering): EN low, both back at 45 µs.
+        b.adc.state().fail = Some("EIO".into());
+        b.read().unwrap_err();
+        assert!(safe(&p0) && safe(&p1) && !en.is_high() && b.fault_latched());
+        // Latched: a command that still arrives is not applied until the next arm.
+        b.adc.state().fail = None;
+        b.write(ActuatorCommand { volts: [175.0, 175.0] }).unwrap();
+        b.read().unwrap();
+        assert!(safe(&p0) && safe(&p1) && !en.is_high());
+        b.begin_tick(TickContext { armed: true, missed_slots: 0 }).unwrap();
+        assert!(en.is_high() && !b.fault_latched(), "re-armed");
+        b.write(ActuatorCommand { volts: [175.0, 175.0] }).unwrap();
+        b.read().unwrap();
+        assert_eq!(p0.state().pulse_width_ns, 25_000);
+        drop(b);
+        assert!(safe(&p0) && safe(&p1) && !en.is_high(), "dropped safe");
     }
 
     #[test]
