@@ -840,7 +840,7 @@ fn hw_the_heartbeat_stops_at_a_normal_exit() {
     assert!(hw.watchdog.state().closed_clean, "{row}: magic close on the clean exit");
     let ev = hw.events.all();
     let en_low = ev.iter().rposition(is_en_low).unwrap();
-    assert!(!ev[en_low..].iter().any(|e| *e == MockEvent::Pin { line: "heartbeat", high: true }), "{row}");
+    assert!(!ev[en_low..].contains(&MockEvent::Pin { line: "heartbeat", high: true }), "{row}");
 }
 
 /// A panic in the control thread: the unwinding drops the bench, which
