@@ -499,3 +499,25 @@ fn config_errors_name_the_field() {
     let e: BenchError = RpiConfig::from_profile(&p).unwrap_err();
     assert!(e.to_string().contains("kind = \"ideal\""), "{e}");
 }
+
+/// `--backend rpi` needs EN, the heartbeat and the measured driver table:
+/// a profile without them is refused before any device is touched, each
+/// missing key named; the shipped bench_shaker has all three.
+#[test]
+fn the_hardware_bench_requires_en_the_heartbeat_and_the_driver_table() {
+    avc_tui::bench::rpi::check_required(&shaker()).unwrap();
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("profiles/bare.toml");
+    let text = shaker_text();
+    let start = text.find("[chain.hardware]\n").unwrap();
+    let end = text.find("unpowered_volts").unwrap();
+    let end = end + text[end..].find('\n').unwrap();
+    let bare = format!("{}{}", &text[..start], &text[end..]);
+    let p = parse_profile(&bare, &path).unwrap();
+    let m = avc_tui::bench::rpi::check_required(&p).unwrap_err().to_string();
+    for key in ["chain.hardware.enable_gpio", "chain.hardware.heartbeat_gpio", "[chain.hardware.driver]"] {
+        assert!(m.contains(key), "{key} in {m}");
+    }
+    // Through open: the same refusal, off a Pi too (no device is looked at first).
+    let e = avc_tui::bench::rpi::open(&p).err().unwrap().to_string();
+    assert!(e.contains("chain.hardware.heartbeat_gpio"), "{e}");
+}

@@ -650,6 +650,48 @@ mod tests {
         assert!(safe(&p0) && safe(&p1) && !en.is_high(), "dropped safe");
     }
 
+    /// The GPIO lines fail: a heartbeat write that fails is a fault (EN low
+    /// first, the safe duty); an EN line that cannot be pulled low is said
+    /// so, and the heartbeat has stopped (the gate drops EN in hardware).
+    #[test]
+    fn failing_gpio_lines_are_faults_that_say_what_held() {
+        use super::super::io::mock::MockPin;
+        let (p0, p1, en, hb) = (MockPwm::new(0), MockPwm::new(1), MockEnablePin::new(), MockPin::heartbeat());
+        let mut b =
+            RpiBench::new(MockAdc::new(), [p0.clone(), p1.clone()], Some(Box::new(en.clone())), config())
+                .unwrap()
+                .with_heartbeat(Box::new(hb.clone()))
+                .unwrap();
+        let armed = TickContext { armed: true, missed_slots: 0 };
+        for _ in 0..10 {
+            b.begin_tick(armed).unwrap();
+            b.write(ActuatorCommand { volts: [100.0, 0.0] }).unwrap();
+            b.read().unwrap();
+        }
+        assert_eq!(hb.toggles(), 10);
+        assert_eq!(p0.state().pulse_width_ns, 14_300);
+        hb.state().fail = Some("GPIO write failed".into());
+        let e = b.begin_tick(armed).unwrap_err().to_string();
+        assert!(e.contains("GPIO write failed"), "{e}");
+        assert!(!en.is_high() && p0.state().pulse_width_ns == 0 && b.fault_latched());
+        // Re-armed (the line works again), then EN itself fails at the next fault.
+        hb.state().fail = None;
+        b.begin_tick(TickContext { armed: false, missed_slots: 0 }).unwrap();
+        b.begin_tick(armed).unwrap();
+        assert!(en.is_high());
+        en.state().fail = Some("EN stuck".into());
+        b.adc.state().fail = Some("EIO".into());
+        let e = b.read().unwrap_err().to_string();
+        assert!(
+            e.contains("pulling mock GPIO (EN) low failed (") && e.contains("heartbeat has stopped"),
+            "{e}"
+        );
+        let toggles = hb.toggles();
+        b.adc.state().fail = None;
+        b.begin_tick(TickContext { armed: false, missed_slots: 0 }).unwrap();
+        assert_eq!(hb.toggles(), toggles, "no heartbeat while the fault is latched");
+    }
+
     #[test]
     fn enable_line_up_while_open_down_after_drop() {
         let en = MockEnablePin::new();
