@@ -57,7 +57,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
             // commissioning of this very profile lets the hardware be armed.
             avc_tui::commission::gate(&profile, &path, args.commissioning.as_deref(), name)
                 .map_err(|e| UsageError(e.0))?;
-            Some(super::rpi_cmd::open(&profile)?)
+            Some(super::rpi_cmd::open(&profile, args.allow_no_rt)?)
         }
         Backend::Sim => None,
     };
