@@ -526,8 +526,9 @@ fn rpi_to_fault(r: Rig) -> (StopReason, LoopExit<Rec, SharedClock>, Record) {
     (reason, exit, Record::take(&log, &pwm))
 }
 
-/// Live for a second, then frozen on [300, 0]: the stuck-ADC rule (0.5 s
-/// frozen while armed) fires at 1.5 s, and the loop stops safe within a period.
+/// Live for a second, then frozen on [300, 0]: the stuck-ADC rule (one
+/// channel frozen above zero for T1/4 = 69.6 ms = 105 periods while armed)
+/// fires 105 periods later, and the loop stops safe within a period.
 #[test]
 fn rpi_a_stuck_adc() {
     let row = "a stuck ADC";
@@ -543,7 +544,7 @@ fn rpi_a_stuck_adc() {
     }));
     let (reason, exit, rec) = rpi_to_fault(r);
     assert!(matches!(&reason, StopReason::BenchError(m) if m.contains("stuck ADC")), "{reason:?}");
-    rec.assert_fail_safe(row, Duration::from_secs_f64(1.5));
+    rec.assert_fail_safe(row, Duration::from_secs_f64(1.0) + 105 * PERIOD);
     assert_rearm_is_explicit(row, exit);
 }
 

@@ -68,9 +68,13 @@ fn bytes_sent_for_each_channel() {
     let mut r = rig(&p);
     r.bench.read().unwrap();
     let s = r.adc.state();
-    assert_eq!(s.transfers, 1, "both conversions in one transfer");
-    // Start bit, then SGL = 1 and D2 D1 D0 = 011 / 110 (datasheet Fig 6-1).
-    assert_eq!(s.last_tx, Some([[0x01, 0b1011_0000, 0x00], [0x01, 0b1110_0000, 0x00]]));
+    assert_eq!(s.transfers, 1, "the three conversions in one transfer");
+    // Start bit, then SGL = 1 and D2 D1 D0 = 011 / 110 (datasheet Fig 6-1), then the
+    // liveness input 7 (111) of the shipped profile.
+    assert_eq!(
+        s.last_tx,
+        Some([[0x01, 0b1011_0000, 0x00], [0x01, 0b1110_0000, 0x00], [0x01, 0b1111_0000, 0x00]])
+    );
 }
 
 #[test]
@@ -250,9 +254,9 @@ fn a_stuck_adc_disarms_and_zeroes() {
     }));
     let (e, r) = run_to_fault(r, SimClock::new());
     let m = message(&e);
-    assert!(m.contains("stuck ADC") && m.contains("[300, 0]"), "{m}");
-    // 0.5 s at 1.5 kHz: 750 repeats after the first frozen sample.
-    assert_eq!(r.adc.state().transfers, 1500 + 751);
+    assert!(m.contains("stuck ADC") && m.contains("channel 0 stayed at code 300"), "{m}");
+    // T1/4 = 69.6 ms at 1.5 kHz: 105 repeats after the first frozen sample.
+    assert_eq!(r.adc.state().transfers, 1500 + 106);
 }
 
 #[test]
@@ -322,7 +326,7 @@ fn an_spi_error_disarms_and_zeroes() {
 fn a_bad_frame_disarms_and_zeroes() {
     let (mut lp, adc, pwm) = armed_loop(rig(&shaker()), 200);
     // DOUT floats high everywhere (converter unplugged): the null bit reads 1.
-    adc.state().raw = Some([[0xFF; 3]; 2]);
+    adc.state().raw = Some([[0xFF; 3]; 3]);
     let err = lp.run_procedure(&mut ArmAndHold, &mut |_| {}).unwrap_err();
     assert!(err.to_string().contains("null bit"), "{err}");
     assert!(!lp.controller().is_armed());

@@ -88,6 +88,8 @@ pub struct RpiConversion {
     pwm_full_scale_v: f64,
     pwm_steps: u32,
     driver_gain: f64,
+    /// Codes at or below this read as 0 V (`chain.deadband_codes`).
+    deadband: u16,
     /// Largest duty count whose output stays within the output limit.
     max_count: u32,
     /// Actuator volts per duty count.
@@ -138,6 +140,7 @@ impl RpiConversion {
             pwm_full_scale_v: c.pwm_full_scale_v,
             pwm_steps: c.pwm_steps,
             driver_gain: c.driver_gain_v_per_v,
+            deadband: c.deadband_codes.min(MCP3008_CODES - 1),
             max_count: c.pwm_steps,
             volts_per_count,
             codes_per_volt: codes / c.adc_vref_v,
@@ -177,19 +180,26 @@ impl RpiConversion {
     }
 
     /// The software's estimate of the sensor voltage from a code: divider undone,
-    /// diode drop added back when the code is non-zero.
+    /// diode drop added back when the code is above the deadband (0 by
+    /// default: every non-zero code); at or below it, 0 V.
     #[inline]
     pub fn reconstruct(&self, code: u16) -> f64 {
-        if code == 0 {
+        if code <= self.deadband {
             0.0
         } else {
             f64::from(code.min(MCP3008_CODES - 1)) * self.volts_per_code + self.diode_drop_v
         }
     }
 
-    /// The smallest non-zero reading, V: `drop + Vref/1024/ratio`.
+    /// The smallest non-zero reading, V: `drop + (deadband + 1)·Vref/1024/ratio`
+    /// (`drop + Vref/1024/ratio` without a deadband).
     pub fn smallest_reading_v(&self) -> f64 {
-        self.reconstruct(1)
+        self.reconstruct(self.deadband + 1)
+    }
+
+    /// Codes at or below this read as 0 V.
+    pub fn deadband_codes(&self) -> u16 {
+        self.deadband
     }
 
     /// PWM duty count (0..=pwm_steps) for requested actuator volts: nearest
@@ -618,6 +628,45 @@ mod tests {
         assert_eq!(c.code_for(f64::INFINITY), 1023);
         // 1023·5/1024/0.5 + 0.6 = 10.5902343750 V.
         assert!((c.reconstruct(1023) - 10.590234375).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_deadband_stops_one_lsb_at_rest_from_firing_73_v() {
+        // No deadband: code 1 reads 1·5/1024/0.5 + 0.6 = 0.609765625 V, and Kp 120
+        // makes that 73.171875 V: 209 duty counts of 0.349998 V (73.149582 V).
+        let plain = RpiConversion::new(&bench_rpi()).unwrap();
+        let kp = 120.0;
+        assert!((plain.reconstruct(1) - 0.609765625).abs() < 1e-12);
+        assert!((kp * plain.reconstruct(1) - 73.171875).abs() < 1e-9);
+        assert_eq!(plain.duty_count_for(kp * plain.reconstruct(1)), 209);
+        // Kp 574: 574·0.609765625 = 350.0 V, the drivers' full output.
+        assert!(574.0 * plain.reconstruct(1) >= 350.0 - 0.1);
+        for deadband in [1u16, 2] {
+            let c =
+                RpiConversion::new(&profile::RpiChain { deadband_codes: deadband, ..bench_rpi() }).unwrap();
+            // One LSB of noise at rest (codes 0 and 1) and, with 2, two LSB: 0 V, duty 0.
+            for code in 0..=deadband {
+                assert_eq!(c.reconstruct(code), 0.0, "deadband {deadband}, code {code}");
+                assert_eq!(c.duty_count_for(kp * c.reconstruct(code)), 0);
+            }
+            // Above it the reading is the plain one: code 3 = 3·9.765625 mV + 0.6 = 0.629296875 V.
+            assert!((c.reconstruct(3) - 0.629296875).abs() < 1e-12);
+            assert_eq!(c.reconstruct(3), plain.reconstruct(3));
+            assert_eq!(c.deadband_codes(), deadband);
+            assert_eq!(c.smallest_reading_v(), plain.reconstruct(deadband + 1));
+        }
+        // The twin's chain runs the same conversion: a sensor at 0.615 V (code 1) reads 0 V.
+        let mut twin =
+            SignalChain::new(&profile::Chain::Rpi(profile::RpiChain { deadband_codes: 1, ..bench_rpi() }))
+                .unwrap();
+        assert_eq!(plain.code_for(0.615), 1);
+        assert_eq!(twin.sense(0.615).volts, [0.0, 0.0]);
+        assert!(
+            (SignalChain::new(&profile::Chain::Rpi(bench_rpi())).unwrap().sense(0.615).volts[0]
+                - 0.609765625)
+                .abs()
+                < 1e-12
+        );
     }
 
     #[test]

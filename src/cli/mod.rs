@@ -22,6 +22,7 @@ mod fit_figures_svg;
 mod headless_cmd;
 mod kinematics_cmd;
 mod model_cmd;
+mod replay_cmd;
 mod rpi_cmd;
 pub mod signals;
 mod tui_cmd;
@@ -167,6 +168,8 @@ pub enum Command {
     Kinematics(kinematics_cmd::KinematicsArgs),
     /// Identify f1, ζ1 and the sensor circuit from stepped-sine recordings; write a fitted profile.
     Fit(Box<fit_cmd::FitArgs>),
+    /// Run recorded MCP3008 codes through the Raspberry Pi bench's logic; log every tick's duties, EN and fault.
+    Replay(replay_cmd::ReplayArgs),
 }
 
 /// Write to stdout; a closed pipe (`| head`) ends the output quietly.
@@ -185,6 +188,7 @@ pub fn run() -> anyhow::Result<()> {
         Some(Command::Model(args)) => model_cmd::run(&args),
         Some(Command::Kinematics(args)) => kinematics_cmd::run(&args),
         Some(Command::Fit(args)) => fit_cmd::run(&args),
+        Some(Command::Replay(args)) => replay_cmd::run(&args),
         None if cli.headless => headless_cmd::run(&cli.run),
         None => tui_cmd::run(&cli.run),
     }

@@ -209,6 +209,12 @@ pub struct RpiChain {
     pub driver_gain_v_per_v: f64,
     #[serde(default)]
     pub noise: Option<Noise>,
+    /// Codes at or below this reconstruct as 0 V (no diode drop added back):
+    /// the measured rest noise of the converter and its buffer, so that one
+    /// LSB at rest does not command `Kp·0.61 V`. 0 (the default): every
+    /// non-zero code counts, as in the paper.
+    #[serde(default)]
+    pub deadband_codes: u16,
     /// Where the chain sits on the Raspberry Pi (`[chain.hardware]`): read
     /// by the hardware backend, ignored by the simulated twin, so one
     /// profile serves both.
@@ -235,6 +241,7 @@ impl RpiChain {
             pwm_steps: 1000,
             driver_gain_v_per_v: 106.06,
             noise: None,
+            deadband_codes: 0,
             hardware: RpiHardware::default(),
             faults: RpiFaults::default(),
         }
@@ -270,6 +277,29 @@ pub struct RpiHardware {
     pub rt_lock_memory: bool,
     /// Pin the control thread to this CPU (e.g. 3, kept free with `isolcpus=3`); absent: not pinned.
     pub rt_cpu: Option<u8>,
+    /// The ADC liveness input (`[chain.hardware.liveness]`): required by the
+    /// hardware backend, ignored by the twin.
+    pub liveness: Option<Liveness>,
+}
+
+/// A spare MCP3008 input tied to a known voltage (a divider from VREF, so
+/// that the code does not move with the supply), converted every tick in the
+/// same SPI transaction as the sensors. An open MISO reads 0 on every input,
+/// this one included; a link at rest reads 0 only on the sensors.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Liveness {
+    /// MCP3008 single-ended input (0..=7), not one of `adc_channels`.
+    pub adc_channel: u8,
+    /// The code the divider gives (two equal resistors from VREF: 512).
+    pub code: u16,
+    /// Largest distance from `code` accepted on any sample while armed.
+    #[serde(default = "default_liveness_tolerance")]
+    pub tolerance_codes: u16,
+}
+
+fn default_liveness_tolerance() -> u16 {
+    16
 }
 
 impl Default for RpiHardware {
@@ -286,31 +316,54 @@ impl Default for RpiHardware {
             rt_priority: 80,
             rt_lock_memory: true,
             rt_cpu: None,
+            liveness: None,
         }
     }
 }
 
 /// Fault thresholds of the hardware backend. Each fault disarms, drives
-/// both actuators to 0 V and stops the run with a message naming what to check.
+/// both actuators to 0 V and stops the run with a message naming what to
+/// check. Every detector watches only while armed; the bounds left out are
+/// derived from the first mode's period `T1` (docs/raspberry-pi.md, "Faults").
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RpiFaults {
-    /// While armed: both codes unchanged with one of them non-zero, or a
-    /// channel at 1023, for this long is a stuck ADC, s.
-    pub stuck_adc_s: f64,
-    /// While armed: both channels at code 0 for this long is a stuck ADC too,
-    /// s; absent: not checked (a link at rest reads 0 on both channels).
+    /// One channel's code unchanged and non-zero, or at 1023, for this long
+    /// is a stuck ADC, s; absent: `T1/4`.
+    pub stuck_adc_s: Option<f64>,
+    /// Both channels at code 0 for this long is a stuck ADC too, s; absent:
+    /// not checked (a link at rest reads 0 on both channels; the liveness
+    /// input tells an open MISO from a link at rest).
     pub adc_zero_s: Option<f64>,
-    /// While armed: both channels non-zero in every sample for this long is
-    /// an implausible reading (an unbuffered divider), s.
+    /// Both channels non-zero in every sample for this long is an
+    /// implausible reading (an unbuffered divider), s.
     pub implausible_s: f64,
-    /// While armed: more period slots missed in a row than this is a fault.
+    /// One channel above the deadband without a break for this long is
+    /// more than a half-wave rectified signal allows, s; absent: `T1`.
+    pub nonzero_max_s: Option<f64>,
+    /// More period slots missed in a row than this is a fault (the longest stall).
     pub missed_deadlines_max: u64,
+    /// Length of the window of the miss ratio, s.
+    pub missed_window_s: f64,
+    /// More than this share of the window's slots missed is a fault.
+    pub missed_ratio_max: f64,
+    /// Growth trip: the last pair of sensor lobes this many times the pair
+    /// two periods before, growing at a steady or rising rate.
+    pub growth_factor: f64,
 }
 
 impl Default for RpiFaults {
     fn default() -> Self {
-        Self { stuck_adc_s: 0.5, adc_zero_s: None, implausible_s: 0.05, missed_deadlines_max: 10 }
+        Self {
+            stuck_adc_s: None,
+            adc_zero_s: None,
+            implausible_s: 0.05,
+            nonzero_max_s: None,
+            missed_deadlines_max: 10,
+            missed_window_s: 0.1,
+            missed_ratio_max: 0.1,
+            growth_factor: 1.5,
+        }
     }
 }
 

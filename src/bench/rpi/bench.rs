@@ -4,9 +4,9 @@
 //!
 //! Per tick (the loop calls `begin_tick`, `read`, then `write`):
 //!
-//! 1. `read` at `t_k`: one `transfer_segments` system call carries both
-//!    MCP3008 frames (chip select raised between the conversions); the codes
-//!    are checked ([`super::mcp3008::decode`], the fault detectors) and turned
+//! 1. `read` at `t_k`: one `transfer_segments` system call carries the
+//!    three MCP3008 frames, both sensors and the liveness input (chip select
+//!    raised between the conversions); the codes are checked ([`super::mcp3008::decode`], the fault detectors) and turned
 //!    into sensor volts by [`RpiConversion::reconstruct`] — the very function
 //!    the simulated twin runs.
 //! 2. The command written after the previous sample is applied now, at
@@ -29,8 +29,8 @@
 
 use std::sync::{Arc, OnceLock};
 
-use super::faults::FaultDetector;
-use super::io::{AdcBus, EnablePin, FramePair, PwmOut};
+use super::faults::{DetectorSetup, Fault, FaultDetector};
+use super::io::{AdcBus, EnablePin, FrameSet, PwmOut};
 use super::mcp3008;
 use super::rt::{self, RtOptions, RtReport};
 use crate::bench::chain::{Conversion, RpiConversion, SignalChain};
@@ -47,6 +47,10 @@ pub struct RpiConfig {
     pub pwm_period_ns: u64,
     pub sample_rate_hz: f64,
     pub faults: RpiFaults,
+    /// The first mode, Hz: the detectors' bounds follow its period.
+    pub first_mode_hz: f64,
+    /// The liveness input, converted every tick after the sensors.
+    pub liveness: profile::Liveness,
     /// Real-time setup of the thread that runs the loop (`None`: none).
     pub rt: Option<RtOptions>,
     /// For `describe`.
@@ -74,6 +78,17 @@ impl RpiConfig {
             return Err(config_error("the Raspberry Pi chain did not build its conversions".into()));
         };
         let h = &r.hardware;
+        let Some(liveness) = h.liveness.clone() else {
+            return Err(config_error(
+                "chain.hardware.liveness: missing; the hardware backend converts a spare MCP3008 input tied to a \
+                 known voltage on every tick, to tell an open MISO (every input 0) from a link at rest (only \
+                 the sensors 0). Wire a divider from VREF to a spare input and add \
+                 `[chain.hardware.liveness]` with `adc_channel = 7`, `code = 512` (two equal resistors) and \
+                 `tolerance_codes = 16` (docs/raspberry-pi.md, \"Faults\")"
+                    .into(),
+            ));
+        };
+        let first_mode_hz = first_mode_hz(p)?;
         let f = h.pwm_frequency_hz;
         if !(f.is_finite() && f > 0.0) {
             return Err(config_error(format!("chain.hardware.pwm_frequency_hz = {f}: must be > 0")));
@@ -103,10 +118,21 @@ impl RpiConfig {
             pwm_period_ns,
             sample_rate_hz: p.controller.sample_rate_hz,
             faults: r.faults.clone(),
+            first_mode_hz,
+            liveness,
             rt: Some(RtOptions::from_hardware(h)),
             label,
         })
     }
+}
+
+/// The profile's first mode, Hz: `calibration.first_mode_hz`, or the model's.
+pub fn first_mode_hz(p: &profile::Profile) -> Result<f64, BenchError> {
+    if let Some(f) = p.calibration.as_ref().and_then(|c| c.first_mode_hz) {
+        return Ok(f);
+    }
+    let model = crate::model::build::build_model(p).map_err(|e| config_error(format!("the model: {e}")))?;
+    model.modes.first().map(|m| m.frequency_hz).ok_or_else(|| config_error("the model has no mode".into()))
 }
 
 /// Where the real-time report appears once the loop's thread has run its setup.
@@ -119,8 +145,8 @@ pub struct RpiBench<A: AdcBus, P: PwmOut> {
     conv: RpiConversion,
     steps: u64,
     period_ns: u64,
-    tx: FramePair,
-    rx: FramePair,
+    tx: FrameSet,
+    rx: FrameSet,
     /// Duty counts written since the last read, applied at the next.
     pending: [u32; 2],
     /// Counts on the channels now (`None`: unknown, write it).
@@ -128,6 +154,8 @@ pub struct RpiBench<A: AdcBus, P: PwmOut> {
     pwm_on: [bool; 2],
     detector: FaultDetector,
     last_codes: [u16; 2],
+    last_liveness: u16,
+    last_fault: Option<Fault>,
     rt: Option<RtOptions>,
     rt_report: RtHandle,
     label: String,
@@ -146,11 +174,27 @@ impl<A: AdcBus, P: PwmOut> RpiBench<A, P> {
             mcp3008::encode_single_ended(ch)
                 .map_err(|e| config_error(format!("chain.hardware.adc_channels: {e}")))
         };
-        let tx = [frame(config.adc_channels[0])?, frame(config.adc_channels[1])?];
+        let tx = [
+            frame(config.adc_channels[0])?,
+            frame(config.adc_channels[1])?,
+            mcp3008::encode_single_ended(config.liveness.adc_channel)
+                .map_err(|e| config_error(format!("chain.hardware.liveness.adc_channel: {e}")))?,
+        ];
         let sample_rate_hz = config.sample_rate_hz;
         if !(sample_rate_hz.is_finite() && sample_rate_hz > 0.0) {
             return Err(config_error(format!("sample rate {sample_rate_hz} Hz: must be a positive number")));
         }
+        let f1 = config.first_mode_hz;
+        if !(f1.is_finite() && f1 > 0.0) {
+            return Err(config_error(format!("first mode {f1} Hz: must be a positive number")));
+        }
+        let detector = FaultDetector::new(&DetectorSetup {
+            faults: config.faults.clone(),
+            sample_rate_hz,
+            first_mode_hz: f1,
+            conversion: config.conversion,
+            liveness: Some(config.liveness.clone()),
+        });
         let mut bench = Self {
             adc,
             pwm,
@@ -159,12 +203,14 @@ impl<A: AdcBus, P: PwmOut> RpiBench<A, P> {
             steps: u64::from(config.conversion.pwm_steps()),
             period_ns: config.pwm_period_ns,
             tx,
-            rx: [[0; mcp3008::FRAME_LEN]; 2],
+            rx: [[0; mcp3008::FRAME_LEN]; 3],
             pending: [0; 2],
             written: [None; 2],
             pwm_on: [false; 2],
-            detector: FaultDetector::new(&config.faults, sample_rate_hz),
+            detector,
             last_codes: [0; 2],
+            last_liveness: 0,
+            last_fault: None,
             rt: config.rt,
             rt_report: Arc::default(),
             label: config.label,
@@ -254,6 +300,21 @@ impl<A: AdcBus, P: PwmOut> RpiBench<A, P> {
         self.last_codes
     }
 
+    /// The code of the liveness input at the latest sample.
+    pub fn last_liveness_code(&self) -> u16 {
+        self.last_liveness
+    }
+
+    /// The latest fault a detector raised (kept until the next one).
+    pub fn last_fault(&self) -> Option<&Fault> {
+        self.last_fault.as_ref()
+    }
+
+    /// The detectors (their bounds, for reports).
+    pub fn detector(&self) -> &FaultDetector {
+        &self.detector
+    }
+
     pub fn conversion(&self) -> &RpiConversion {
         &self.conv
     }
@@ -278,6 +339,7 @@ impl<A: AdcBus, P: PwmOut> Bench for RpiBench<A, P> {
         match self.detector.begin_tick(ctx) {
             Ok(()) => Ok(()),
             Err(f) => {
+                self.last_fault = Some(f.clone());
                 let e = f.into_bench_error("control loop");
                 Err(self.fault(e))
             }
@@ -286,18 +348,24 @@ impl<A: AdcBus, P: PwmOut> Bench for RpiBench<A, P> {
 
     #[inline]
     fn read(&mut self) -> Result<SensorReading, BenchError> {
-        if let Err(e) = self.adc.transfer_pair(&self.tx, &mut self.rx) {
+        if let Err(e) = self.adc.transfer(&self.tx, &mut self.rx) {
             return Err(self.fault(e));
         }
-        let codes = match (mcp3008::decode(&self.rx[0]), mcp3008::decode(&self.rx[1])) {
-            (Ok(a), Ok(b)) => [a, b],
-            (Err(e), _) | (_, Err(e)) => {
+        let decoded =
+            [mcp3008::decode(&self.rx[0]), mcp3008::decode(&self.rx[1]), mcp3008::decode(&self.rx[2])];
+        let (codes, liveness) = match decoded {
+            [Ok(a), Ok(b), Ok(l)] => ([a, b], l),
+            [Err(e), _, _] | [_, Err(e), _] | [_, _, Err(e)] => {
                 let e = BenchError::Device { device: self.adc.device(), message: e.to_string() };
                 return Err(self.fault(e));
             }
         };
         self.last_codes = codes;
-        if let Err(f) = self.detector.observe(codes) {
+        self.last_liveness = liveness;
+        // The command held over the period that ends at this sample.
+        self.detector.note_drive(self.written.iter().any(|w| w.map_or(true, |c| c > 0)));
+        if let Err(f) = self.detector.observe(codes, liveness) {
+            self.last_fault = Some(f.clone());
             let e = f.into_bench_error(&self.adc.device());
             return Err(self.fault(e));
         }
@@ -359,6 +427,8 @@ mod tests {
             pwm_period_ns: 50_000,
             sample_rate_hz: 1000.0,
             faults: RpiFaults::default(),
+            first_mode_hz: 3.59,
+            liveness: profile::Liveness { adc_channel: 7, code: 512, tolerance_codes: 16 },
             rt: None,
             label: "test".into(),
         }

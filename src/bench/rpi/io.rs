@@ -9,15 +9,16 @@
 use super::mcp3008::FRAME_LEN;
 use crate::bench::BenchError;
 
-/// Two MCP3008 frames, one per sensor channel, in one bus transaction.
-pub type FramePair = [[u8; FRAME_LEN]; 2];
+/// Three MCP3008 frames in one bus transaction: sensor channel 0, sensor
+/// channel 1 and the liveness input (`[chain.hardware.liveness]`).
+pub type FrameSet = [[u8; FRAME_LEN]; 3];
 
 /// The SPI bus of the MCP3008.
 pub trait AdcBus: Send {
-    /// Send both frames and receive both answers in one system call, chip
-    /// select raised between the two conversions (each frame is one
+    /// Send the three frames and receive their answers in one system call,
+    /// chip select raised between the conversions (each frame is one
     /// conversion: the MCP3008 samples anew after CS goes low again).
-    fn transfer_pair(&mut self, tx: &FramePair, rx: &mut FramePair) -> Result<(), BenchError>;
+    fn transfer(&mut self, tx: &FrameSet, rx: &mut FrameSet) -> Result<(), BenchError>;
     /// The device, for messages: `/dev/spidev0.0`.
     fn device(&self) -> String;
 }
@@ -113,14 +114,16 @@ impl RppalAdc {
 
 impl AdcBus for RppalAdc {
     #[inline]
-    fn transfer_pair(&mut self, tx: &FramePair, rx: &mut FramePair) -> Result<(), BenchError> {
+    fn transfer(&mut self, tx: &FrameSet, rx: &mut FrameSet) -> Result<(), BenchError> {
         use rppal::spi::Segment;
-        let [rx0, rx1] = rx;
+        let [rx0, rx1, rx2] = rx;
+        // CS goes high after each frame but the last: each one is a conversion of its own.
         let mut first = Segment::new(rx0, &tx[0]);
-        // CS goes high after the first frame: the second one is a conversion of its own.
         first.set_ss_change(true);
-        let second = Segment::new(rx1, &tx[1]);
-        self.spi.transfer_segments(&[first, second]).map_err(|e| {
+        let mut second = Segment::new(rx1, &tx[1]);
+        second.set_ss_change(true);
+        let third = Segment::new(rx2, &tx[2]);
+        self.spi.transfer_segments(&[first, second, third]).map_err(|e| {
             device_error(
                 &self.device,
                 "SPI transfer failed",
@@ -229,31 +232,53 @@ impl EnablePin for RppalEnablePin {
 pub mod mock {
     use std::sync::{Arc, Mutex, MutexGuard};
 
-    use super::{AdcBus, EnablePin, FramePair, PwmOut};
+    use super::{AdcBus, EnablePin, FrameSet, PwmOut};
     use crate::bench::rpi::mcp3008;
     use crate::bench::BenchError;
 
     /// What the mock converter answers: a code per MCP3008 input, or a responder.
     pub type Responder = Box<dyn FnMut(u64, u8) -> u16 + Send>;
 
-    #[derive(Default)]
+    /// The liveness divider of the shipped profile: input 7 at mid-scale.
+    pub const LIVENESS: (u8, u16) = (7, 512);
+
     pub struct MockAdcState {
         /// Code of each of the eight inputs (used when there is no responder).
         pub codes: [u16; 8],
+        /// A divider on this input reading this code, answered before the
+        /// responder and `codes` (default [`LIVENESS`]); `None`: the input
+        /// is read like the others (a dead liveness channel).
+        pub liveness: Option<(u8, u16)>,
         /// `(transfer index, input) → code`, for signals that change per sample.
         pub responder: Option<Responder>,
         /// Leave the floating bits before the null bit high (as an open line may).
         pub floating_high: bool,
         /// Answer with these raw bytes instead (a broken converter).
-        pub raw: Option<FramePair>,
+        pub raw: Option<FrameSet>,
         /// Fail every transfer with this message.
         pub fail: Option<String>,
         /// Transfers done.
         pub transfers: u64,
         /// The frames of the latest transfer.
-        pub last_tx: Option<FramePair>,
+        pub last_tx: Option<FrameSet>,
         /// Called on every transfer (e.g. to let a test clock run on).
         pub on_transfer: Option<Box<dyn FnMut() + Send>>,
+    }
+
+    impl Default for MockAdcState {
+        fn default() -> Self {
+            Self {
+                codes: [0; 8],
+                liveness: Some(LIVENESS),
+                responder: None,
+                floating_high: false,
+                raw: None,
+                fail: None,
+                transfers: 0,
+                last_tx: None,
+                on_transfer: None,
+            }
+        }
     }
 
     /// A mock MCP3008 on a mock bus. Clone it to keep a handle.
@@ -280,7 +305,7 @@ pub mod mock {
 
     impl AdcBus for MockAdc {
         #[inline]
-        fn transfer_pair(&mut self, tx: &FramePair, rx: &mut FramePair) -> Result<(), BenchError> {
+        fn transfer(&mut self, tx: &FrameSet, rx: &mut FrameSet) -> Result<(), BenchError> {
             let mut s = lock(&self.0);
             if let Some(hook) = s.on_transfer.as_mut() {
                 hook();
@@ -298,9 +323,10 @@ pub mod mock {
             for (frame, out) in tx.iter().zip(rx.iter_mut()) {
                 // A real MCP3008 reads its input from byte 1; so does the mock.
                 let input = (frame[1] >> 4) & 0b111;
-                let code = match s.responder.as_mut() {
-                    Some(f) => f(index, input),
-                    None => s.codes[usize::from(input)],
+                let code = match (s.liveness, s.responder.as_mut()) {
+                    (Some((l, code)), _) if l == input => code,
+                    (_, Some(f)) => f(index, input),
+                    (_, None) => s.codes[usize::from(input)],
                 };
                 *out = mcp3008::response_for(code, s.floating_high);
             }

@@ -8,19 +8,22 @@
 //!   code here that calls rppal) and the mocks the tests and benchmarks use;
 //! - [`bench`]: [`RpiBench`], the [`crate::bench::Bench`] on top, reusing
 //!   [`crate::bench::chain::RpiConversion`] for codes, volts and duties;
-//! - [`faults`]: stuck ADC, implausible readings, missed deadlines;
+//! - [`faults`]: frozen and never-zero channels, rest noise, implausible
+//!   readings, the liveness input, missed deadlines, a growing oscillation;
+//! - [`replay`]: recorded codes through the bench's own logic (`avc-tui replay`);
 //! - [`rt`]: `SCHED_FIFO`, `mlockall`, core pinning, each reported.
 
 pub mod bench;
 pub mod faults;
 pub mod io;
 pub mod mcp3008;
+pub mod replay;
 pub mod rt;
 
 use std::path::Path;
 
 pub use bench::{RpiBench, RpiConfig, RtHandle};
-pub use faults::{Fault, FaultDetector};
+pub use faults::{DetectorSetup, Fault, FaultDetector};
 pub use io::{AdcBus, EnablePin, PwmOut, RppalAdc, RppalEnablePin, RppalPwm};
 pub use rt::{RtOptions, RtReport};
 

@@ -110,6 +110,7 @@ fn rpi(c: &mut Checker, ctl: &Controller, r: &RpiChain) {
     noise(c, r.noise.as_ref());
     rpi_hardware(c, r, &r.hardware);
     rpi_faults(c, &r.faults);
+    rpi_deadband_and_liveness(c, r);
 
     let fs = ctl.sample_rate_hz;
     if fs > 0.0 && fs.is_finite() {
@@ -322,9 +323,66 @@ fn rpi_hardware(c: &mut Checker, r: &RpiChain, h: &RpiHardware) {
 }
 
 fn rpi_faults(c: &mut Checker, fl: &RpiFaults) {
-    c.positive("chain.faults.stuck_adc_s", fl.stuck_adc_s, "s");
+    if let Some(s) = fl.stuck_adc_s {
+        c.positive("chain.faults.stuck_adc_s", s, "s");
+    }
     if let Some(z) = fl.adc_zero_s {
         c.positive("chain.faults.adc_zero_s", z, "s");
     }
     c.positive("chain.faults.implausible_s", fl.implausible_s, "s");
+    if let Some(s) = fl.nonzero_max_s {
+        c.positive("chain.faults.nonzero_max_s", s, "s");
+    }
+    c.positive("chain.faults.missed_window_s", fl.missed_window_s, "s");
+    c.within(
+        "chain.faults.missed_ratio_max",
+        fl.missed_ratio_max,
+        Interval { lo: End::Open(0.0), hi: End::Open(1.0), unit: "" },
+        "the share of a window's period slots that may be missed",
+    );
+    c.within(
+        "chain.faults.growth_factor",
+        fl.growth_factor,
+        Interval { lo: End::Open(1.0), hi: End::Closed(100.0), unit: "" },
+        "how much the sensor envelope may grow over two first-mode periods while armed",
+    );
+}
+
+/// Largest deadband accepted, codes: 64 codes are 0.625 V at the sensor with
+/// the bench's divider, more than any rest noise of a buffered MCP3008.
+pub const DEADBAND_MAX_CODES: u16 = 64;
+
+fn rpi_deadband_and_liveness(c: &mut Checker, r: &RpiChain) {
+    c.count(
+        "chain.deadband_codes",
+        u64::from(r.deadband_codes),
+        0,
+        Some(u64::from(DEADBAND_MAX_CODES)),
+        "codes read as 0 V: the measured rest noise (a deadband wider than 64 codes hides the signal)",
+    );
+    let Some(l) = &r.hardware.liveness else { return };
+    let f = |k: &str| format!("chain.hardware.liveness.{k}");
+    c.count(f("adc_channel"), u64::from(l.adc_channel), 0, Some(7), "an MCP3008 input");
+    if r.hardware.adc_channels.contains(&l.adc_channel) {
+        c.problem(
+            f("adc_channel"),
+            l.adc_channel.to_string(),
+            format!(
+                "a spare MCP3008 input, not one of the sensors' chain.hardware.adc_channels = {:?}",
+                r.hardware.adc_channels
+            ),
+        );
+    }
+    c.count(f("tolerance_codes"), u64::from(l.tolerance_codes), 1, Some(255), "codes either side of code");
+    // An open MISO reads 0 and a DOUT stuck high 1023: both must fall outside the band.
+    let lo = u64::from(l.tolerance_codes) + 1;
+    let hi = 1022u64.saturating_sub(u64::from(l.tolerance_codes));
+    c.count(
+        f("code"),
+        u64::from(l.code),
+        lo,
+        Some(hi.max(lo)),
+        "the divider's code, with code ± tolerance_codes clear of 0 (an open MISO) and of 1023 (DOUT stuck \
+         high); two equal resistors from VREF give 512",
+    );
 }
