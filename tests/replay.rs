@@ -420,3 +420,28 @@ fn bad_input_and_outputs_that_are_not_ours_are_refused_with_exit_2() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("chain.hardware.liveness"));
 }
+
+/// `profiles/data/shaker_decay_codes.csv`, the recording the README replays:
+/// the twin's controlled decay at Kp 120 from the ±8 V of resonance, 1.5 s of
+/// codes. Regenerate with `AVC_REGENERATE=1 cargo test --test replay shipped`.
+#[test]
+fn the_shipped_recording_is_the_twins_decay_and_replays_clean() {
+    use std::fmt::Write;
+    let rows = twin_codes(120.0, false, 25.0, false, 1.5);
+    let mut text = String::from(
+        "# bench_shaker's twin: 25 s of the shaker at 3.59 Hz, base stopped, armed at Kp 120; 1.5 s of codes \
+         (tests/replay.rs)\ntime_s,code0,code1\n",
+    );
+    for r in &rows {
+        let _ = writeln!(text, "{:.6},{},{}", r.t, r.codes[0], r.codes[1]);
+    }
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("profiles/data/shaker_decay_codes.csv");
+    if std::env::var_os("AVC_REGENERATE").is_some() {
+        std::fs::write(&path, &text).unwrap();
+    }
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), text, "regenerate the shipped recording");
+    let dir = tempfile::tempdir().unwrap();
+    let r = replay(&shipped(), &path, &dir.path().join("log.csv"));
+    r.assert_clean("the shipped recording");
+    assert_eq!(r.summary["ticks"], 2250);
+}
