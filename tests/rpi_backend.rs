@@ -259,6 +259,43 @@ fn a_stuck_adc_disarms_and_zeroes() {
     assert_eq!(r.adc.state().transfers, 1500 + 106);
 }
 
+/// An open MISO: from the 1500th transfer every input reads 0, the liveness
+/// input included. The first such armed sample is the fault.
+#[test]
+fn an_open_miso_trips_the_liveness_input_at_once() {
+    let r = rig(&shaker());
+    {
+        let mut s = r.adc.state();
+        // The responder answers every input, the divider on input 7 included.
+        s.liveness = None;
+        s.responder = Some(Box::new(|k, input| match (k < 1500, input) {
+            (true, 7) => 512,
+            (true, _) => live_code(k, input),
+            (false, _) => 0,
+        }));
+    }
+    let (e, r) = run_to_fault(r, SimClock::new());
+    let m = message(&e);
+    assert!(m.contains("ADC liveness") && m.contains("read code 0"), "{m}");
+    assert_eq!(r.adc.state().transfers, 1501);
+}
+
+/// One LSB of converter noise at rest (channel 0 toggling 0/1) without a
+/// deadband fires Kp·0.61 V pulses until the rest-noise test stops it.
+#[test]
+fn rest_noise_without_a_deadband_disarms_and_zeroes() {
+    let r = rig(&shaker());
+    r.adc.state().responder = Some(Box::new(|k, input| match input {
+        0 => u16::from((k * 2_654_435_761) % 7 < 4),
+        _ => 0,
+    }));
+    let (e, r) = run_to_fault(r, SimClock::new());
+    assert!(message(&e).contains("rest noise"), "{e}");
+    // A quarter of T1 (418 samples) at code 1, four samples in seven: about 183.
+    let n = r.adc.state().transfers;
+    assert!((150..=420).contains(&n), "{n} transfers");
+}
+
 #[test]
 fn a_full_scale_channel_disarms_and_zeroes() {
     let r = rig(&shaker());

@@ -140,12 +140,12 @@ pub enum Fault {
     )]
     Liveness { input: u8, code: u16, expected: u16, tolerance: u16 },
     #[error(
-        "growing oscillation: the sensor lobes grew from {from_v:.2} V to {to_v:.2} V in {periods:.1} s, \
+        "growing oscillation: the sensor lobes grew from {from_v:.2} V to {to_v:.2} V in {seconds:.2} s, \
          faster every period, while armed (chain.faults.growth_factor = {factor}): the feedback is positive. \
          Check the sign of the wiring: sensor channel ↔ actuator channel (chain.hardware.adc_channels and \
          pwm_channels), the patches' faces, the DRV2700 OUT+/OUT− and the polarity of the patches"
     )]
-    Growth { from_v: f64, to_v: f64, periods: f64, factor: f64 },
+    Growth { from_v: f64, to_v: f64, seconds: f64, factor: f64 },
 }
 
 impl Fault {
@@ -267,10 +267,11 @@ impl FaultDetector {
             zeros: 0,
             both_nonzero: 0,
             missed_run: 0,
-            window: VecDeque::with_capacity(usize::try_from(window_slots).unwrap_or(0).saturating_add(1)),
+            window: VecDeque::with_capacity(usize::try_from(window_slots.min(1 << 20)).unwrap_or(0) + 1),
             window_slots_now: 0,
             window_missed_now: 0,
-            low: vec![0; usize::try_from(t1_ticks).unwrap_or(usize::MAX).min(1 << 24)],
+            // One byte per sample of T1, at most 1 MB (a first mode below 0.03 Hz at 28 kHz).
+            low: vec![0; usize::try_from(t1_ticks.min(1 << 20)).unwrap_or(1 << 20)],
             low_count: [0; 2],
             lobe_peak: [0; 2],
             lobes: VecDeque::with_capacity(GROWTH_LOBES + 1),
@@ -497,7 +498,7 @@ impl FaultDetector {
             return Some(Fault::Growth {
                 from_v: v[0].max(v[1]),
                 to_v: v[4].max(v[5]),
-                periods: (end - first) as f64 * self.period_s,
+                seconds: (end - first) as f64 * self.period_s,
                 factor: self.growth_factor,
             });
         }

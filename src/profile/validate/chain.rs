@@ -333,7 +333,12 @@ fn rpi_faults(c: &mut Checker, fl: &RpiFaults) {
     if let Some(s) = fl.nonzero_max_s {
         c.positive("chain.faults.nonzero_max_s", s, "s");
     }
-    c.positive("chain.faults.missed_window_s", fl.missed_window_s, "s");
+    c.within(
+        "chain.faults.missed_window_s",
+        fl.missed_window_s,
+        Interval { lo: End::Open(0.0), hi: End::Closed(10.0), unit: "s" },
+        "the window of the miss ratio (a few first-mode periods at most)",
+    );
     c.within(
         "chain.faults.missed_ratio_max",
         fl.missed_ratio_max,
