@@ -88,9 +88,13 @@ fn bytes_sent_for_each_channel() {
     let mut r = rig(&p);
     r.bench.read().unwrap();
     let s = r.adc.state();
-    assert_eq!(s.transfers, 1, "both conversions in one transfer");
-    // Start bit, then SGL = 1 and D2 D1 D0 = 011 / 110 (datasheet Fig 6-1).
-    assert_eq!(s.last_tx, Some([[0x01, 0b1011_0000, 0x00], [0x01, 0b1110_0000, 0x00]]));
+    assert_eq!(s.transfers, 1, "the three conversions in one transfer");
+    // Start bit, then SGL = 1 and D2 D1 D0 = 011 / 110 (datasheet Fig 6-1), then the
+    // liveness input 7 (111) of the shipped profile.
+    assert_eq!(
+        s.last_tx,
+        Some([[0x01, 0b1011_0000, 0x00], [0x01, 0b1110_0000, 0x00], [0x01, 0b1111_0000, 0x00]])
+    );
 }
 
 #[test]
@@ -270,9 +274,46 @@ fn a_stuck_adc_disarms_and_zeroes() {
     }));
     let (e, r) = run_to_fault(r, SimClock::new());
     let m = message(&e);
-    assert!(m.contains("stuck ADC") && m.contains("[300, 0]"), "{m}");
-    // 0.5 s at 1.5 kHz: 750 repeats after the first frozen sample.
-    assert_eq!(r.adc.state().transfers, 1500 + 751);
+    assert!(m.contains("stuck ADC") && m.contains("channel 0 stayed at code 300"), "{m}");
+    // T1/4 = 69.6 ms at 1.5 kHz: 105 repeats after the first frozen sample.
+    assert_eq!(r.adc.state().transfers, 1500 + 106);
+}
+
+/// An open MISO: from the 1500th transfer every input reads 0, the liveness
+/// input included. The first such armed sample is the fault.
+#[test]
+fn an_open_miso_trips_the_liveness_input_at_once() {
+    let r = rig(&shaker());
+    {
+        let mut s = r.adc.state();
+        // The responder answers every input, the divider on input 7 included.
+        s.liveness = None;
+        s.responder = Some(Box::new(|k, input| match (k < 1500, input) {
+            (true, 7) => 512,
+            (true, _) => live_code(k, input),
+            (false, _) => 0,
+        }));
+    }
+    let (e, r) = run_to_fault(r, SimClock::new());
+    let m = message(&e);
+    assert!(m.contains("ADC liveness") && m.contains("read code 0"), "{m}");
+    assert_eq!(r.adc.state().transfers, 1501);
+}
+
+/// One LSB of converter noise at rest (channel 0 toggling 0/1) without a
+/// deadband fires Kp·0.61 V pulses until the rest-noise test stops it.
+#[test]
+fn rest_noise_without_a_deadband_disarms_and_zeroes() {
+    let r = rig(&shaker());
+    r.adc.state().responder = Some(Box::new(|k, input| match input {
+        0 => u16::from((k * 2_654_435_761) % 7 < 4),
+        _ => 0,
+    }));
+    let (e, r) = run_to_fault(r, SimClock::new());
+    assert!(message(&e).contains("rest noise"), "{e}");
+    // A quarter of T1 (418 samples) at code 1, four samples in seven: about 183.
+    let n = r.adc.state().transfers;
+    assert!((150..=420).contains(&n), "{n} transfers");
 }
 
 #[test]
@@ -342,7 +383,7 @@ fn an_spi_error_disarms_and_zeroes() {
 fn a_bad_frame_disarms_and_zeroes() {
     let (mut lp, adc, pwm) = armed_loop(rig(&shaker()), 200);
     // DOUT floats high everywhere (converter unplugged): the null bit reads 1.
-    adc.state().raw = Some([[0xFF; 3]; 2]);
+    adc.state().raw = Some([[0xFF; 3]; 3]);
     let err = lp.run_procedure(&mut ArmAndHold, &mut |_| {}).unwrap_err();
     assert!(err.to_string().contains("null bit"), "{err}");
     assert!(!lp.controller().is_armed());

@@ -75,6 +75,11 @@ pub struct CommissionArgs {
     /// Print the record as JSON on stdout after the dialogue.
     #[arg(long)]
     pub json: bool,
+    /// Hardware bench: drive the steps even if the thread gets no
+    /// SCHED_FIFO or locked memory (refused without them otherwise, as the
+    /// terminal UI's arming is).
+    #[arg(long)]
+    pub allow_no_rt: bool,
 }
 
 /// The person at the terminal; confirmations and meter readings on stdin,
@@ -234,7 +239,7 @@ pub fn run(args: &CommissionArgs) -> anyhow::Result<()> {
         let bench = SimBench::with_chain(&model, chain, rate)?;
         walk(bench, SimClock::new(), rate, &options, conversion, &model, kp_max, &mut op)?
     } else {
-        let bench = super::rpi_cmd::open(&limited)?;
+        let bench = super::rpi_cmd::open(&limited, args.allow_no_rt)?;
         walk(bench, WallClock::new(), rate, &options, conversion, &model, kp_max, &mut op)?
     };
     let kind = if simulated { BackendKind::Sim } else { BackendKind::Rpi };

@@ -23,6 +23,7 @@ mod fit_figures_svg;
 mod headless_cmd;
 mod kinematics_cmd;
 mod model_cmd;
+mod replay_cmd;
 mod rpi_cmd;
 pub mod signals;
 mod tui_cmd;
@@ -217,6 +218,8 @@ pub enum Command {
     /// terminal UI on --backend rpi arms above 35 V only with a record that
     /// matches the profile (docs/raspberry-pi.md, "Commissioning").
     Commission(Box<commission_cmd::CommissionArgs>),
+    /// Run recorded MCP3008 codes through the Raspberry Pi bench's logic; log every tick's duties, EN and fault.
+    Replay(replay_cmd::ReplayArgs),
 }
 
 /// Write to stdout; a closed pipe (`| head`) ends the output quietly.
@@ -247,6 +250,7 @@ pub fn run() -> anyhow::Result<()> {
         Some(Command::Kinematics(args)) => kinematics_cmd::run(&args),
         Some(Command::Fit(args)) => fit_cmd::run(&args),
         Some(Command::Commission(args)) => commission_cmd::run(&args),
+        Some(Command::Replay(args)) => replay_cmd::run(&args),
         None if cli.headless => headless_cmd::run(&cli.run),
         None => tui_cmd::run(&cli.run),
     }
