@@ -403,7 +403,7 @@ fn sweep(
                 // A circle fades in from rest over two periods, inside settle_s.
                 let step = move |f: f64| {
                     crate::robot::base::circle_motion(&robot, f, radius_m_at_ref, ref_frequency_hz, dwell_s)
-                        .map(|m| Box::new(m) as Box<dyn BaseMotion>)
+                        .map(|m| Box::new(Arc::new(m).player()) as Box<dyn BaseMotion>)
                         .map_err(|err| err.to_string())
                 };
                 (start_hz, stop_hz, steps, dwell_s, settle_s, Box::new(step))
