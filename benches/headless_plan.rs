@@ -7,6 +7,11 @@
 //!   ticks, a CSV per gain at 100 Hz) on one thread: criterion's throughput is
 //!   case-ticks per second. Target: ≥ 12 M/s, within 1.5× of the loop alone
 //!   (`benches/control_tick.rs`).
+//! - The shipped `kuka_circle` plan (Figs 13 and 16: 8 sustained gains on a
+//!   3.59 Hz circle, the adaptive circle sweep at 3 gains, 4.3 M control
+//!   ticks) and the shipped `bench_shaker` plan, each on one thread: the
+//!   throughput is control ticks per second. Target (issue 20): the robot's at
+//!   ≥ 25 % of the shaker's in the same run.
 //!
 //! `cargo bench --bench headless_plan -- --warm-up-time 1 --measurement-time 5`
 
@@ -58,6 +63,19 @@ fn whole_plan(c: &mut Criterion) {
     group.bench_function("sustained 13 gains x 50 s, one thread", |b| {
         b.iter(|| run_plan(&sustained, &path, &one).expect("plan"))
     });
+
+    // The robot plan beside the shaker plan, one thread each, throughput in
+    // control ticks (the plan's own count, as its summary gives it).
+    for name in ["kuka_circle", "bench_shaker"] {
+        let profile = load_profile(name).expect("shipped profile");
+        let path = resolve_profile_path(name).expect("path");
+        let one = HeadlessOptions { out_dir: out.path().join(format!("{name}-1")), jobs: 1, progress: false };
+        let ticks = run_plan(&profile, &path, &one).expect("plan").run.control_ticks;
+        group.throughput(Throughput::Elements(ticks));
+        group.bench_function(format!("{name} whole plan, one thread"), |b| {
+            b.iter(|| run_plan(&profile, &path, &one).expect("plan"))
+        });
+    }
     group.finish();
 }
 

@@ -3,10 +3,10 @@
 //! direction (docs/model.md §6, section 3.3).
 //!
 //! Pipeline: the motion becomes a joint trajectory sampled at
-//! [`BASE_SAMPLE_RATE_HZ`] (analytic for a joint move, warm-started IK for a
-//! Cartesian path, a spline through the rows for a recording); it is checked
-//! against Table 1; the forward kinematics give the flange position `p_k` and
-//! the bending axis `n_k = R(q_k) b` (b in the flange frame) at every sample;
+//! [`BASE_SAMPLE_RATE_HZ`] (analytic for a joint move, a spline through the
+//! rows for a recording); it is checked against Table 1; the forward
+//! kinematics give the flange position `p_k` and the bending axis
+//! `n_k = R(q_k) b` (b in the flange frame) at every sample;
 //!
 //! ```text
 //! a_k = n_k · (p_{k+1} − 2 p_k + p_{k−1}) / h²      (one-sided, 2nd order, at the ends)
@@ -60,17 +60,35 @@
 //! window ([`super::motion`]). A recording cut off mid-motion ends with a
 //! velocity jump to zero there; the simulated bench applies such a jump as an
 //! impulse on the modal velocities when the motion ends.
+//!
+//! **Circles** (a Cartesian path, orientation held) take `p_k` in closed
+//! form: the schedule's offset from the mounting point at `t_k`
+//! ([`super::motion::SweepSchedule::offset`]), and `n_k = n₀`, the mount's
+//! bending axis, with the same second differences and integrals. Their
+//! joints (warm-started IK, [`super::trajectory::PathTracker`]) are needed
+//! only for Table 1, and are tracked only over the stretches whose joint path
+//! does not repeat one already checked: every fade and one period of each
+//! steady circle ([`circle_limits`]). Before, `p_k` and `n_k` were the forward
+//! kinematics of those joints at every sample: the same numbers to the
+//! tracker's residual (≤ 1e-11 m a sample; 1.3e-5 of the amplitude at most
+//! in an acceleration sample, a second difference over h² = 1e-6 s²), at
+//! 1.3 µs of inverse kinematics a sample.
+//!
 //! Memory does not grow with the motion's length. The samples are generated
-//! in order from a small state (the tracker's two previous solutions and the
-//! last four flange positions and axes), never as a whole joint
-//! trajectory. Building a motion runs that generation once to the end, to
-//! check it against Table 1 and find its peak rates, and keeps the first
+//! in order from a small state (the last four flange positions and axes, and
+//! what gives the next: a joint move's profile, a recording's spline
+//! window, a circle's schedule), never as a whole joint
+//! trajectory. Building a motion runs that generation once to the end (and
+//! checks it against Table 1 and finds its peak rates on the way, but for a
+//! circle, checked before), and keeps the first
 //! [`CACHED_SAMPLES`] accelerations (8 MB, 17.5 min of motion) for the cases
 //! that share the motion ([`RobotMotion::player`]). A case reads 1024 samples
-//! at a time, integrating velocity and displacement from the chunk's start as
-//! the generation did; past the cache it resumes the generation from a copy
-//! of its state there. Every number is the same as if the whole trajectory
-//! had been kept: the same operations in the same order.
+//! at a time, in order, integrating velocity and displacement from the
+//! chunk's start as the generation did (one integration step and one slope a
+//! sample, a cubic a read: the per-tick cost of a tabulated signal); past the
+//! cache it resumes the generation from a copy of its state there, and goes
+//! on from that copy window after window. Every number is the same as if the
+//! whole trajectory had been kept: the same operations in the same order.
 
 use std::path::{Path, PathBuf};
 
@@ -80,7 +98,7 @@ use super::dh::flange_pose;
 use super::joints_csv::read_joints_csv;
 use super::joints_csv::Resampler;
 use super::limits::{check_range, max_rate_rad_s, JointRateReport, MAX_JOINT_VELOCITY_DEG_S, RATE_SLACK};
-use super::motion::{CirclePath, SweepSchedule, Trapezoid};
+use super::motion::{CirclePath, ScheduleWalk, SweepSchedule, Trapezoid};
 use super::mount::RobotMount;
 use super::trajectory::PathTracker;
 use super::Joints;
@@ -142,8 +160,19 @@ enum JointSource {
         joint: usize,
         profile: Trapezoid,
     },
-    Path(Box<PathTracker<CirclePath>>),
     Recording(Resampler),
+}
+
+/// Where a motion's flange positions and bending axes come from.
+#[derive(Debug, Clone)]
+enum Source {
+    /// The forward kinematics of joint angles.
+    Joints(JointSource),
+    /// The flange's offset from the mounting point, in closed form
+    /// ([`super::motion::SweepSchedule::offset`]), orientation held: the
+    /// bending axis is the mount's, `axis`. The joints that follow it are
+    /// tracked only to check them ([`circle_limits`]).
+    Circle { walk: Box<ScheduleWalk>, axis: Vector3<f64> },
 }
 
 impl JointSource {
@@ -154,7 +183,6 @@ impl JointSource {
                 q[*joint] += profile.position(k as f64 / BASE_SAMPLE_RATE_HZ);
                 Ok(q)
             }
-            JointSource::Path(tracker) => tracker.next_joints(),
             JointSource::Recording(grid) => Ok(grid.joints(k)),
         }
     }
@@ -165,6 +193,8 @@ impl JointSource {
 #[derive(Debug)]
 struct LimitCheck {
     dt: f64,
+    /// Samples before this one are not counted (a re-seeded tracker's warm-up).
+    from: usize,
     /// The first sample outside its range.
     range_error: Option<RobotError>,
     /// The last two joint samples (`k − 1`, `k − 2`).
@@ -176,7 +206,14 @@ struct LimitCheck {
 
 impl LimitCheck {
     fn new(dt: f64) -> Self {
-        Self { dt, range_error: None, q1: None, q2: None, peak: [0.0; JOINTS], at: [0.0; JOINTS] }
+        Self { dt, from: 0, range_error: None, q1: None, q2: None, peak: [0.0; JOINTS], at: [0.0; JOINTS] }
+    }
+
+    /// The next samples pushed start a new stretch; count from sample `from` on.
+    fn restart(&mut self, from: usize) {
+        self.from = from;
+        self.q1 = None;
+        self.q2 = None;
     }
 
     fn rate(&mut self, k: usize, a: &Joints, b: &Joints, span: f64) {
@@ -193,14 +230,14 @@ impl LimitCheck {
     /// Sample `k`: its range now, the rate of sample `k − 1` (central differences,
     /// one-sided at the start) now that its successor is known.
     fn push(&mut self, k: usize, q: &Joints) {
-        if self.range_error.is_none() {
+        if self.range_error.is_none() && k >= self.from {
             if let Err(e) = check_range(q, Some(k as f64 * self.dt)) {
                 self.range_error = Some(e);
             }
         }
         match (self.q1, self.q2) {
-            (Some(q1), None) => self.rate(0, &q1, q, self.dt),
-            (Some(_), Some(q2)) => self.rate(k - 1, &q2, q, 2.0 * self.dt),
+            (Some(q1), None) if k == 1 => self.rate(0, &q1, q, self.dt),
+            (Some(_), Some(q2)) if k > self.from => self.rate(k - 1, &q2, q, 2.0 * self.dt),
             _ => {}
         }
         self.q2 = self.q1;
@@ -233,7 +270,7 @@ struct Sample {
 /// `k + 1` are enough to emit sample `k`.
 #[derive(Debug, Clone)]
 struct Generator {
-    source: JointSource,
+    source: Source,
     n: usize,
     h: f64,
     bending: Vector3<f64>,
@@ -248,7 +285,7 @@ struct Generator {
 }
 
 impl Generator {
-    fn new(source: JointSource, n: usize, mount: &RobotMount) -> Self {
+    fn new(source: Source, n: usize, mount: &RobotMount) -> Self {
         Self {
             source,
             n,
@@ -264,13 +301,20 @@ impl Generator {
 
     fn pull(&mut self, check: &mut Option<LimitCheck>) -> Result<(), RobotError> {
         let k = self.pulled;
-        let q = self.source.joints(k)?;
-        if let Some(c) = check {
-            c.push(k, &q);
-        }
-        let pose = flange_pose(&q);
-        self.p[k % 4] = pose.translation.vector;
-        self.axis[k % 4] = pose.rotation * self.bending;
+        let (p, axis) = match &mut self.source {
+            Source::Joints(joints) => {
+                let q = joints.joints(k)?;
+                if let Some(c) = check {
+                    c.push(k, &q);
+                }
+                let pose = flange_pose(&q);
+                (pose.translation.vector, pose.rotation * self.bending)
+            }
+            // The same instant as the tracker's sample k (`k · (1 / rate)`).
+            Source::Circle { walk, axis } => (walk.offset(k as f64 * self.h), *axis),
+        };
+        self.p[k % 4] = p;
+        self.axis[k % 4] = axis;
         self.pulled += 1;
         Ok(())
     }
@@ -306,6 +350,8 @@ impl Generator {
 #[derive(Debug, Clone)]
 pub struct RobotMotion {
     dt: f64,
+    /// `1 / dt`, the sample rate.
+    rate: f64,
     n: usize,
     /// The first [`CACHED_SAMPLES`] accelerations.
     accel: Vec<f64>,
@@ -330,7 +376,7 @@ enum Checks {
 impl RobotMotion {
     /// Generate `n` samples from `source` once: check them, keep the cache.
     fn build(
-        source: JointSource,
+        source: Source,
         n: usize,
         mount: &RobotMount,
         checks: Checks,
@@ -341,7 +387,7 @@ impl RobotMotion {
 
     /// [`Self::build`] keeping the first `cache` accelerations.
     fn build_caching(
-        source: JointSource,
+        source: Source,
         n: usize,
         mount: &RobotMount,
         checks: Checks,
@@ -382,7 +428,17 @@ impl RobotMotion {
             (None, Checks::Given(r)) => r,
             (None, Checks::Limits) => unreachable!("limit checks are created for Checks::Limits"),
         };
-        Ok(Self { dt: gen.h, n, accel, chunk_starts, resume, end_m: last.d, rates, info })
+        Ok(Self {
+            dt: gen.h,
+            rate: BASE_SAMPLE_RATE_HZ,
+            n,
+            accel,
+            chunk_starts,
+            resume,
+            end_m: last.d,
+            rates,
+            info,
+        })
     }
 
     /// This motion as one case's base excitation. Players share the motion's
@@ -456,6 +512,9 @@ impl RobotMotion {
 struct Window {
     start: usize,
     samples: Vec<Sample>,
+    /// `(a_{k+1} − a_k) / dt` of each interval: worked out once when the
+    /// window is filled, not on every read between the two samples.
+    slopes: Vec<f64>,
     /// The generation past the cache, at the sample after the window.
     gen: Option<Generator>,
 }
@@ -520,29 +579,44 @@ impl RobotMotion {
             w.samples.push(s);
             k += 1;
         }
+        w.slopes.clear();
+        w.slopes.extend(w.samples.windows(2).map(|p| (p[1].a - p[0].a) / h));
         w.start = start;
     }
 }
 
 impl RobotMotion {
+    /// `⌊t / dt⌋` for `t > 0` (`None` past `usize`), without the division
+    /// when it can: `t · rate` is within 3 units in the last place of
+    /// `t / dt` (both correctly rounded; `dt` is `1 / rate` rounded), so the
+    /// two have the same floor unless `t · rate` is that close to a whole
+    /// number, when the division decides.
+    #[inline]
+    fn sample_index(&self, t: f64) -> Option<usize> {
+        let y = t * self.rate;
+        let whole = y.trunc();
+        let margin = 8.0 * f64::EPSILON * y;
+        let x = if y - whole > margin && whole + 1.0 - y > margin { y } else { t / self.dt };
+        // 0 < x: the truncation is the floor (without a call to `floor`).
+        (x < usize::MAX as f64).then_some(x as usize)
+    }
+
     /// The state at `t` through the window `w`, refilled when `t` is outside it.
     fn state_in(&self, w: &mut Window, t: f64) -> BaseState {
         if t.is_nan() || t <= 0.0 {
             return BaseState::default();
         }
         let last = self.n - 1;
-        let x = t / self.dt;
-        if x >= last as f64 {
-            return BaseState { displacement_m: self.end_m, velocity_m_s: 0.0, acceleration_m_s2: 0.0 };
-        }
-        let k = x.floor() as usize;
+        let k = match self.sample_index(t) {
+            Some(k) if k < last => k,
+            _ => return BaseState { displacement_m: self.end_m, velocity_m_s: 0.0, acceleration_m_s2: 0.0 },
+        };
         let tau = t - k as f64 * self.dt;
         if w.samples.is_empty() || k < w.start || k >= w.start + CHUNK {
             self.fill(w, k - k % CHUNK);
         }
-        let (s0, s1) = (w.samples[k - w.start], w.samples[k - w.start + 1]);
-        let (a0, a1) = (s0.a, s1.a);
-        let slope = (a1 - a0) / self.dt;
+        let (s0, slope) = (w.samples[k - w.start], w.slopes[k - w.start]);
+        let a0 = s0.a;
         BaseState {
             displacement_m: s0.d + s0.v * tau + 0.5 * a0 * tau * tau + slope * tau * tau * tau / 6.0,
             velocity_m_s: s0.v + a0 * tau + 0.5 * slope * tau * tau,
@@ -554,6 +628,11 @@ impl RobotMotion {
 impl BaseMotion for MotionPlayer {
     fn state(&self, t: f64) -> BaseState {
         self.motion.state_in(&mut self.window.borrow_mut(), t)
+    }
+
+    /// `state(i·h)` without the run-time borrow (the player is borrowed mutably).
+    fn state_on_grid(&mut self, i: u64, h: f64) -> BaseState {
+        self.motion.state_in(self.window.get_mut(), i as f64 * h)
     }
 
     fn duration_s(&self) -> Option<f64> {
@@ -627,7 +706,7 @@ pub fn joint_move_motion(
         triangular: profile.is_triangular(),
         lever_arm_m,
     };
-    let source = JointSource::Move { mount: mount.joints, joint: i, profile };
+    let source = Source::Joints(JointSource::Move { mount: mount.joints, joint: i, profile });
     RobotMotion::build(source, n, &mount, Checks::Given(rates), info)
 }
 
@@ -645,10 +724,94 @@ fn circle_path_motion_caching(
     info: MotionInfo,
     cache: usize,
 ) -> Result<RobotMotion, RobotError> {
-    let path = CirclePath { mount: flange_pose(&mount.joints), schedule };
-    let tracker = PathTracker::new(path, &mount.joints, BASE_SAMPLE_RATE_HZ)?;
+    let pose = flange_pose(&mount.joints);
+    let path = CirclePath { mount: pose, schedule };
+    let rates = circle_limits(&path, &mount.joints)?;
+    let n = PathTracker::new(&path, &mount.joints, BASE_SAMPLE_RATE_HZ)?.samples();
+    let axis = pose.rotation * mount.bending_axis_flange.into_inner();
+    let source = Source::Circle { walk: Box::new(ScheduleWalk::new(path.schedule)), axis };
+    RobotMotion::build_caching(source, n, mount, Checks::Given(rates), info, cache)
+}
+
+/// Warm-up of a re-seeded stretch of [`circle_limits`], samples.
+const CHECK_WARM_UP: usize = 800;
+
+/// The stretches of a circle schedule whose joint path [`circle_limits`]
+/// checks, as `(first, last)` sample indices, in order and disjoint: each
+/// step's fade-in (or cross-fade) and one full period of its steady circle
+/// after it, and the fade-out to rest; a sample beyond at each end.
+fn circle_check_spans(schedule: &SweepSchedule, n: usize) -> Vec<(usize, usize)> {
+    let rate = BASE_SAMPLE_RATE_HZ;
+    let last = n - 1;
+    let index = |t: f64| ((t * rate).max(0.0) as usize).min(last);
+    let mut spans: Vec<(usize, usize)> = Vec::with_capacity(schedule.steps.len() + 1);
+    for s in &schedule.steps {
+        let first = index(s.start_s).saturating_sub(1);
+        let end = index(s.start_s + s.blend_s + 1.0 / s.frequency_hz).saturating_add(2).min(last);
+        spans.push((first, end));
+    }
+    spans.push((index(schedule.duration_s()).saturating_sub(1), last));
+    // Merge spans whose warm-up would reach into the previous one: tracked through.
+    let mut merged: Vec<(usize, usize)> = Vec::with_capacity(spans.len());
+    for (a, b) in spans {
+        match merged.last_mut() {
+            Some((_, e)) if a <= e.saturating_add(CHECK_WARM_UP + 1) => *e = (*e).max(b),
+            _ => merged.push((a, b)),
+        }
+    }
+    merged
+}
+
+/// Table 1 on the joints that follow a circle schedule. The flange's pose
+/// repeats every period of a steady circle, and the tracked joints are a
+/// function of the pose (the null-space pull to the mounting pose,
+/// [`super::trajectory`]), so the joint path of a steady circle repeats too:
+/// one period of it has every joint angle and every rate the rest of the
+/// window has. So only the stretches of [`circle_check_spans`] are tracked,
+/// each (but the first) re-seeded at the mounting pose [`CHECK_WARM_UP`]
+/// samples before it and counted from there: the tracker has converged to
+/// the tracked solution by then (the pull on the seed extrapolated from the
+/// two previous samples, `z_k = 0.95 (2 z_{k−1} − z_{k−2})`, decays as
+/// `√0.95ᵏ`: 1e-9 after 800 samples, of a start within a few mrad). A
+/// motion whose stretches join is tracked whole, sample by sample, as is any
+/// motion this check refuses (then the error is the whole track's). The
+/// peak of one period sampled at 1 kHz can sit below that of many periods
+/// by the sampling's phase: for a sinusoidal rate `(2πf·1 ms)²/8` of it
+/// (5.6e-5 at 6.75 Hz, far inside the limits' margin); more of its own for
+/// a joint that barely moves, whose rate has harmonics (joint 3 of the
+/// default mount: 1e-4 of its 0.02–0.03 °/s).
+fn circle_limits(path: &CirclePath, mount_joints: &Joints) -> Result<JointRateReport, RobotError> {
+    let whole = || {
+        let mut tracker = PathTracker::new(path, mount_joints, BASE_SAMPLE_RATE_HZ)?;
+        let n = tracker.samples();
+        let mut check = LimitCheck::new(1.0 / BASE_SAMPLE_RATE_HZ);
+        for k in 0..n {
+            check.push(k, &tracker.next_joints()?);
+        }
+        check.finish(n)
+    };
+    let mut tracker = PathTracker::new(path, mount_joints, BASE_SAMPLE_RATE_HZ)?;
     let n = tracker.samples();
-    RobotMotion::build_caching(JointSource::Path(Box::new(tracker)), n, mount, Checks::Limits, info, cache)
+    if n < 4 {
+        return whole();
+    }
+    let spans = circle_check_spans(&path.schedule, n);
+    if spans.len() == 1 {
+        return whole();
+    }
+    let mut check = LimitCheck::new(1.0 / BASE_SAMPLE_RATE_HZ);
+    let spanned = || -> Result<JointRateReport, RobotError> {
+        for &(a, b) in &spans {
+            let start = a.saturating_sub(CHECK_WARM_UP);
+            tracker.restart_at(start);
+            check.restart(a);
+            for k in start..=b {
+                check.push(k, &tracker.next_joints()?);
+            }
+        }
+        check.finish(n)
+    };
+    spanned().or_else(|_| whole())
 }
 
 /// The flange circles in the world x–z plane at `frequency_hz` for
@@ -714,7 +877,7 @@ pub fn joint_csv_motion(robot: &profile::Robot, path: &Path) -> Result<RobotMoti
     let t0 = samples.times_s[0];
     let info = MotionInfo::JointCsv { path: path.to_path_buf(), rows: samples.joints.len() };
     let n = grid.samples();
-    RobotMotion::build(JointSource::Recording(grid), n, &mount, Checks::Limits, info)
+    RobotMotion::build(Source::Joints(JointSource::Recording(grid)), n, &mount, Checks::Limits, info)
         .map_err(|e| spline_outside_limits(e, path, t0))
 }
 
@@ -793,6 +956,7 @@ pub fn from_profile(
 mod tests {
     use super::*;
     use crate::robot::trajectory::JointTrajectory;
+    use std::f64::consts::TAU;
 
     /// Four rows of joint `joint` (1-based) at 1 s spacing from `t0`, the other
     /// joints at the mount pose, written to a temporary file.
@@ -814,12 +978,18 @@ mod tests {
     /// the whole joint trajectory first, then every position and axis, then
     /// the accelerations and their running integrals.
     fn whole_trajectory_samples(traj: &JointTrajectory, mount: &RobotMount) -> Vec<(f64, f64, f64)> {
-        let n = traj.joints.len();
-        let h = traj.dt();
         let b = mount.bending_axis_flange.into_inner();
         let poses: Vec<_> = traj.joints.iter().map(flange_pose).collect();
         let p: Vec<_> = poses.iter().map(|x| x.translation.vector).collect();
         let axis: Vec<_> = poses.iter().map(|x| x.rotation * b).collect();
+        whole_samples(&p, &axis)
+    }
+
+    /// The base samples of whole arrays of flange positions and bending axes
+    /// at 1 kHz (second differences, then their running integrals).
+    fn whole_samples(p: &[Vector3<f64>], axis: &[Vector3<f64>]) -> Vec<(f64, f64, f64)> {
+        let n = p.len();
+        let h = 1.0 / BASE_SAMPLE_RATE_HZ;
         let accel: Vec<f64> = (0..n)
             .map(|k| {
                 let d2 = match k {
@@ -861,8 +1031,21 @@ mod tests {
         }
     }
 
+    /// The circle's base samples from the whole array of its closed-form
+    /// offsets (world frame, from the mounting point) on the mount's bending axis.
+    fn closed_form_circle_samples(
+        schedule: &SweepSchedule,
+        mount: &RobotMount,
+        n: usize,
+    ) -> Vec<(f64, f64, f64)> {
+        // At the tracker's instants, `k · (1 / rate)`.
+        let p: Vec<_> = (0..n).map(|k| schedule.offset(k as f64 * (1.0 / BASE_SAMPLE_RATE_HZ))).collect();
+        let axis = flange_pose(&mount.joints).rotation * mount.bending_axis_flange.into_inner();
+        whole_samples(&p, &vec![axis; n])
+    }
+
     #[test]
-    fn streamed_motion_is_the_whole_trajectory_bit_for_bit_whatever_the_cache() {
+    fn streamed_circle_is_its_closed_form_samples_bit_for_bit_whatever_the_cache() {
         // A 2.6 s circle at 3.59 Hz (2 s + the 0.557 s fade-out): 2558 samples.
         let robot = RobotMount::default().to_profile();
         let mount = RobotMount::from_profile(&robot).expect("mount");
@@ -870,9 +1053,23 @@ mod tests {
         let path = CirclePath { mount: flange_pose(&mount.joints), schedule: schedule.clone() };
         let traj = crate::robot::trajectory::track_path(&path, &mount.joints, BASE_SAMPLE_RATE_HZ)
             .expect("reachable");
-        let want = whole_trajectory_samples(&traj, &mount);
-        let n = want.len();
+        let n = traj.joints.len();
         assert_eq!(n, 2558);
+        let want = closed_form_circle_samples(&schedule, &mount, n);
+        // The samples of the tracked joints' forward kinematics (what the
+        // motion was built from before): the same to the tracker's residual
+        // (≤ 1e-11 m a sample, divided by h² = 1e-6 s² in a second
+        // difference). Measured: 9.8e-6 m/s² at most, 1.3e-5 of the 0.763 m/s²
+        // amplitude; its running integrals 3.9e-9 m/s and 7.5e-9 m (5e-6 of the
+        // 1.5 mm radius).
+        let tracked = whole_trajectory_samples(&traj, &mount);
+        let worst = want.iter().zip(&tracked).map(|(w, t)| (w.0 - t.0).abs()).fold(0.0, f64::max);
+        assert!(worst < 2e-5 && worst > 0.0, "largest acceleration difference {worst} m/s²");
+        let (dv, dd) = want
+            .iter()
+            .zip(&tracked)
+            .fold((0.0f64, 0.0f64), |(v, d), (w, t)| (v.max((w.1 - t.1).abs()), d.max((w.2 - t.2).abs())));
+        assert!(dv < 1e-8 && dd < 2e-8, "velocity {dv} m/s, displacement {dd} m");
         let rates = traj.check_limits().expect("inside Table 1");
         let info = MotionInfo::CircleSweep { schedule: schedule.clone() };
         // Everything cached, the cache ending inside the second window, nothing cached.
@@ -880,7 +1077,15 @@ mod tests {
             let m = circle_path_motion_caching(&mount, schedule.clone(), info.clone(), cache).expect("valid");
             assert_eq!(m.accel.len(), n.min(cache));
             assert_eq!(m.resume.is_some(), cache < n);
-            assert_eq!(m.joint_rates(), &rates, "the same peak rates as the whole trajectory's");
+            // The peak rates of the whole track, to the sampling's phase over
+            // one period (`circle_limits`): (2π·3.59 Hz·1 ms)²/8 = 6.4e-5 of
+            // the largest. Joint 3 barely moves (0.019 °/s; its rate has
+            // harmonics): 1.8e-6 °/s below, 9.4e-5 of its own.
+            let largest = rates.peak_deg_s.iter().copied().fold(0.0, f64::max);
+            for j in 0..JOINTS {
+                let (whole, got) = (rates.peak_deg_s[j], m.joint_rates().peak_deg_s[j]);
+                assert!((got - whole).abs() < 6.4e-5 * largest, "joint {}: {got} vs {whole}", j + 1);
+            }
             let m = std::sync::Arc::new(m);
             let player = m.player();
             // At a 1500 Hz loop's sample and mid-period instants, the state
@@ -898,6 +1103,86 @@ mod tests {
             let other = m.player();
             let t = 0.4567;
             assert_eq!(other.state(t), m.player().state(t));
+        }
+    }
+
+    #[test]
+    fn sample_index_is_the_floor_of_the_division() {
+        let robot = RobotMount::default().to_profile();
+        let m = circle_motion(&robot, 3.59, 0.0015, 3.59, 1.0).expect("feasible");
+        let dt = 1.0 / BASE_SAMPLE_RATE_HZ;
+        let near = |t: f64| [t, f64::from_bits(t.to_bits() + 1), f64::from_bits(t.to_bits() - 1)];
+        let mut times = Vec::new();
+        for k in (1..30_000u64).chain([1 << 20, (1 << 24) + 7, 123_456_789]) {
+            let x = k as f64;
+            for t in
+                [x * dt, x / 1000.0, (x + 0.5) * dt, x / 3000.0, x * (1.0 / 3000.0), x * 1e-3 * (1.0 - 1e-16)]
+            {
+                times.extend(near(t));
+            }
+        }
+        for t in times {
+            assert_eq!(m.sample_index(t), Some((t / dt).floor() as usize), "t {t:e}");
+        }
+    }
+
+    #[test]
+    fn steady_circle_samples_are_the_second_difference_of_its_sine() {
+        // After the two-period fade-in the offset along world x (the default
+        // mount's bending axis) is r sin ωt, whose second difference over
+        // h is exactly −(4/h²) sin²(ωh/2) · r sin ωt: at 3.59 Hz and 1 kHz
+        // (ωh = 0.0225566) 0.999958 of the centripetal (2πf)² r = 0.763 m/s².
+        let robot = RobotMount::default().to_profile();
+        let m = circle_motion(&robot, 3.59, 0.0015, 3.59, 3.0).expect("feasible");
+        let (w, h, r) = (TAU * 3.59, 1e-3, 0.0015);
+        let gain = 4.0 / (h * h) * (0.5 * w * h).sin().powi(2);
+        assert!((gain / (w * w) - 0.999_958).abs() < 1e-6, "{}", gain / (w * w));
+        for k in [600, 601, 777, 1000, 1500, 2345, 2999] {
+            let t = k as f64 * h;
+            let want = -gain * r * (w * t).sin();
+            assert!((m.accel[k] - want).abs() < 1e-10, "sample {k}: {} vs {want}", m.accel[k]);
+        }
+        // The velocity and displacement integrate it from rest: at t = 2.5 s,
+        // ω r cos ωt and r sin ωt to the integration's O(h²) (4e-5 of them).
+        let s = m.state(2.5);
+        assert!((s.velocity_m_s - w * r * (w * 2.5).cos()).abs() < 1e-4 * w * r, "{s:?}");
+        assert!((s.displacement_m - r * (w * 2.5).sin()).abs() < 1e-4 * r, "{s:?}");
+    }
+
+    #[test]
+    fn a_long_sweep_is_checked_on_its_fades_and_one_period_each_as_if_tracked_whole() {
+        // Three circles of 6 s, 3 to 4 Hz: stretches of about 1 s at each
+        // fade, 5 s apart, so the check tracks the first from the start, the
+        // other two and the fade-out re-seeded, with their warm-ups: about
+        // 6 700 of the 18 501 samples.
+        let mount = RobotMount::default();
+        let schedule = SweepSchedule::linear(3.0, 4.0, 3, 6.0, 2.0, 0.0015, 3.59).expect("valid");
+        let path = CirclePath { mount: flange_pose(&mount.joints), schedule: schedule.clone() };
+        let tracker = PathTracker::new(&path, &mount.joints, BASE_SAMPLE_RATE_HZ).expect("valid");
+        let n = tracker.samples();
+        let spans = circle_check_spans(&schedule, n);
+        assert_eq!(spans.len(), 4, "{spans:?}");
+        let whole = crate::robot::trajectory::track_path(&path, &mount.joints, BASE_SAMPLE_RATE_HZ)
+            .expect("reachable")
+            .check_limits()
+            .expect("inside Table 1");
+        let spanned = circle_limits(&path, &mount.joints).expect("inside Table 1");
+        // Every joint's peak rate within the sampling-phase bound of the
+        // largest, (2π·4 Hz·1 ms)²/8 = 7.9e-5 (measured with a 2000-sample
+        // warm-up: 3e-12 above on joints 2, 4, 6 and the same on 1, 5, 7; joint 3,
+        // 0.033 °/s, 5e-5 of its own below).
+        let bound = (TAU * 4.0 * 1e-3f64).powi(2) / 8.0;
+        let largest = whole.peak_deg_s.iter().copied().fold(0.0, f64::max);
+        for j in 0..JOINTS {
+            let (a, b) = (whole.peak_deg_s[j], spanned.peak_deg_s[j]);
+            assert!(b <= a + 1e-9 * largest && b >= a - bound * largest, "joint {}: {b} vs {a}", j + 1);
+        }
+        // A sweep too large for joint rates is still refused (the whole track's error).
+        let big = SweepSchedule::linear(1.5, 1.6, 2, 5.0, 2.0, 0.02, 3.59).expect("valid");
+        let path = CirclePath { mount: flange_pose(&mount.joints), schedule: big };
+        match circle_limits(&path, &mount.joints) {
+            Err(RobotError::JointRateExceeded { .. }) => {}
+            other => panic!("expected a rate refusal, got {other:?}"),
         }
     }
 

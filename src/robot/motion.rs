@@ -312,17 +312,71 @@ impl SweepSchedule {
 
     /// Offset of the flange from the mounting point in the world frame at `t`, m.
     pub fn offset(&self, t: f64) -> Vector3<f64> {
+        self.offset_from(t, 0)
+    }
+
+    /// [`Self::offset`] summing from step `first` on: the same number when
+    /// every step before `first` has weight 0 at `t` (the same terms added in
+    /// the same order; the steps that start after `t` are not visited).
+    fn offset_from(&self, t: f64, first: usize) -> Vector3<f64> {
         let mut d = Vector3::zeros();
         if t <= 0.0 {
             return d;
         }
-        for k in 0..self.steps.len() {
+        for k in first..self.steps.len() {
+            if t < self.steps[k].start_s {
+                break;
+            }
             let w = self.weight(k, t);
             if w > 0.0 {
                 d += w * self.steps[k].offset(t);
             }
         }
         d
+    }
+
+    /// From when on step `k` has weight 0 for good: after its window and the
+    /// next step's fade-in (after its own fade-out for the last step).
+    fn faded_s(&self, k: usize) -> f64 {
+        let s = &self.steps[k];
+        match self.steps.get(k + 1) {
+            Some(next) => s.end_s.max(next.start_s + next.blend_s),
+            None => s.end_s + s.blend_s,
+        }
+    }
+}
+
+/// [`SweepSchedule::offset`] at increasing times, visiting only the one or
+/// two steps that move the flange then: the same numbers, bit for bit
+/// (`offset_from`), at a cost that does not grow with the number of steps.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScheduleWalk {
+    schedule: SweepSchedule,
+    /// Every step before this one has faded for good at the last time asked.
+    first: usize,
+    last_t: f64,
+}
+
+impl ScheduleWalk {
+    pub fn new(schedule: SweepSchedule) -> Self {
+        Self { schedule, first: 0, last_t: f64::NEG_INFINITY }
+    }
+
+    /// The offset at `t`; `t` at or after the previous call's is the cheap
+    /// path, an earlier `t` starts again from the first step.
+    pub fn offset(&mut self, t: f64) -> Vector3<f64> {
+        if t < self.last_t {
+            self.first = 0;
+        }
+        self.last_t = t;
+        while self.first + 1 < self.schedule.steps.len() && t >= self.schedule.faded_s(self.first) {
+            self.first += 1;
+        }
+        self.schedule.offset_from(t, self.first)
+    }
+
+    pub fn schedule(&self) -> &SweepSchedule {
+        &self.schedule
     }
 }
 
@@ -482,6 +536,24 @@ mod tests {
         let h = 1e-6;
         let v = (s.offset(end - h) - s.offset(end - 3.0 * h)) / (2.0 * h);
         assert!(s.offset(end - h).norm() < 1e-18 && v.norm() < 1e-9, "{v}");
+    }
+
+    #[test]
+    fn schedule_walk_is_the_offset_bit_for_bit() {
+        // 22 steps of 1 s (fades of 0.5 s at the low end, cross-fades
+        // reaching into the next window's half), every 1 kHz sample through
+        // the fade-out, then a few times out of order.
+        let s = SweepSchedule::linear(1.5, 6.75, 22, 1.0, 0.6, 0.0015, 3.59).expect("valid");
+        let mut walk = ScheduleWalk::new(s.clone());
+        let n = (s.motion_end_s() * 1000.0).round() as usize + 3;
+        for k in 0..n {
+            let t = k as f64 * (1.0 / 1000.0);
+            assert_eq!(walk.offset(t), s.offset(t), "t {t}");
+        }
+        assert!(walk.first == 21, "walked to the last step, at {}", walk.first);
+        for t in [3.7, 0.0, -1.0, 21.25, 21.9999, 22.5, 1.0, 1.0 + 1e-12] {
+            assert_eq!(walk.offset(t), s.offset(t), "t {t}");
+        }
     }
 
     #[test]

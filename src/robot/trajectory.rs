@@ -145,6 +145,14 @@ impl<P: CartesianPath> PathTracker<P> {
         (self.path.duration_s() * self.sample_rate_hz).round() as usize + 1
     }
 
+    /// Start again at sample `k` as if it were the first: seeded with the
+    /// start joints (the redundancy still pulled towards them).
+    pub fn restart_at(&mut self, k: usize) {
+        self.k = k;
+        self.last = None;
+        self.before = None;
+    }
+
     /// Solve the next sample.
     pub fn next_joints(&mut self) -> Result<Joints, RobotError> {
         let t = self.k as f64 * self.dt;
