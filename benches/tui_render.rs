@@ -119,7 +119,7 @@ fn overlays(c: &mut Criterion) {
         max_points: 40,
         dwell_s: 36.0,
     };
-    let mut view = SweepView::new(1, 520.0, &setup);
+    let mut view = SweepView::new(1, 520.0, &setup, 0.0);
     view.points = points;
     app.sweep = Some(view);
     let mut term = Terminal::new(TestBackend::new(120, 40)).expect("terminal");

@@ -41,7 +41,11 @@ fn settling_states_exciting_decaying_done_and_the_history() {
     let s = h.render(80, 24);
     insta::assert_snapshot!("history_with_reference_points_80x24", s.backend());
     let screen = text(s.backend().buffer());
-    assert!(screen.contains("paper Fig 5, RPi (s)"), "{screen}");
+    // The reference's label where the table has room for it (screen 4).
+    h.key(KeyCode::Char('4'));
+    let big = text(h.render(120, 40).backend().buffer());
+    assert!(big.contains("paper Fig 5, RPi (s)"), "{big}");
+    h.key(KeyCode::Char('2'));
     let row = screen.lines().find(|l| l.contains("120      1")).expect("the Kp 120 row");
     assert!(row.contains("2.3"), "reference beside the result: {row}");
     assert!(screen.lines().any(|l| l.contains("3040") && l.contains("2.3")), "reference-only row");
@@ -187,7 +191,10 @@ fn settling_plot_with_reference_points_and_the_headless_prediction() {
         screen.contains("Settling time vs Kp (s)") && screen.contains("headless: out/bench_shaker"),
         "{screen}"
     );
-    assert!(screen.contains("0 |"), "the Kp 0 slot of the log axis: {screen}");
+    // The log axis's ticks at the gains: Kp 0 in its slot, 120, the decade, 3040.
+    let ticks = screen.lines().find(|l| l.contains("1000")).unwrap_or_default();
+    let at = |t: &str| ticks.find(t).unwrap_or_else(|| panic!("tick {t}: {ticks}"));
+    assert!(at(" 0 ") < at(" 120 ") && at(" 120 ") < at(" 1000 ") && at(" 1000 ") < at(" 3040"), "{ticks}");
     // Paper Fig 5's three points: light-red half blocks (0, 120 and 3040).
     let paper = buf.content().iter().filter(|c| c.symbol() == "▄" && c.fg == Color::LightRed).count();
     assert!(paper >= 3, "{paper} reference marks");

@@ -106,6 +106,8 @@ pub enum Mode {
     ConfirmGain(f64),
     /// Quitting while armed waits for `y`.
     ConfirmQuit,
+    /// Resuming (re-arming) at a gain past the stability limit waits for `y`.
+    ConfirmResume,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -231,6 +233,40 @@ pub enum Screen {
     History,
 }
 
+/// What a measurement stopped (it starts disarmed or with its own
+/// excitation, and ends disarmed with the base at rest): `r` restores it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Resume {
+    /// The controller was armed.
+    pub armed: bool,
+    /// The sine the UI had started (Hz, m).
+    pub sine: Option<(f64, f64)>,
+    /// The profile motion that ran (index into `Config::motions`).
+    pub motion: Option<usize>,
+}
+
+impl Resume {
+    /// What was on before a measurement; `None` when nothing was.
+    pub fn of(app: &App) -> Option<Self> {
+        let r = Self { armed: app.armed, sine: app.excitation_on, motion: app.motion_on };
+        (r.armed || r.sine.is_some() || r.motion.is_some()).then_some(r)
+    }
+
+    /// In words: "armed at Kp 120, sine 3.590 Hz 70.2 um".
+    pub fn describe(&self, app: &App) -> String {
+        let mut parts = Vec::new();
+        if self.armed {
+            parts.push(format!("armed at Kp {}", super::update::fmt_kp(app.kp_applied)));
+        }
+        if let Some((f, a)) = self.sine {
+            parts.push(format!("sine {f:.3} Hz {:.1} um", a * 1e6));
+        } else if let Some(name) = self.motion.and_then(|i| app.config.motions.get(i)) {
+            parts.push(name.clone());
+        }
+        parts.join(", ")
+    }
+}
+
 /// A recording in progress, as the screen shows it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RecordingStatus {
@@ -252,6 +288,8 @@ pub struct App {
     pub armed: bool,
     /// The sine the UI started (Hz, m), until stopped.
     pub excitation_on: Option<(f64, f64)>,
+    /// What the last measurement stopped, until `r` restores it.
+    pub resume: Option<Resume>,
     /// The sine the next `x` starts (Hz, m).
     pub excitation: (f64, f64),
     pub scope: Scope,
@@ -313,6 +351,16 @@ impl App {
             }),
             LoopCpu::Any | LoopCpu::Pinned(_) => None,
         };
+        let mut scope = Scope::new(columns);
+        if !(config.theme.braille && config.theme.color) {
+            // ASCII marks (one a cell): a window short enough that a period
+            // of the first mode spans 8 cells or more, so the trace shows a
+            // waveform rather than its envelope (`W` lengthens it).
+            let cells = columns / if config.theme.braille { 2 } else { 1 };
+            let fit_s = cells as f64 / config.excitation.0.max(1e-3) / 8.0;
+            scope.window = WINDOWS_S.iter().rposition(|&w| w <= fit_s).unwrap_or(0).min(DEFAULT_WINDOW);
+            scope.refold(columns);
+        }
         Self {
             config,
             predictor,
@@ -321,8 +369,9 @@ impl App {
             prediction,
             armed: false,
             excitation_on: None,
+            resume: None,
             excitation,
-            scope: Scope::new(columns),
+            scope,
             saturation: Saturation::default(),
             latest: None,
             stats: None,

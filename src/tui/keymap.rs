@@ -39,6 +39,8 @@ pub enum Action {
     /// The profile's stepped-sine sweep at the applied Kp (simulated bench).
     StartSweep,
     AbortMeasurement,
+    /// After a measurement: the armed state and the excitation it stopped.
+    Resume,
     ToggleRecording,
     NextScreen,
     ShowScreen(Screen),
@@ -64,17 +66,16 @@ pub const HELP: &[(&str, &str)] = &[
     ("x / s", "start / stop the sine excitation (simulated bench)"),
     ("p / X", "select / start a motion of the profile's experiments"),
     ("f F / l L", "excitation frequency -/+ 1 %, level -/+ 10 %"),
-    ("Space", "freeze / resume the scope"),
-    ("w W / m", "scope window shorter / longer (0.5 .. 60 s); roll / sweep"),
+    ("Space w W m", "scope: freeze; window shorter/longer (0.5..60 s); roll/sweep"),
     ("y  Up / Down", "Y axis autoscale / hold; manual zoom in / out"),
     ("S / o", "settling time at the applied Kp / next stop phase"),
     ("n", "real bench: the excitation stopped now (after S)"),
     ("P / e", "decrease (Kp 0 first) / stepped-sine sweep, at applied Kp"),
     ("c", "abort the measurement: bench safe, history unchanged"),
+    ("r", "resume what a measurement stopped (armed, excitation)"),
     ("R", "record live data to a new CSV / stop recording"),
     ("Tab  1 2 3 4", "screens: live / measurement / FRF / settling vs Kp"),
-    ("?", "this help (Esc closes)"),
-    ("q", "quit (asks while armed); Ctrl-C quits at once"),
+    ("? / q", "help (Esc closes) / quit (asks while armed); Ctrl-C at once"),
 ];
 
 /// The action of `key` in `mode`; `None` for keys that do nothing there.
@@ -96,7 +97,7 @@ pub fn action(mode: &Mode, help: bool, key: KeyEvent) -> Option<Action> {
                 _ => None,
             }
         }
-        Mode::ConfirmGain(_) | Mode::ConfirmQuit => {
+        Mode::ConfirmGain(_) | Mode::ConfirmQuit | Mode::ConfirmResume => {
             return match key.code {
                 KeyCode::Char('y') | KeyCode::Char('Y') => Some(Action::Confirm),
                 _ => Some(Action::Cancel),
@@ -138,6 +139,7 @@ pub fn action(mode: &Mode, help: bool, key: KeyEvent) -> Option<Action> {
         KeyCode::Char('P') => Action::StartDecrease,
         KeyCode::Char('e') => Action::StartSweep,
         KeyCode::Char('c') => Action::AbortMeasurement,
+        KeyCode::Char('r') => Action::Resume,
         KeyCode::Char('R') => Action::ToggleRecording,
         KeyCode::Tab => Action::NextScreen,
         KeyCode::Char('1') => Action::ShowScreen(Screen::Live),

@@ -315,13 +315,18 @@ pub struct SweepView {
     /// Points of the grid, and the most with the refinement.
     pub grid: usize,
     pub max_points: usize,
+    /// Each step's time, s: the grid takes `grid × dwell_s` in real time, a
+    /// refined sweep up to `max_points × dwell_s`.
+    pub dwell_s: f64,
+    /// Loop time of its start, s.
+    pub started_s: f64,
     pub result: Option<SweepResult>,
     /// Why it ended without a result.
     pub aborted: Option<String>,
 }
 
 impl SweepView {
-    pub fn new(id: u64, kp: f64, setup: &SweepSetup) -> Self {
+    pub fn new(id: u64, kp: f64, setup: &SweepSetup, now_s: f64) -> Self {
         Self {
             id,
             kp,
@@ -329,6 +334,8 @@ impl SweepView {
             measuring_hz: None,
             grid: setup.steps,
             max_points: setup.max_points,
+            dwell_s: setup.dwell_s,
+            started_s: now_s,
             result: None,
             aborted: None,
         }
@@ -336,6 +343,19 @@ impl SweepView {
 
     pub fn running(&self) -> bool {
         self.result.is_none() && self.aborted.is_none()
+    }
+
+    /// Its time in words at loop time `now_s`: "1:12 of 13:12..24:00, 36 s
+    /// a step" (the grid's time, and the most with the refinement).
+    pub fn progress(&self, now_s: f64) -> String {
+        use super::update::fmt_duration;
+        let total = fmt_duration(self.grid as f64 * self.dwell_s);
+        let total = if self.max_points > self.grid {
+            format!("{total}..{}", fmt_duration(self.max_points as f64 * self.dwell_s))
+        } else {
+            total
+        };
+        format!("{} of {total}, {:.0} s a step", fmt_duration(now_s - self.started_s), self.dwell_s)
     }
 
     /// The half-power analysis of |tip/base|: the result's once done, else

@@ -5,7 +5,7 @@
 
 use ratatui::crossterm::event::KeyEvent;
 
-use super::app::{App, Mode, Screen, SweepMode, ACTUATOR_0, SENSOR_0, SENSOR_1, TRACES, WINDOWS_S};
+use super::app::{App, Mode, Resume, Screen, SweepMode, ACTUATOR_0, SENSOR_0, SENSOR_1, TRACES, WINDOWS_S};
 use super::keymap::{action, Action};
 use super::measure::{
     decrease_entry, settling_entry, HistoryEntry, MeasureState, Measurement, Request, SweepView,
@@ -90,8 +90,12 @@ fn on_telemetry(app: &mut App, t: Telemetry) -> Vec<Effect> {
                 v[super::app::TIP_REL] = tip_mm;
                 app.scope.fold.push(f.time_s, v);
             }
+            let was_exciting = app.measure.as_ref().is_some_and(|m| m.state == MeasureState::Exciting);
             if let Some(m) = app.measure.as_mut() {
                 m.push(&f);
+            }
+            if was_exciting {
+                phase_changed(app);
             }
             app.latest = Some(f);
             app.drain_live();
@@ -117,7 +121,7 @@ fn on_telemetry(app: &mut App, t: Telemetry) -> Vec<Effect> {
             if let Some(v) = app.sweep.as_mut().filter(|v| v.running()) {
                 v.aborted = Some(why.clone());
             }
-            app.warn(format!("{name}: {why}; nothing added to the history"));
+            app.warn(format!("{name}: {why}; nothing added to the history{}", resume_hint(app)));
         }
         Telemetry::DeadMan { silent_s, timeout_s } => {
             app.armed = false;
@@ -182,7 +186,7 @@ fn on_result(app: &mut App, name: String, value: serde_json::Value) -> Vec<Effec
             if matches!(m.request, Some(Request::Settling { .. })) {
                 app.stop_phase += 1;
             }
-            app.info(format!("{text}; S measures again (next stop phase)"));
+            app.info(format!("{text}; S measures again (next stop phase){}", resume_hint(app)));
         }
         Some(Request::Sustained { .. }) => {
             let Ok(r) = serde_json::from_value::<SustainedResult>(value.clone()) else {
@@ -211,7 +215,7 @@ fn on_result(app: &mut App, name: String, value: serde_json::Value) -> Vec<Effec
             }
             m.state = MeasureState::Done(text.clone());
             app.history.push(entry);
-            app.info(text);
+            app.info(format!("{text}{}", resume_hint(app)));
         }
         Some(Request::Sweep { id, .. }) => {
             let Ok(r) = serde_json::from_value::<SweepResult>(value.clone()) else {
@@ -234,7 +238,7 @@ fn on_result(app: &mut App, name: String, value: serde_json::Value) -> Vec<Effec
                 v.measuring_hz = None;
                 v.result = Some(r);
             }
-            app.info(text);
+            app.info(format!("{text}{}", resume_hint(app)));
         }
         None => {}
     }
@@ -287,6 +291,10 @@ fn on_action(app: &mut App, a: Action) -> Vec<Effect> {
                     ));
                     vec![Effect::SetKp(kp)]
                 }
+                Mode::ConfirmResume => match app.resume.take() {
+                    Some(r) => resume_now(app, r),
+                    None => Vec::new(),
+                },
                 _ => Vec::new(),
             };
         }
@@ -295,6 +303,7 @@ fn on_action(app: &mut App, a: Action) -> Vec<Effect> {
             match was {
                 Mode::ConfirmGain(kp) => app.info(format!("Kp {} not applied", fmt_kp(kp))),
                 Mode::ConfirmQuit => app.info("still running"),
+                Mode::ConfirmResume => app.info("not resumed: still disarmed (r asks again)"),
                 Mode::KpEntry(_) => app.info("Kp entry cancelled"),
                 Mode::Normal => app.help = false,
             }
@@ -366,6 +375,7 @@ fn on_action(app: &mut App, a: Action) -> Vec<Effect> {
         Action::StoppedNow => return stopped_now(app),
         Action::StartDecrease => return start_decrease(app),
         Action::StartSweep => return start_sweep(app),
+        Action::Resume => return resume(app),
         Action::NextStopPhase => {
             let n = app.config.measure.settling.as_ref().map_or(1, |s| s.stop_phases.max(1));
             app.stop_phase = (app.stop_phase + 1) % n;
@@ -390,7 +400,10 @@ fn on_action(app: &mut App, a: Action) -> Vec<Effect> {
                 return Vec::new();
             }
             abort_shown(app, "aborted by the operator");
-            app.info("measurement aborted: disarmed, actuators at 0 V, nothing added to the history");
+            app.info(format!(
+                "measurement aborted: disarmed, actuators at 0 V, nothing added to the history{}",
+                resume_hint(app)
+            ));
             return if running { vec![Effect::AbortMeasurement] } else { Vec::new() };
         }
         Action::ToggleRecording => {
@@ -419,8 +432,9 @@ fn on_action(app: &mut App, a: Action) -> Vec<Effect> {
             let (frequency_hz, amplitude_m) = app.excitation;
             app.excitation_on = Some(app.excitation);
             app.motion_on = None;
+            app.resume = None;
             app.repredict();
-            app.info(format!("sine {frequency_hz:.3} Hz, {:.1} µm started", amplitude_m * 1e6));
+            app.info(format!("sine {frequency_hz:.3} Hz, {:.1} um started", amplitude_m * 1e6));
             return vec![Effect::StartSine { frequency_hz, amplitude_m }];
         }
         Action::StopExcitation => {
@@ -431,6 +445,7 @@ fn on_action(app: &mut App, a: Action) -> Vec<Effect> {
             abort_shown(app, "excitation stopped by the operator");
             app.excitation_on = None;
             app.motion_on = None;
+            app.resume = None;
             app.repredict();
             app.info("excitation stopped");
             return vec![Effect::StopExcitation];
@@ -458,6 +473,7 @@ fn on_action(app: &mut App, a: Action) -> Vec<Effect> {
             };
             app.excitation_on = None;
             app.motion_on = Some(app.motion);
+            app.resume = None;
             app.repredict();
             app.info(format!("{name} started"));
             return vec![Effect::StartProfileMotion(app.motion)];
@@ -543,6 +559,7 @@ fn start_settling(app: &mut App) -> Vec<Effect> {
             return Vec::new();
         };
         let now = app.latest.map_or(0.0, |f| f.time_s);
+        app.resume = Resume::of(app);
         app.measure = Some(Measurement::waiting(band_v, now, app.config.excitation.0));
         app.screen = Screen::Measure;
         app.warn(format!(
@@ -559,17 +576,22 @@ fn start_settling(app: &mut App) -> Vec<Effect> {
         phase_rad: app.config.measure.phase_rad(phase_index),
     };
     let now = app.latest.map_or(0.0, |f| f.time_s);
-    app.measure = Some(Measurement::new(request, &app.config.measure, now, None));
+    let m = Measurement::new(request, &app.config.measure, now, None);
+    let stop_in = m.switch_s - now;
+    app.measure = Some(m);
+    app.resume = Resume::of(app);
     app.excitation_on = None;
     app.motion_on = None;
     app.screen = Screen::Measure;
-    app.info(format!(
-        "settling at Kp {}: exciting at {:.2} Hz, stop phase {}/{}",
-        fmt_kp(kp),
-        s.sine.map_or(0.0, |x| x.0),
-        phase_index + 1,
-        s.stop_phases
-    ));
+    app.info(match s.sine {
+        Some((f, _)) => format!(
+            "settling Kp {}: sine {f:.2} Hz for {stop_in:.1} s, then stop at phase {}/{} and decay",
+            fmt_kp(kp),
+            phase_index + 1,
+            s.stop_phases
+        ),
+        None => format!("settling at Kp {}: the profile's motion, then the decay", fmt_kp(kp)),
+    });
     vec![Effect::StartMeasurement(request)]
 }
 
@@ -585,7 +607,7 @@ fn stopped_now(app: &mut App) -> Vec<Effect> {
     let now = app.latest.map_or(0.0, |f| f.time_s);
     app.measure = Some(Measurement::new(request, &app.config.measure, now, None));
     app.info(format!(
-        "stopped now: control on at Kp {}, timing the sensor reading into ±{band_v:.3} V",
+        "stopped now: control on at Kp {}, timing the sensor reading into +/-{band_v:.3} V",
         fmt_kp(kp)
     ));
     vec![Effect::StartMeasurement(request)]
@@ -612,6 +634,7 @@ fn start_decrease(app: &mut App) -> Vec<Effect> {
         (at, None)
     };
     app.measure = Some(Measurement::new(first, &app.config.measure, now, then));
+    app.resume = Resume::of(app);
     app.excitation_on = None;
     app.motion_on = None;
     app.screen = Screen::Measure;
@@ -640,20 +663,108 @@ fn start_sweep(app: &mut App) -> Vec<Effect> {
     let request = Request::Sweep { experiment: s.experiment, kp, id };
     let now = app.latest.map_or(0.0, |f| f.time_s);
     app.measure = Some(Measurement::new(request, &app.config.measure, now, None));
-    app.sweep = Some(SweepView::new(id, kp, &s));
+    app.sweep = Some(SweepView::new(id, kp, &s, now));
+    app.resume = Resume::of(app);
     app.excitation_on = None;
     app.motion_on = None;
     app.screen = Screen::Frf;
     app.info(format!(
-        "sweep at Kp {}: {} steps {:.2}..{:.2} Hz, {:.0} s each, refined up to {} points; c aborts",
+        "sweep at Kp {}: {} steps {:.2}..{:.2} Hz, {:.0} s each: {} in real time ({} if refined to {} points); c aborts",
         fmt_kp(kp),
         s.steps,
         s.start_hz,
         s.stop_hz,
         s.dwell_s,
+        fmt_duration(s.steps as f64 * s.dwell_s),
+        fmt_duration(s.max_points as f64 * s.dwell_s),
         s.max_points
     ));
     vec![Effect::StartMeasurement(request)]
+}
+
+/// "; r resumes: armed at Kp 120, sine ..." while there is something to resume.
+fn resume_hint(app: &App) -> String {
+    match &app.resume {
+        Some(r) => format!("; r resumes ({})", r.describe(app)),
+        None => String::new(),
+    }
+}
+
+/// `r`: the armed state and the excitation the last measurement stopped,
+/// through the same keys' paths (the arm key's, the sine key's). Re-arming
+/// at a gain past the stability limit asks first, as applying it does.
+fn resume(app: &mut App) -> Vec<Effect> {
+    if busy(app) {
+        return Vec::new();
+    }
+    let Some(r) = app.resume.clone() else {
+        app.info("nothing to resume (r restores what a measurement stopped: armed, the excitation)");
+        return Vec::new();
+    };
+    let limit = app.prediction.stability_limit;
+    if r.armed && limit.is_some_and(|l| app.kp_applied >= l) {
+        app.mode = Mode::ConfirmResume;
+        app.warn(format!(
+            "Kp {} is PAST the stability limit {}: re-arm at it? y / any other key cancels",
+            fmt_kp(app.kp_applied),
+            fmt_limit(limit)
+        ));
+        return Vec::new();
+    }
+    app.resume = None;
+    resume_now(app, r)
+}
+
+fn resume_now(app: &mut App, r: Resume) -> Vec<Effect> {
+    let what = r.describe(app);
+    let mut effects = Vec::new();
+    if r.armed {
+        effects = on_action(app, Action::Arm);
+        if !effects.contains(&Effect::Arm) {
+            // Refused: the arm path said why; nothing else starts.
+            return effects;
+        }
+    }
+    if let Some(sine) = r.sine {
+        app.excitation = sine;
+        effects.extend(on_action(app, Action::StartExcitation));
+    } else if let Some(m) = r.motion {
+        app.motion = m;
+        effects.extend(on_action(app, Action::StartProfileMotion));
+    }
+    app.info(format!("resumed: {what}"));
+    effects
+}
+
+/// The measurement left its exciting phase: say what it does now.
+fn phase_changed(app: &mut App) {
+    let Some(m) = app.measure.as_ref() else { return };
+    let at = m.switch_s - m.started_s;
+    let end = m.end_s - m.started_s;
+    let kp = m.request.map_or(app.kp_applied, |r| r.kp());
+    let text = match (&m.state, m.request) {
+        (MeasureState::Decaying, _) => {
+            format!(
+                "settling Kp {}: control on since the stop at t = {at:.1} s, decaying until t = {end:.1} s",
+                fmt_kp(kp)
+            )
+        }
+        (MeasureState::Recording, _) => {
+            format!("steady amplitude at Kp {}: measuring window t = {at:.1}..{end:.1} s", fmt_kp(kp))
+        }
+        _ => return,
+    };
+    app.info(text);
+}
+
+/// A duration as m:ss (h:mm:ss from an hour).
+pub fn fmt_duration(s: f64) -> String {
+    let t = s.max(0.0).round() as u64;
+    if t >= 3600 {
+        format!("{}:{:02}:{:02}", t / 3600, t / 60 % 60, t % 60)
+    } else {
+        format!("{}:{:02}", t / 60, t % 60)
+    }
 }
 
 /// A changed frequency or level restarts a running sine with it.
@@ -662,10 +773,10 @@ fn retune(app: &mut App) -> Vec<Effect> {
     app.repredict();
     if app.excitation_on.is_some() {
         app.excitation_on = Some(app.excitation);
-        app.info(format!("sine now {frequency_hz:.3} Hz, {:.1} µm", amplitude_m * 1e6));
+        app.info(format!("sine now {frequency_hz:.3} Hz, {:.1} um", amplitude_m * 1e6));
         return vec![Effect::StartSine { frequency_hz, amplitude_m }];
     }
-    app.info(format!("next sine: {frequency_hz:.3} Hz, {:.1} µm (x starts it)", amplitude_m * 1e6));
+    app.info(format!("next sine: {frequency_hz:.3} Hz, {:.1} um (x starts it)", amplitude_m * 1e6));
     Vec::new()
 }
 

@@ -9,23 +9,31 @@
 
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::Style;
-use ratatui::symbols::Marker;
 use ratatui::text::{Line, Span};
-use ratatui::widgets::{Axis, Chart, Dataset, GraphType, Paragraph};
 use ratatui::Frame;
 
-use super::style;
+use super::plot::{self, Axes, Draw, Mark, Series};
+use super::{style, text};
 use crate::experiment::sweep::SweepPoint;
 use crate::tui::app::App;
+use crate::tui::app::Theme;
 use crate::tui::update::{fmt_kp, fmt_limit};
 
 /// A measured point whose fit explains less than this fraction of the
 /// variance is drawn as a poor fit.
 pub const POOR_FIT: f64 = 0.95;
 
-/// Marks of measured points: a good fit, a poor one.
-pub const MARK_GOOD: &str = "•";
-pub const MARK_POOR: &str = "▄";
+/// The marks of the FRF charts, by what they show: the model at the
+/// selected gain (solid), at Kp 0 (dashed, another mark), measured points
+/// (a good fit, a poor one). Shapes tell them apart without colour.
+pub fn marks(theme: Theme) -> [(&'static str, Mark, Draw); 4] {
+    [
+        ("selected Kp", Mark::line(theme, "*"), Draw::Line),
+        ("Kp 0", Mark::char(theme, "·", "."), Draw::Dashed),
+        ("measured", Mark::char(theme, "•", "o"), Draw::Points),
+        ("poor fit", Mark::char(theme, "▄", "x"), Draw::Points),
+    ]
+}
 
 /// A poor fit's mark (a chart colours only the mark: no background).
 fn poor_style(theme: crate::tui::app::Theme) -> Style {
@@ -146,59 +154,26 @@ fn chart(
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
     let (lo, hi) = if lo.is_finite() && hi > lo { (lo, hi) } else { (-1.0, 1.0) };
     let pad = 0.05 * (hi - lo);
-    let marker = if theme.braille { Marker::Braille } else { Marker::Dot };
-    let mut sets = vec![
-        Dataset::default()
-            .name("Kp 0")
-            .marker(marker)
-            .graph_type(GraphType::Line)
-            .style(style::dim(theme))
-            .data(&refp),
-        Dataset::default()
-            .name(format!("Kp {}", fmt_kp(c.kp)))
-            .marker(marker)
-            .graph_type(GraphType::Line)
-            .style(style::trace(theme, 4))
-            .data(&cur),
+    let [sel, open_m, good_m, poor_m] = marks(theme);
+    let mut series = vec![
+        Series::new(open_m.0, &refp, open_m.2, open_m.1, style::dim(theme)),
+        Series::new(sel.0, &cur, sel.2, sel.1, style::trace(theme, 4)),
     ];
     // Measured points last: drawn over the curves.
-    if !good.is_empty() {
-        sets.push(
-            Dataset::default()
-                .name("measured")
-                .marker(Marker::Dot)
-                .graph_type(GraphType::Scatter)
-                .style(style::good(theme))
-                .data(&good),
-        );
-    }
-    if !poor.is_empty() {
-        sets.push(
-            Dataset::default()
-                .name("poor fit")
-                .marker(Marker::Bar)
-                .graph_type(GraphType::Scatter)
-                .style(poor_style(theme))
-                .data(&poor),
-        );
-    }
-    let xl: Vec<Line> =
-        [0.0, 0.5, 1.0].iter().map(|k| Line::raw(fmt_hz(10f64.powf(x0 + k * (x1 - x0))))).collect();
+    series.push(Series::new(good_m.0, &good, good_m.2, good_m.1, style::good(theme)));
+    series.push(Series::new(poor_m.0, &poor, poor_m.2, poor_m.1, poor_style(theme)));
+    let x_ticks =
+        [0.0, 0.5, 1.0].iter().map(|k| x0 + k * (x1 - x0)).map(|x| (x, fmt_hz(10f64.powf(x)))).collect();
     let [t, body] = Layout::vertical([Constraint::Length(1), Constraint::Min(0)]).areas(area);
-    frame.render_widget(Paragraph::new(Line::styled(title.to_string(), style::title(theme))), t);
-    let ch = Chart::new(sets)
-        .x_axis(Axis::default().bounds([x0, x1]).labels(xl).style(style::dim(theme)))
-        .y_axis(
-            Axis::default()
-                .bounds([lo - pad, hi + pad])
-                .labels(vec![
-                    Line::raw(format!("{:.0}", lo - pad)),
-                    Line::raw(format!("{:.0} {unit}", hi + pad)),
-                ])
-                .style(style::dim(theme)),
-        )
-        .legend_position(None);
-    frame.render_widget(ch, body);
+    text::lines(frame, t, vec![Line::styled(title.to_string(), style::title(theme))]);
+    let axes = Axes {
+        x: (x0, x1),
+        y: (lo - pad, hi + pad),
+        x_ticks,
+        y_top: format!("{:.0} {unit}", hi + pad),
+        y_bottom: format!("{:.0}", lo - pad),
+    };
+    plot::draw(frame.buffer_mut(), body, &axes, &series, theme);
 }
 
 /// The sweep's lines: progress, the worst fit, the half-power analysis, and
@@ -206,8 +181,16 @@ fn chart(
 fn sweep_lines(app: &App) -> Vec<Line<'static>> {
     let theme = app.config.theme;
     let Some(v) = &app.sweep else { return Vec::new() };
+    let [_, _, good_m, poor_m] = marks(theme);
     let mut progress = vec![Span::styled(
-        format!("measured Kp {}: {} of {}..{} pts", fmt_kp(v.kp), v.points.len(), v.grid, v.max_points),
+        format!(
+            "{} measured Kp {}: {} of {}..{} pts",
+            good_m.1.sample(good_m.2),
+            fmt_kp(v.kp),
+            v.points.len(),
+            v.grid,
+            v.max_points
+        ),
         style::good(theme),
     )];
     if let (true, Some(f)) = (v.running(), v.measuring_hz) {
@@ -216,19 +199,26 @@ fn sweep_lines(app: &App) -> Vec<Line<'static>> {
     if v.kp != app.frf.kp {
         progress.push(Span::styled(format!(" (curves at Kp {})", fmt_kp(app.frf.kp)), style::dim(theme)));
     }
+    let mut time = Vec::new();
+    if v.running() {
+        let now = app.latest.map_or(v.started_s, |f| f.time_s);
+        time.push(Line::styled(format!("time {}", v.progress(now)), style::dim(theme)));
+    }
     let worst = v.points.iter().map(|p| p.goodness).fold(f64::INFINITY, f64::min);
     let fit = if !worst.is_finite() {
         Line::styled("fit: no point yet", style::dim(theme))
     } else if worst < POOR_FIT {
         let poor = v.points.iter().filter(|p| p.goodness < POOR_FIT).count();
         Line::styled(
-            format!("worst fit {worst:.4} (tip/sensor): {poor} POOR, marked {MARK_POOR}"),
+            format!("worst fit {worst:.4} (tip/sensor): {poor} POOR, marked {}", poor_m.1.sample(poor_m.2)),
             style::warning(theme),
         )
     } else {
         Line::raw(format!("worst fit {worst:.4} (tip/sensor, variance explained)"))
     };
-    let mut lines = vec![Line::from(progress), fit];
+    let mut lines = vec![Line::from(progress)];
+    lines.extend(time);
+    lines.push(fit);
     let problem = match (&v.result, &v.aborted) {
         (Some(r), _) if !r.resolved => r.resolution_problem.clone().map(|w| format!("NOT resolved: {w}")),
         (_, Some(why)) => Some(format!("sweep ABORTED: {why}")),
@@ -264,27 +254,29 @@ fn sweep_lines(app: &App) -> Vec<Line<'static>> {
 pub fn render(frame: &mut Frame, area: Rect, app: &App) {
     let theme = app.config.theme;
     let c = &app.frf;
-    let mut head = vec![
-        Line::from(style::title_line(theme, "FRF: model, sampled loop (one-sample delay)", area.width)),
-        Line::from(vec![
-            Span::styled(format!("Kp {} bright", fmt_kp(c.kp)), style::trace(theme, 4)),
-            Span::styled("  Kp 0 faint", style::dim(theme)),
-        ]),
-        if c.stable {
-            Line::styled(
-                format!("stability limit Kp {}: below it", fmt_limit(c.stability_limit)),
-                style::good(theme),
-            )
-        } else {
-            Line::styled(
-                format!("PAST THE STABILITY LIMIT Kp {}: no steady state", fmt_limit(c.stability_limit)),
-                style::warning(theme),
-            )
-        },
+    let [sel, open_m, _, _] = marks(theme);
+    let legend = vec![
+        Span::styled(format!("{} Kp {}", sel.1.sample(sel.2), fmt_kp(c.kp)), style::trace(theme, 4)),
+        Span::styled(format!("{} Kp 0", open_m.1.sample(open_m.2)), style::dim(theme)),
+        Span::styled("(one-sample delay)", style::dim(theme)),
     ];
+    let mut head = vec![Line::from(style::title_line(theme, "FRF: model, sampled loop", area.width))];
+    head.extend(text::pack(legend, usize::from(area.width)));
+    head.push(if c.stable {
+        Line::styled(
+            format!("stability limit Kp {}: below it", fmt_limit(c.stability_limit)),
+            style::good(theme),
+        )
+    } else {
+        Line::styled(
+            format!("PAST THE STABILITY LIMIT Kp {}: no steady state", fmt_limit(c.stability_limit)),
+            style::warning(theme),
+        )
+    });
     head.extend(sweep_lines(app));
+    let head = text::fit(head, area.width);
     let [h, body] = Layout::vertical([Constraint::Length(head.len() as u16), Constraint::Min(0)]).areas(area);
-    frame.render_widget(Paragraph::new(head), h);
+    text::lines(frame, h, head);
     if area.height >= PHASE_FROM_ROWS {
         let [a, b, cc, d] = Layout::vertical([Constraint::Ratio(1, 4); 4]).areas(body);
         chart(frame, a, app, "|tip / base| dB", &c.at_kp.tip_db, &c.open.tip_db, "dB", Of::TipDb);

@@ -3,10 +3,9 @@
 
 use ratatui::layout::Rect;
 use ratatui::text::{Line, Span};
-use ratatui::widgets::Paragraph;
 use ratatui::Frame;
 
-use super::style;
+use super::{style, text};
 use crate::tui::app::{App, Mode};
 use crate::tui::update::{fmt_kp, fmt_limit};
 
@@ -63,7 +62,7 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App) {
         None if !p.stable => lines.push(Line::styled("  no steady state: it grows", style::warning(theme))),
         None => {}
     }
-    frame.render_widget(Paragraph::new(lines), area);
+    text::lines(frame, area, text::fit(lines, area.width));
 }
 
 use ratatui::style::Style;

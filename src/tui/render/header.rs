@@ -6,7 +6,7 @@ use ratatui::text::{Line, Span};
 use ratatui::widgets::Paragraph;
 use ratatui::Frame;
 
-use super::style;
+use super::{style, text};
 use crate::tui::app::App;
 use crate::tui::update::fmt_kp;
 
@@ -21,18 +21,34 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App) {
     let bench = if app.config.simulated { "simulated bench" } else { "real bench" };
     let rest = format!(" {} | {bench} | {:.0} Hz ", app.config.profile, app.config.sample_rate_hz);
     let stopped = app.stopped.as_ref().map(|r| format!(" LOOP STOPPED: {r} "));
-    let mut spans = vec![Span::styled(state, banner)];
-    if let Some(r) = &app.recording {
+    let rec = app.recording.as_ref().map(|r| {
         let name =
             std::path::Path::new(&r.path).file_name().map_or(r.path.clone(), |n| n.to_string_lossy().into());
-        spans.push(Span::styled(format!(" REC {name} {} ", fmt_bytes(r.bytes)), style::warning(theme)));
-    }
-    spans.push(Span::styled(rest, banner));
-    if let Some(s) = stopped {
-        spans.push(Span::styled(s, style::warning(theme)));
-    }
+        (format!(" REC {name} {} ", fmt_bytes(r.bytes)), format!(" REC {} ", fmt_bytes(r.bytes)))
+    });
+    // The longest that fits: the profile and bench go first, then the file's name.
+    let build = |rest: &str, rec_full: bool| {
+        let mut spans = vec![Span::styled(state.clone(), banner)];
+        if let Some((full, short)) = &rec {
+            spans.push(Span::styled(
+                if rec_full { full.clone() } else { short.clone() },
+                style::warning(theme),
+            ));
+        }
+        spans.push(Span::styled(rest.to_string(), banner));
+        if let Some(s) = &stopped {
+            spans.push(Span::styled(s.clone(), style::warning(theme)));
+        }
+        Line::from(spans)
+    };
+    let short_rest = format!(" {} ", app.config.profile);
+    let line = [build(&rest, true), build(&short_rest, true), build(&rest, false), build(&short_rest, false)]
+        .into_iter()
+        .find(|l| l.width() <= usize::from(area.width))
+        .unwrap_or_else(|| build("", false));
     // The banner style fills the whole line.
-    frame.render_widget(Paragraph::new(Line::from(spans)).style(banner), area);
+    text::check(area, std::slice::from_ref(&line));
+    frame.render_widget(Paragraph::new(line).style(banner), area);
 }
 
 /// A file size as shown: B, kB, MB.

@@ -7,7 +7,7 @@ use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Clear, Paragraph};
 use ratatui::Frame;
 
-use super::style;
+use super::{style, text};
 use crate::tui::app::{App, Mode, Theme};
 use crate::tui::keymap::HELP;
 use crate::tui::update::{fmt_kp, fmt_limit};
@@ -90,9 +90,17 @@ pub fn render_overlays(frame: &mut Frame, area: Rect, app: &App) {
                 ])
             })
             .collect();
+        lines.push(Line::styled(
+            "History: n runs at a gain, NS of them Not Settled within the record.",
+            style::dim(theme),
+        ));
         lines.push(Line::styled("Every way out disarms and drives the actuators to 0 V.", style::dim(theme)));
         let w = lines.iter().map(|l| l.width()).max().unwrap_or(40) as u16 + 2;
         let r = centered(area, w, lines.len() as u16 + 2);
+        text::check(
+            Rect::new(r.x + 1, r.y + 1, r.width.saturating_sub(2), r.height.saturating_sub(2)),
+            &lines,
+        );
         frame.render_widget(Clear, r);
         frame.render_widget(Paragraph::new(lines).block(boxed(theme, "Keys (? or Esc closes)")), r);
     }

@@ -22,11 +22,13 @@ pub mod header;
 pub mod help;
 pub mod hint;
 pub mod measure;
+pub mod plot;
 pub mod readouts;
 pub mod scope;
 pub mod settling_plot;
 pub mod status;
 pub mod style;
+pub mod text;
 
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::text::Line;
@@ -53,11 +55,13 @@ pub struct Areas {
     pub hint: Rect,
 }
 
-pub fn layout(area: Rect, simulated: bool) -> Areas {
+/// The regions at this size; `notice_rows` (1 to 3) for the notice line,
+/// which takes more rows when its message needs them.
+pub fn layout(area: Rect, simulated: bool, notice_rows: u16) -> Areas {
     let [header, body, notice, hint] = Layout::vertical([
         Constraint::Length(1),
         Constraint::Min(0),
-        Constraint::Length(1),
+        Constraint::Length(notice_rows.clamp(1, 3)),
         Constraint::Length(1),
     ])
     .areas(area);
@@ -78,17 +82,19 @@ pub fn layout(area: Rect, simulated: bool) -> Areas {
 /// Fold columns of the scope at this size: one per dot column.
 pub fn scope_columns(size: (u16, u16), theme: Theme, simulated: bool) -> usize {
     let area = Rect::new(0, 0, size.0.max(MIN_SIZE.0), size.1.max(MIN_SIZE.1));
-    let w = layout(area, simulated).scope.width.saturating_sub(Y_LABEL_W).max(1);
+    let w = layout(area, simulated, 1).scope.width.saturating_sub(Y_LABEL_W).max(1);
     usize::from(w) * if theme.braille { 2 } else { 1 }
 }
 
 pub fn render(frame: &mut Frame, app: &App) {
+    text::reset();
+    plot::reset();
     let area = frame.area();
     if area.width < MIN_SIZE.0 || area.height < MIN_SIZE.1 {
         too_small(frame, area, app);
         return;
     }
-    let a = layout(area, app.config.simulated);
+    let a = layout(area, app.config.simulated, hint::notice_rows(app, area.width));
     header::render(frame, a.header, app);
     let left = a.scope.union(a.readouts);
     let right_rest = a.excitation.union(a.health);

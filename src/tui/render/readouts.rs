@@ -4,10 +4,9 @@
 
 use ratatui::layout::Rect;
 use ratatui::text::{Line, Span};
-use ratatui::widgets::Paragraph;
 use ratatui::Frame;
 
-use super::style;
+use super::{style, text};
 use crate::tui::app::{App, ACTUATOR_0, ACTUATOR_1, SENSOR_0, SENSOR_1, TIP_REL};
 
 fn num(v: f64) -> String {
@@ -27,14 +26,11 @@ fn num(v: f64) -> String {
 pub fn render(frame: &mut Frame, area: Rect, app: &App) {
     let theme = app.config.theme;
     let frozen = if app.scope.frozen { ", FROZEN" } else { "" };
-    let head = format!(
-        "{:<5}{:>8}{:>8}{:>8}  state lim% 0V%  (last {} s{frozen})",
-        "",
-        "now",
-        "peak",
-        "RMS",
-        app.scope.window_s()
-    );
+    let columns = format!("{:<5}{:>8}{:>8}{:>8}  state lim% 0V%", "", "now", "peak", "RMS");
+    // The window, where there is room (the scope's axis says it too).
+    let window = format!("  (last {} s{frozen})", app.scope.window_s());
+    let head =
+        if columns.len() + window.len() <= usize::from(area.width) { columns + &window } else { columns };
     let mut lines = vec![Line::styled(head, style::dim(theme))];
     let mut rows = vec![(SENSOR_0, "s0 V"), (SENSOR_1, "s1 V"), (ACTUATOR_0, "a0 V"), (ACTUATOR_1, "a1 V")];
     if app.config.simulated {
@@ -52,9 +48,12 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App) {
             let sat = &app.saturation;
             let (zero, limit) = sat.fractions(i);
             spans.push(Span::raw("  "));
-            if sat.now_limit[i] {
+            if !app.armed {
+                // Disarmed: at 0 V because the loop holds it there, not clipped.
+                spans.push(Span::styled("off", style::dim(theme)));
+            } else if sat.now_limit[i] {
                 spans.push(Span::styled("SAT", style::saturated(theme)));
-            } else if sat.now_zero[i] && app.armed {
+            } else if sat.now_zero[i] {
                 spans.push(Span::styled("0V ", style::at_zero(theme)));
             } else {
                 spans.push(Span::raw("ok "));
@@ -68,5 +67,5 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App) {
         }
         lines.push(Line::from(spans));
     }
-    frame.render_widget(Paragraph::new(lines), area);
+    text::lines(frame, area, lines);
 }

@@ -12,6 +12,7 @@ use ratatui::text::{Line, Span};
 use ratatui::Frame;
 
 use super::style::{self, TRACE_MARKS};
+use super::text;
 use super::Y_LABEL_W;
 use crate::tui::app::TRACES;
 use crate::tui::app::{
@@ -122,7 +123,7 @@ fn render_chart(
     if app.scope.manual.is_some() {
         spans.push(Span::styled("Y held ", style::dim(theme)));
     }
-    buf.set_line(area.x, area.y, &Line::from(spans), area.width);
+    text::put_line(buf, area.x, area.y, &Line::from(spans), area.width);
 
     let plot_h = area.height - 1 - u16::from(x_axis);
     if plot_h == 0 {

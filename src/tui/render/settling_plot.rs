@@ -7,12 +7,11 @@
 
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::{Color, Modifier, Style};
-use ratatui::symbols::Marker;
 use ratatui::text::{Line, Span};
-use ratatui::widgets::{Axis, Chart, Dataset, GraphType, Paragraph};
 use ratatui::Frame;
 
-use super::style;
+use super::plot::{self, Axes, Draw, Mark, Series};
+use super::{style, text};
 use crate::tui::app::{App, Theme};
 use crate::tui::measure::settling_by_gain;
 use crate::tui::update::fmt_kp;
@@ -62,34 +61,39 @@ impl KpAxis {
         }
     }
 
-    /// Labels at evenly spaced positions (as `Chart` places them): the Kp there.
-    pub fn labels(&self, n: usize) -> Vec<String> {
-        (0..n)
-            .map(|i| {
-                let x = self.x0 + (self.x1 - self.x0) * i as f64 / (n.max(2) - 1) as f64;
-                match self.log {
-                    true if x < self.zero_x + 0.5 * ZERO_SLOT_DECADES => {
-                        if i == 0 && self.x0 <= self.zero_x {
-                            "0 |".to_string()
-                        } else {
-                            String::new()
-                        }
-                    }
-                    true => fmt_kp(round2(10f64.powf(x))),
-                    false => fmt_kp(round2(x.max(0.0))),
+    /// X ticks at the gains themselves: Kp 0 (in its slot), the smallest
+    /// and the largest positive gain of `kps`, then the decades (log) or
+    /// round steps (linear) between, in that order of importance.
+    pub fn ticks(&self, kps: &[f64]) -> Vec<(f64, String)> {
+        let pos: Vec<f64> = kps.iter().copied().filter(|&k| k > 0.0).collect();
+        let lo = pos.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = pos.iter().copied().fold(0.0, f64::max);
+        let mut out = Vec::new();
+        if kps.iter().any(|&k| k <= 0.0) || !self.log {
+            out.push((self.x(0.0), "0".to_string()));
+        }
+        if hi > 0.0 {
+            out.push((self.x(lo), fmt_kp(lo)));
+            out.push((self.x(hi), fmt_kp(hi)));
+        }
+        if self.log && hi > 0.0 {
+            let mut d = 10f64.powf(lo.log10().ceil());
+            while d < hi {
+                if d > lo {
+                    out.push((self.x(d), fmt_kp(d)));
                 }
-            })
-            .collect()
+                d *= 10.0;
+            }
+        } else if hi > 0.0 {
+            let step = crate::tui::app::nice_step(hi / 3.0);
+            let mut v = step;
+            while v < hi {
+                out.push((v, fmt_kp(v)));
+                v += step;
+            }
+        }
+        out
     }
-}
-
-/// Two significant figures.
-fn round2(v: f64) -> f64 {
-    if v <= 0.0 || !v.is_finite() {
-        return 0.0;
-    }
-    let p = 10f64.powf(v.log10().floor() - 1.0);
-    (v / p).round() * p
 }
 
 fn reference_style(theme: Theme) -> Style {
@@ -108,10 +112,17 @@ fn prediction_style(theme: Theme) -> Style {
     }
 }
 
-/// Marks of each kind, as the legend names them.
-pub const MARK_RESULT: &str = "•";
-pub const MARK_MEAN: &str = "█";
-pub const MARK_REFERENCE: &str = "▄";
+/// The marks of the plot, by what they show: each its own shape, so the
+/// kinds stay apart without colour.
+pub fn marks(theme: Theme) -> [(&'static str, Mark, Draw); 5] {
+    [
+        ("run", Mark::char(theme, "•", "o"), Draw::Points),
+        ("mean", Mark::char(theme, "█", "#"), Draw::Points),
+        ("range", Mark::char(theme, "│", "|"), Draw::Line),
+        ("paper", Mark::char(theme, "▄", "x"), Draw::Points),
+        ("headless", Mark::line(theme, "."), Draw::Line),
+    ]
+}
 
 pub fn render(frame: &mut Frame, area: Rect, app: &App) {
     let theme = app.config.theme;
@@ -153,89 +164,61 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App) {
         .max(1.0)
         * 1.1;
 
+    let [run, mean, range, paper, headless] = marks(theme);
+    let entry = |(name, mark, draw): (&str, Mark, Draw), st: Style| {
+        Span::styled(format!("{} {name}", mark.sample(draw)), st)
+    };
     let mut legend = vec![
-        Span::styled(format!("{MARK_RESULT} run "), style::trace(theme, 0)),
-        Span::styled(format!("{MARK_MEAN} mean | range "), style::good(theme)),
+        entry(run, style::trace(theme, 0)),
+        entry(mean, style::good(theme)),
+        entry(range, style::good(theme)),
     ];
     if reference.is_some() {
-        legend.push(Span::styled(format!("{MARK_REFERENCE} paper "), reference_style(theme)));
+        legend.push(entry(paper, reference_style(theme)));
     }
     if app.headless.is_some() {
-        legend.push(Span::styled("— headless", prediction_style(theme)));
+        legend.push(entry(headless, prediction_style(theme)));
     }
-    let mut head =
-        vec![Line::from(style::title_line(theme, "Settling time vs Kp (s)", area.width)), Line::from(legend)];
-    match (&app.headless, &app.headless_note) {
-        (Some(h), _) => head.push(Line::styled(format!("headless: {}", h.dir.display()), style::dim(theme))),
-        (None, Some(note)) => {
-            head.push(Line::styled(format!("no headless prediction: {note}"), style::dim(theme)))
-        }
-        (None, None) => {}
+    let mut head = vec![Line::from(style::title_line(theme, "Settling time vs Kp (s)", area.width))];
+    head.extend(text::pack(legend, usize::from(area.width)));
+    let note = match (&app.headless, &app.headless_note) {
+        (Some(h), _) => Some(format!("headless: {}", h.dir.display())),
+        (None, Some(note)) => Some(format!("no headless prediction: {note}")),
+        (None, None) => None,
+    };
+    if let Some(n) = note {
+        head.extend(
+            text::wrap(&n, usize::from(area.width), "  ")
+                .into_iter()
+                .map(|r| Line::styled(r, style::dim(theme))),
+        );
     }
     let [h, body] = Layout::vertical([Constraint::Length(head.len() as u16), Constraint::Min(0)]).areas(area);
-    frame.render_widget(Paragraph::new(head), h);
+    text::lines(frame, h, head);
     if body.height < 4 {
         return;
     }
-    let line_marker = if theme.braille { Marker::Braille } else { Marker::Dot };
-    let mut sets = Vec::new();
+    let mut series = Vec::new();
     if !pred.is_empty() {
-        sets.push(
-            Dataset::default()
-                .name("headless")
-                .marker(line_marker)
-                .graph_type(GraphType::Line)
-                .style(prediction_style(theme))
-                .data(&pred),
-        );
+        series.push(Series::new(headless.0, &pred, headless.2, headless.1, prediction_style(theme)));
     }
     for s in &spreads {
-        sets.push(
-            Dataset::default()
-                .marker(line_marker)
-                .graph_type(GraphType::Line)
-                .style(style::good(theme))
-                .data(s),
-        );
+        series.push(Series::new(range.0, s, range.2, range.1, style::good(theme)));
     }
     if !refs.is_empty() {
-        sets.push(
-            Dataset::default()
-                .name("paper")
-                .marker(Marker::HalfBlock)
-                .graph_type(GraphType::Scatter)
-                .style(reference_style(theme))
-                .data(&refs),
-        );
+        series.push(Series::new(paper.0, &refs, paper.2, paper.1, reference_style(theme)));
     }
     // The mean last: on top of the results it is the mean of.
-    sets.push(
-        Dataset::default()
-            .name("this run")
-            .marker(Marker::Dot)
-            .graph_type(GraphType::Scatter)
-            .style(style::trace(theme, 0))
-            .data(&dots),
-    );
-    sets.push(
-        Dataset::default()
-            .name("mean")
-            .marker(Marker::Block)
-            .graph_type(GraphType::Scatter)
-            .style(style::good(theme))
-            .data(&means),
-    );
-    let xl: Vec<Line> = axis.labels(3).into_iter().map(Line::raw).collect();
-    let chart = Chart::new(sets)
-        .x_axis(Axis::default().bounds([axis.x0, axis.x1]).labels(xl).style(style::dim(theme)))
-        .y_axis(
-            Axis::default()
-                .bounds([0.0, y_hi])
-                .labels(vec![Line::raw("0"), Line::raw(format!("{y_hi:.0} s"))])
-                .style(style::dim(theme)),
-        )
-        .legend_position(None);
-    frame.render_widget(chart, body);
+    series.push(Series::new(run.0, &dots, run.2, run.1, style::trace(theme, 0)));
+    series.push(Series::new(mean.0, &means, mean.2, mean.1, style::good(theme)));
+    let axes = Axes {
+        x: (axis.x0, axis.x1),
+        y: (0.0, y_hi),
+        x_ticks: axis.ticks(&kps),
+        y_top: format!("{y_hi:.0} s"),
+        y_bottom: "0".into(),
+    };
+    plot::draw(frame.buffer_mut(), body, &axes, &series, theme);
 }
 
 #[cfg(test)]
@@ -249,14 +232,17 @@ mod tests {
         assert_eq!(a.x(1000.0), 3.0);
         assert!(a.x(0.0) < a.x(120.0) - 0.3, "Kp 0 left of the smallest gain");
         assert!(a.x0 < a.x(0.0) && a.x1 > a.x(3040.0));
-        let l = a.labels(3);
-        assert_eq!(l[0], "0 |");
-        // The right end: 10^(log10 3040 + 0.08·(log10 3040 − log10 120)) = 3920 → 3900.
-        assert_eq!(l[2], "3900");
-        // Within a decade: linear.
+        // Ticks at the gains: 0 in its slot, 120 and 3040, then the decade between.
+        let t = a.ticks(&[0.0, 120.0, 3040.0]);
+        let labels: Vec<&str> = t.iter().map(|t| t.1.as_str()).collect();
+        assert_eq!(labels, ["0", "120", "3040", "1000"]);
+        assert_eq!(t[0].0, a.x(0.0));
+        assert_eq!(t[2].0, 3040f64.log10());
+        // Within a decade: linear, round steps of 1-2-5 under a third of the top.
         let a = KpAxis::new(&[0.0, 500.0, 1000.0]);
         assert!(!a.is_log());
         assert_eq!(a.x(500.0), 500.0);
-        assert_eq!(a.labels(3), ["0", "500", "1100"]);
+        let labels: Vec<String> = a.ticks(&[0.0, 500.0, 1000.0]).into_iter().map(|t| t.1).collect();
+        assert_eq!(labels, ["0", "500", "1000", "200", "400", "600", "800"]);
     }
 }

@@ -2,10 +2,9 @@
 
 use ratatui::layout::Rect;
 use ratatui::text::{Line, Span};
-use ratatui::widgets::Paragraph;
 use ratatui::Frame;
 
-use super::style;
+use super::{style, text};
 use crate::control::LoopCpu;
 use crate::tui::app::App;
 
@@ -45,13 +44,21 @@ pub fn render_excitation(frame: &mut Frame, area: Rect, app: &App) {
         lines.push(Line::raw("external: shaker or robot"));
         lines.push(Line::styled("(x/s do not drive it)", style::dim(theme)));
     }
-    frame.render_widget(Paragraph::new(lines), area);
+    text::lines(frame, area, text::fit(lines, area.width));
 }
 
 pub fn render_health(frame: &mut Frame, area: Rect, app: &App) {
     let theme = app.config.theme;
     let mut lines = vec![Line::from(style::title_line(theme, "Loop health", area.width))];
-    lines.push(Line::raw(app.config.backend.clone()));
+    // The bench, shorter (without its parenthesis) when the panel is short.
+    let full = text::wrap(&app.config.backend, usize::from(area.width), "  ");
+    let short = app.config.backend.split(" (").next().unwrap_or_default().to_string();
+    let rows_needed = 1 + full.len() + if app.stats.is_some() { 4 } else { 1 };
+    if rows_needed <= usize::from(area.height) {
+        lines.extend(full.into_iter().map(Line::raw));
+    } else {
+        lines.extend(text::wrap(&short, usize::from(area.width), "  ").into_iter().map(Line::raw));
+    }
     let us = |v: f64| if v < 10.0 { format!("{v:.1}") } else { format!("{v:.0}") };
     match &app.stats {
         Some(s) => {
@@ -88,8 +95,7 @@ pub fn render_health(frame: &mut Frame, area: Rect, app: &App) {
         }
         None => lines.push(Line::styled("waiting for the first statistics", style::dim(theme))),
     }
-    frame.render_widget(Paragraph::new(lines).wrap(Wrap { trim: false }), area);
+    text::lines(frame, area, text::fit(lines, area.width));
 }
 
 use ratatui::style::Style;
-use ratatui::widgets::Wrap;
