@@ -118,7 +118,13 @@ fn render_chart(
     let mut spans = style::title_line(theme, chart.title, 0);
     spans.truncate(1);
     for &t in chart.traces {
-        spans.push(Span::styled(format!("{} {}  ", TRACE_MARKS[t], TRACE_NAMES[t]), style::trace(theme, t)));
+        // One trace draws no mark of its own (braille, or ASCII levels): its name only.
+        let entry = if chart.traces.len() == 1 {
+            format!("{}  ", TRACE_NAMES[t])
+        } else {
+            format!("{} {}  ", TRACE_MARKS[t], TRACE_NAMES[t])
+        };
+        spans.push(Span::styled(entry, style::trace(theme, t)));
     }
     if app.scope.manual.is_some() {
         spans.push(Span::styled("Y held ", style::dim(theme)));
@@ -172,7 +178,15 @@ fn draw_traces(buf: &mut Buffer, plot: Rect, app: &App, chart: &Chart, (lo, hi):
     // Braille dots carry no mark of their own: with colours off, a chart of
     // several traces uses the ASCII marks so the traces stay told apart.
     let braille = theme.braille && (theme.color || chart.traces.len() == 1);
-    let (sx, sy) = if braille { (2usize, 4usize) } else { (1, 1) };
+    // ASCII, one trace: three levels a cell (' - _), a span over levels |.
+    let levels = !braille && chart.traces.len() == 1;
+    let (sx, sy) = if braille {
+        (2usize, 4usize)
+    } else if levels {
+        (1, 3)
+    } else {
+        (1, 1)
+    };
     let dots_w = usize::from(plot.width) * sx;
     let dots_h = usize::from(plot.height) * sy;
     let cells = usize::from(plot.width) * usize::from(plot.height);
@@ -231,7 +245,7 @@ fn draw_traces(buf: &mut Buffer, plot: Rect, app: &App, chart: &Chart, (lo, hi):
             let (r0, r1) = (to_row(vmax), to_row(vmin));
             for r in r0..=r1 {
                 let cell = (r / sy) * usize::from(plot.width) + x / sx;
-                bits[cell] |= if braille { BRAILLE[x % 2][r % 4] } else { 1 };
+                bits[cell] |= if braille { BRAILLE[x % 2][r % 4] } else { 1 << (r % sy) };
                 owner[cell] = Some(t);
             }
         }
@@ -244,7 +258,13 @@ fn draw_traces(buf: &mut Buffer, plot: Rect, app: &App, chart: &Chart, (lo, hi):
         let symbol: &str = if braille {
             char::from_u32(0x2800 + u32::from(bits[i])).unwrap_or(' ').encode_utf8(&mut tmp)
         } else {
-            TRACE_MARKS[t].encode_utf8(&mut tmp)
+            match bits[i] {
+                _ if !levels => TRACE_MARKS[t].encode_utf8(&mut tmp),
+                1 => "'",
+                2 => "-",
+                4 => "_",
+                _ => "|",
+            }
         };
         buf[(x, y)].set_symbol(symbol).set_style(style::trace(theme, t));
     }
