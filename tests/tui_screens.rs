@@ -321,7 +321,7 @@ fn resume_restores_the_armed_state_and_the_sine_a_settling_run_stopped() {
     let notice = h.app.notice.as_ref().expect("notice").text.clone();
     assert!(notice.contains("r resumes (armed at Kp 120, sine 3.590 Hz"), "{notice}");
     let screen = text(h.render(80, 24).backend().buffer());
-    assert!(screen.contains("r resumes: armed at Kp 120"), "{screen}");
+    assert!(screen.contains("r resumes: armed, sine 3.590 Hz"), "{screen}");
     let effects = h.key(KeyCode::Char('r'));
     assert_eq!(
         effects,

@@ -252,6 +252,20 @@ impl Resume {
         (r.armed || r.sine.is_some() || r.motion.is_some()).then_some(r)
     }
 
+    /// Shorter: "armed, sine 3.590 Hz".
+    pub fn brief(&self, app: &App) -> String {
+        let mut parts = Vec::new();
+        if self.armed {
+            parts.push("armed".to_string());
+        }
+        if let Some((f, _)) = self.sine {
+            parts.push(format!("sine {f:.3} Hz"));
+        } else if let Some(name) = self.motion.and_then(|i| app.config.motions.get(i)) {
+            parts.push(name.clone());
+        }
+        parts.join(", ")
+    }
+
     /// In words: "armed at Kp 120, sine 3.590 Hz 70.2 um".
     pub fn describe(&self, app: &App) -> String {
         let mut parts = Vec::new();

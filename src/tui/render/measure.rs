@@ -57,7 +57,7 @@ pub fn render_measurement(frame: &mut Frame, area: Rect, app: &App) {
             ));
         }
         if let Some(r) = &app.resume {
-            lines.extend(wrapped(&format!("r resumes: {}", r.describe(app)), area.width, style::good(theme)));
+            lines.extend(wrapped(&format!("r resumes: {}", r.brief(app)), area.width, style::good(theme)));
         }
         text::lines(frame, Rect { height: area.height.min(lines.len() as u16), ..area }, lines);
         return;
@@ -135,7 +135,7 @@ pub fn render_measurement(frame: &mut Frame, area: Rect, app: &App) {
     };
     lines.extend(wrapped(&detail, area.width, Style::new()));
     if let (false, Some(r)) = (m.state.running(), &app.resume) {
-        lines.extend(wrapped(&format!("r resumes: {}", r.describe(app)), area.width, style::good(theme)));
+        lines.extend(wrapped(&format!("r resumes: {}", r.brief(app)), area.width, style::good(theme)));
     }
     let (u, k) = unit(m.signal);
     let env: Vec<(f64, f64)> = m.envelope.iter().map(|&(t, v)| (t, v * k)).collect();
@@ -175,9 +175,11 @@ pub fn render_measurement(frame: &mut Frame, area: Rect, app: &App) {
         Some(_) => (None, Some(body)),
         None => (Some(body), None),
     };
-    let draw = |frame: &mut Frame, r: Rect, (t0, t1): (f64, f64), caption: Option<String>| {
+    // The zoom's Y axis: up to 8 bands (the level before the stop goes off
+    // the top), so the last of the decay into the band has rows to show in.
+    let draw = |frame: &mut Frame, r: Rect, (t0, t1): (f64, f64), caption: Option<String>, zoomed: bool| {
         let r = match caption {
-            Some(c) if r.height > 4 => {
+            Some(c) if r.height > 6 => {
                 text::lines(frame, Rect { height: 1, ..r }, vec![Line::styled(c, style::dim(theme))]);
                 Rect { y: r.y + 1, height: r.height - 1, ..r }
             }
@@ -186,6 +188,10 @@ pub fn render_measurement(frame: &mut Frame, area: Rect, app: &App) {
         let in_window: Vec<(f64, f64)> =
             env.iter().copied().filter(|p| p.0 >= t0 - 1e-9 && p.0 <= t1).collect();
         let peak = in_window.iter().map(|p| p.1).fold(0.0, f64::max);
+        let peak = match band {
+            Some(b) if zoomed => peak.min(8.0 * b),
+            _ => peak,
+        };
         let y_hi = peak.max(band.unwrap_or(0.0) * 2.0).max(1e-9) * 1.05;
         let band_line: Vec<(f64, f64)> = band.map(|b| vec![(t0, b), (t1, b)]).unwrap_or_default();
         let stop_line = vec![(switch, 0.0), (switch, y_hi)];
@@ -211,10 +217,10 @@ pub fn render_measurement(frame: &mut Frame, area: Rect, app: &App) {
         plot::draw(frame.buffer_mut(), r, &axes, &series, theme);
     };
     if let Some(r) = whole {
-        draw(frame, r, (0.0, t_end), zoom.map(|_| "whole record".to_string()));
+        draw(frame, r, (0.0, t_end), zoom.map(|_| "whole record".to_string()), false);
     }
     if let (Some(r), Some(w)) = (part, zoom) {
-        draw(frame, r, w, Some("the decay, zoomed".to_string()));
+        draw(frame, r, w, Some("the decay, zoomed".to_string()), true);
     }
 }
 

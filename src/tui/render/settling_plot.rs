@@ -171,7 +171,7 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App) {
     let mut legend = vec![
         entry(run, style::trace(theme, 0)),
         entry(mean, style::good(theme)),
-        entry(range, style::good(theme)),
+        entry((range.0, range.1, Draw::Points), style::good(theme)),
     ];
     if reference.is_some() {
         legend.push(entry(paper, reference_style(theme)));
