@@ -697,6 +697,10 @@ fn resume(app: &mut App) -> Vec<Effect> {
     if busy(app) {
         return Vec::new();
     }
+    if app.measure.as_ref().is_some_and(|m| m.state == MeasureState::WaitingTrigger) {
+        app.warn("a settling measurement waits for its trigger: c cancels it, then r resumes");
+        return Vec::new();
+    }
     let Some(r) = app.resume.clone() else {
         app.info("nothing to resume (r restores what a measurement stopped: armed, the excitation)");
         return Vec::new();

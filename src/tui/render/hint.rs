@@ -43,7 +43,9 @@ pub fn render_notice(frame: &mut Frame, area: Rect, app: &App) {
 
 /// The hint's wordings for the current mode and screen, longest first.
 pub fn hint_texts(app: &App) -> Vec<String> {
-    let resume = app.resume.is_some() && !app.measuring();
+    let waiting =
+        app.measure.as_ref().is_some_and(|m| m.state == crate::tui::measure::MeasureState::WaitingTrigger);
+    let resume = app.resume.is_some() && !app.measuring() && !waiting;
     let r = if resume { "r resume " } else { "" };
     let v: Vec<String> = match app.mode {
         Mode::KpEntry(_) => vec!["type a gain  Enter select  Backspace delete  Esc cancel".into()],

@@ -134,7 +134,8 @@ pub fn render_measurement(frame: &mut Frame, area: Rect, app: &App) {
         MeasureState::Aborted(why) => format!("{why}: bench safe, history unchanged"),
     };
     lines.extend(wrapped(&detail, area.width, Style::new()));
-    if let (false, Some(r)) = (m.state.running(), &app.resume) {
+    let ended = matches!(m.state, MeasureState::Done(_) | MeasureState::Aborted(_));
+    if let (true, Some(r)) = (ended, &app.resume) {
         lines.extend(wrapped(&format!("r resumes: {}", r.brief(app)), area.width, style::good(theme)));
     }
     let (u, k) = unit(m.signal);
@@ -149,7 +150,10 @@ pub fn render_measurement(frame: &mut Frame, area: Rect, app: &App) {
                 format!("{} peak per {ENVELOPE_BIN_S} s", envelope_mark.sample(Draw::Line)),
                 style::trace(theme, 4),
             ),
-            Span::styled(format!("{} band {b} {u}", band_mark.sample(Draw::Dashed)), style::warning(theme)),
+            Span::styled(
+                format!("{} band {} {u}", band_mark.sample(Draw::Dashed), fmt_kp((b * 1e3).round() / 1e3)),
+                style::warning(theme),
+            ),
             Span::styled(format!("{} stop", stop_mark.sample(Draw::Points)), style::dim(theme)),
         ];
         lines.extend(text::pack(legend, usize::from(area.width)));
@@ -206,11 +210,11 @@ pub fn render_measurement(frame: &mut Frame, area: Rect, app: &App) {
         let axes = Axes {
             x: (t0, t1),
             y: (0.0, y_hi),
-            x_ticks: vec![
-                (t0, format!("{t0:.0} s")),
-                ((t0 + t1) / 2.0, format!("{:.0} s", (t0 + t1) / 2.0)),
-                (t1, format!("{t1:.0} s")),
-            ],
+            x_ticks: {
+                // Whole seconds, tenths on a window under 10 s.
+                let d = usize::from(t1 - t0 < 10.0);
+                [t0, (t0 + t1) / 2.0, t1].iter().map(|&t| (t, format!("{t:.d$} s"))).collect()
+            },
             y_top: format!("{} {u}", fmt_sig(y_hi)),
             y_bottom: "0".into(),
         };
