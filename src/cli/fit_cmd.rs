@@ -22,8 +22,8 @@ use avc_tui::identify::{
     IdentifyError, MeasuredFrf, Params, Recording, SensorSignal, StepSchedule,
 };
 use avc_tui::model::build::build_model;
-use avc_tui::profile::load::parse_profile;
-use avc_tui::profile::{resolve_profile_path, Excitation, ExperimentKind, Profile};
+use avc_tui::profile::load::{parse_profile, read_input_text};
+use avc_tui::profile::{resolve_profile_path, Excitation, ExperimentKind, Profile, ProfileError};
 use avc_tui::report::{write_atomic, write_own_file, LinePlot, ReportError, Series, SIGNATURE};
 
 use super::UsageError;
@@ -58,11 +58,13 @@ pub struct FitArgs {
     pub chirps: Vec<String>,
     /// The band of the chirp FRFs, Hz (default: the profile's chirp
     /// experiment's sweep, 10 % of its span in from each end).
-    #[arg(long, value_name = "FROM,TO", value_delimiter = ',', num_args = 2)]
+    #[arg(long, value_name = "FROM,TO", value_delimiter = ',', num_args = 1..=2, allow_hyphen_values = true)]
     pub chirp_band: Option<Vec<f64>>,
-    /// DFT bins averaged per chirp FRF point (the coherence needs at least 2).
-    #[arg(long, value_name = "N", default_value_t = 4)]
-    pub chirp_bins: usize,
+    /// DFT bins averaged per chirp FRF point (the coherence needs at least 2;
+    /// more than 1024 would average a 1 mHz record into one point).
+    #[arg(long, value_name = "N", default_value_t = 4,
+          value_parser = clap::value_parser!(u64).range(2..=1024))]
+    pub chirp_bins: u64,
     /// Also fit the λ_RE, λ_IMG weights of Eq 24 to the measured sensor
     /// voltages (after the other constants), and write them to [model].
     #[arg(long)]
@@ -103,9 +105,13 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
     let out =
         args.out.as_ref().ok_or_else(|| UsageError("--out FILE is required with --recording".into()))?;
     let profile_path = resolve_profile_path(&args.profile)?;
-    let profile_text = std::fs::read_to_string(&profile_path)
-        .with_context(|| format!("reading profile {}", profile_path.display()))?;
+    let profile_text = read_input_text(&profile_path)
+        .map_err(|error| ProfileError::Io { path: profile_path.clone(), error })?;
     let profile = parse_profile(&profile_text, &profile_path)?;
+    if let Some(band) = &args.chirp_band {
+        chirp_band(band, profile.controller.sample_rate_hz)?;
+    }
+    check_inputs(args)?;
     check_out(out)?;
     if let Some(svg) = &args.svg {
         check_svg(svg)?;
@@ -200,6 +206,29 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
         outln!("wrote {}", svg.display());
     }
     Ok(())
+}
+
+/// Every file `fit` will read, checked before the first is read: a FIFO, a
+/// device, a missing or oversized file and a bad `@KP` are refused (exit 2)
+/// before any work.
+fn check_inputs(args: &FitArgs) -> anyhow::Result<()> {
+    let mut paths: Vec<PathBuf> = Vec::new();
+    for spec in args.recordings.iter().chain(&args.chirps) {
+        paths.push(recording_spec(spec)?.0);
+    }
+    paths.extend(args.decays.iter().cloned());
+    paths.extend(args.summary.iter().cloned());
+    for p in &paths {
+        check_input(p)?;
+    }
+    Ok(())
+}
+
+/// [`avc_tui::profile::load::check_input_file`] as a usage error naming the file.
+pub(super) fn check_input(path: &Path) -> Result<(), UsageError> {
+    avc_tui::profile::load::check_input_file(path)
+        .map(|_| ())
+        .map_err(|e| UsageError(format!("{}: cannot read: {e}", path.display())))
 }
 
 pub(super) fn output_error(e: ReportError) -> anyhow::Error {
@@ -321,7 +350,7 @@ fn chirp_frfs(profile: &Profile, args: &FitArgs, sensor: SensorSignal) -> anyhow
         return Ok(Vec::new());
     }
     let (from_hz, to_hz) = match &args.chirp_band {
-        Some(b) => (b[0], b[1]),
+        Some(b) => chirp_band(b, profile.controller.sample_rate_hz)?,
         None => {
             let band = profile.experiments.iter().find_map(|e| match e.excitation {
                 Excitation::Chirp { start_hz, stop_hz, .. } => {
@@ -339,14 +368,7 @@ fn chirp_frfs(profile: &Profile, args: &FitArgs, sensor: SensorSignal) -> anyhow
             (a + 0.1 * (b - a), b - 0.1 * (b - a))
         }
     };
-    if args.chirp_bins < 2 {
-        return Err(UsageError(format!(
-            "--chirp-bins {}: the coherence needs at least 2 bins per point",
-            args.chirp_bins
-        ))
-        .into());
-    }
-    let options = ChirpOptions { from_hz, to_hz, bins_per_point: args.chirp_bins };
+    let options = ChirpOptions { from_hz, to_hz, bins_per_point: args.chirp_bins as usize };
     let bad = |e: IdentifyError| anyhow::Error::from(UsageError(e.to_string()));
     let mut out = Vec::new();
     for spec in &args.chirps {
@@ -369,6 +391,26 @@ fn chirp_frfs(profile: &Profile, args: &FitArgs, sensor: SensorSignal) -> anyhow
         out.push(frf);
     }
     Ok(out)
+}
+
+/// `--chirp-band FROM,TO` (or `FROM TO`): two finite frequencies, rising,
+/// below the Nyquist frequency of the loop that recorded the chirp.
+fn chirp_band(band: &[f64], sample_rate_hz: f64) -> Result<(f64, f64), UsageError> {
+    let nyquist = sample_rate_hz / 2.0;
+    match *band {
+        [from, to] if from.is_finite() && to.is_finite() && from > 0.0 && from < to && to < nyquist => {
+            Ok((from, to))
+        }
+        [from, to] => Err(UsageError(format!(
+            "--chirp-band {from},{to}: must be 0 < FROM < TO < {nyquist} Hz (half the profile's \
+             controller.sample_rate_hz: a recording holds nothing above it)"
+        ))),
+        _ => Err(UsageError(format!(
+            "--chirp-band: give two frequencies, FROM,TO in Hz (got {} value{})",
+            band.len(),
+            if band.len() == 1 { "" } else { "s" }
+        ))),
+    }
 }
 
 /// `--lambda`: the circuit by Eq 25 with it free (the paper's procedure)

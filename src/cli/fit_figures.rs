@@ -21,8 +21,8 @@ use avc_tui::identify::figures::{
     FigureResult, FigureSet, FiguresOptions, Unknown, Values, MARKDOWN_HEADER,
 };
 use avc_tui::identify::IdentifyError;
-use avc_tui::profile::load::parse_profile;
-use avc_tui::profile::{resolve_profile_path, Profile};
+use avc_tui::profile::load::{parse_profile, read_input_text};
+use avc_tui::profile::{resolve_profile_path, Profile, ProfileError};
 use avc_tui::report::{write_own_file, SIGNATURE};
 
 use super::fit_cmd::{check_out, check_svg, output_error, utc_now, FitArgs};
@@ -65,8 +65,7 @@ pub struct FiguresArgs {
 
 fn load(name: &str) -> anyhow::Result<(Profile, String, PathBuf)> {
     let path = resolve_profile_path(name)?;
-    let text =
-        std::fs::read_to_string(&path).with_context(|| format!("reading profile {}", path.display()))?;
+    let text = read_input_text(&path).map_err(|error| ProfileError::Io { path: path.clone(), error })?;
     let profile = parse_profile(&text, &path)?;
     Ok((profile, text, path))
 }
@@ -74,6 +73,7 @@ fn load(name: &str) -> anyhow::Result<(Profile, String, PathBuf)> {
 pub fn run(args: &FitArgs, figures_path: &Path) -> anyhow::Result<()> {
     let f = &args.figures;
     let bad = |e: IdentifyError| anyhow::Error::from(UsageError(e.to_string()));
+    super::fit_cmd::check_input(figures_path)?;
     let set = FigureSet::from_file(figures_path).map_err(bad)?;
     let (profile, text, profile_path) = load(&args.profile)?;
     if let Some(out) = &args.out {

@@ -86,13 +86,15 @@ impl SensorSignal {
 impl Recording {
     /// Reads and checks `path`.
     pub fn from_file(path: &Path) -> Result<Recording, IdentifyError> {
-        let text = std::fs::read_to_string(path)
+        let text = crate::profile::load::read_input_text(path)
             .map_err(|e| IdentifyError::Io { path: path.to_path_buf(), message: e.to_string() })?;
         Recording::parse(&text, path)
     }
 
     /// Parses the text of a recording; `path` names it in errors.
     pub fn parse(text: &str, path: &Path) -> Result<Recording, IdentifyError> {
+        // A UTF-8 byte-order mark (a spreadsheet's export) is not part of the header.
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let bad = |line: usize, problem: String| IdentifyError::Recording {
             path: path.to_path_buf(),
             line,

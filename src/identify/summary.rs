@@ -23,7 +23,7 @@ pub struct SweepRun {
 /// The sweep of `experiment` at `kp` in the summary at `path`; `Ok(None)`
 /// when the summary has no such case.
 pub fn sweep_run(path: &Path, experiment: &str, kp: f64) -> Result<Option<SweepRun>, IdentifyError> {
-    let text = std::fs::read_to_string(path)
+    let text = crate::profile::load::read_input_text(path)
         .map_err(|e| IdentifyError::Io { path: path.to_path_buf(), message: e.to_string() })?;
     let bad = |problem: String| IdentifyError::Analysis { path: path.to_path_buf(), problem };
     let v: serde_json::Value = serde_json::from_str(&text)

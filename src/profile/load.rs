@@ -164,42 +164,56 @@ fn not_regular(meta: &std::fs::Metadata) -> String {
     format!("is {kind}; a profile or recording must be a regular file")
 }
 
+fn too_big(n: u64) -> std::io::Error {
+    std::io::Error::new(
+        std::io::ErrorKind::InvalidData,
+        format!("is {n} bytes, more than the {} MB a profile or recording may be", MAX_INPUT_BYTES >> 20),
+    )
+}
+
+/// What [`read_input_text`] checks before it opens `path`: a regular file
+/// (a FIFO or a device would block or be read forever) of at most
+/// [`MAX_INPUT_BYTES`]. Returns its size. Callers that read several files
+/// check them all with this first, so that a bad last file is refused
+/// before the first is parsed.
+pub fn check_input_file(path: &Path) -> std::io::Result<u64> {
+    let meta = std::fs::metadata(path)?;
+    if !meta.is_file() {
+        return Err(std::io::Error::new(std::io::ErrorKind::InvalidInput, not_regular(&meta)));
+    }
+    if meta.len() > MAX_INPUT_BYTES {
+        return Err(too_big(meta.len()));
+    }
+    Ok(meta.len())
+}
+
 /// The text of a profile or recording: a regular file (checked before it is
 /// opened, so a FIFO or a device is not read forever), at most
 /// [`MAX_INPUT_BYTES`], UTF-8 (an error gives the line and column of the
 /// first invalid byte); a UTF-8 byte-order mark at its start is dropped.
 pub fn read_input_text(path: &Path) -> std::io::Result<String> {
     use std::io::{Error, ErrorKind, Read};
-    let meta = std::fs::metadata(path)?;
-    if !meta.is_file() {
-        return Err(Error::new(ErrorKind::InvalidInput, not_regular(&meta)));
-    }
-    let too_big = |n: u64| {
-        Error::new(
-            ErrorKind::InvalidData,
-            format!("is {n} bytes, more than the {} MB a profile or recording may be", MAX_INPUT_BYTES >> 20),
-        )
-    };
-    if meta.len() > MAX_INPUT_BYTES {
-        return Err(too_big(meta.len()));
-    }
-    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    let len = check_input_file(path)?;
+    let mut bytes = Vec::with_capacity(len as usize);
     std::fs::File::open(path)?.take(MAX_INPUT_BYTES + 1).read_to_end(&mut bytes)?;
     if bytes.len() as u64 > MAX_INPUT_BYTES {
         return Err(too_big(bytes.len() as u64));
     }
-    let body = bytes.strip_prefix(b"\xEF\xBB\xBF".as_slice()).unwrap_or(&bytes);
-    match std::str::from_utf8(body) {
-        Ok(text) => Ok(text.to_string()),
-        Err(e) => {
-            let valid = std::str::from_utf8(&body[..e.valid_up_to()]).unwrap_or_default();
-            let (line, column) = locate::line_col(valid, valid.len());
-            Err(Error::new(
-                ErrorKind::InvalidData,
-                format!("invalid UTF-8 at line {line}, column {column}: the file must be UTF-8 text"),
-            ))
-        }
+    // The BOM is dropped in place and the bytes become the string without a
+    // copy: a recording near the cap is held once, not twice.
+    if bytes.starts_with(b"\xEF\xBB\xBF") {
+        bytes.drain(..3);
     }
+    String::from_utf8(bytes).map_err(|e| {
+        let body = e.as_bytes();
+        let valid_up_to = e.utf8_error().valid_up_to();
+        let valid = std::str::from_utf8(&body[..valid_up_to]).unwrap_or_default();
+        let (line, column) = locate::line_col(valid, valid.len());
+        Error::new(
+            ErrorKind::InvalidData,
+            format!("invalid UTF-8 at line {line}, column {column}: the file must be UTF-8 text"),
+        )
+    })
 }
 
 /// Longest message from the TOML parser kept, in characters.

@@ -33,7 +33,7 @@ pub struct HeadlessSettling {
 /// The settling rows of `experiment` in the headless result `dir` for `profile`.
 pub fn load(dir: &Path, profile: &str, experiment: &str) -> Result<HeadlessSettling, String> {
     let marker = dir.join(MARKER_FILE);
-    let text = std::fs::read_to_string(&marker)
+    let text = crate::profile::load::read_input_text(&marker)
         .map_err(|e| format!("{}: {e} (not a headless result directory)", marker.display()))?;
     let m: toml::Table =
         toml::from_str(&text).map_err(|e| format!("{}: not a result marker: {e}", marker.display()))?;
@@ -47,7 +47,8 @@ pub fn load(dir: &Path, profile: &str, experiment: &str) -> Result<HeadlessSettl
         }
     }
     let path = dir.join("summary.json");
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let text =
+        crate::profile::load::read_input_text(&path).map_err(|e| format!("{}: {e}", path.display()))?;
     let v: serde_json::Value =
         serde_json::from_str(&text).map_err(|e| format!("{}: not JSON: {e}", path.display()))?;
     let got = v.get("profile").and_then(|p| p.as_str()).unwrap_or("");
