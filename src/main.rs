@@ -12,6 +12,15 @@ use avc_tui::profile::ProfileError;
 mod cli;
 
 fn main() -> ExitCode {
+    let closed = cli::closed_streams();
+    if !closed.is_empty() {
+        // Nothing has run and nothing is written (README "Exit status": 1).
+        cli::print_err(&format!(
+            "error: {} closed: the output would be lost (redirect it to /dev/null to discard it)\n",
+            closed.join(" and ")
+        ));
+        return ExitCode::FAILURE;
+    }
     match cli::run() {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {
@@ -21,7 +30,7 @@ fn main() -> ExitCode {
                 let _ = writeln!(std::io::stderr().lock(), "avc-tui: {i}");
                 return ExitCode::from(i.signal.exit_status());
             }
-            let _ = writeln!(std::io::stderr().lock(), "error: {}", printable(&format!("{err:#}")));
+            let _ = writeln!(std::io::stderr().lock(), "error: {}", cli::printable(&format!("{err:#}")));
             if err.downcast_ref::<ProfileError>().is_some() || err.downcast_ref::<cli::UsageError>().is_some()
             {
                 ExitCode::from(2)
@@ -32,29 +41,15 @@ fn main() -> ExitCode {
     }
 }
 
-/// `text` safe to print on a terminal: control characters (an ANSI escape in
-/// a profile's `kind`, a carriage return) are written as `\u{1b}`, newlines
-/// and tabs kept.
-fn printable(text: &str) -> String {
-    let mut out = String::with_capacity(text.len());
-    for c in text.chars() {
-        if c.is_control() && c != '\n' && c != '\t'
-            || matches!(c, '\u{202a}'..='\u{202e}' | '\u{2066}'..='\u{2069}')
-        {
-            out.push_str(&format!("\\u{{{:x}}}", c as u32));
-        } else {
-            out.push(c);
-        }
-    }
-    out
-}
-
 #[cfg(test)]
 mod tests {
     #[test]
     fn control_characters_are_escaped_and_text_kept() {
-        assert_eq!(super::printable("kind \u{1b}[31mred\r\n\tok é"), "kind \\u{1b}[31mred\\u{d}\n\tok é");
+        assert_eq!(
+            super::cli::printable("kind \u{1b}[31mred\r\n\tok é"),
+            "kind \\u{1b}[31mred\\u{d}\n\tok é"
+        );
         // Bidirectional overrides would reorder what the reader sees.
-        assert_eq!(super::printable("a\u{202e}b"), "a\\u{202e}b");
+        assert_eq!(super::cli::printable("a\u{202e}b"), "a\\u{202e}b");
     }
 }

@@ -6,7 +6,7 @@
 // Test helpers too: a failed unwrap here is a failed test.
 #![allow(clippy::unwrap_used)]
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
@@ -169,4 +169,86 @@ fn chirp_band_takes_the_readme_form_and_chirp_bins_a_range_without_a_chirp() {
         "0",
     ]);
     refused_with(&o, "--chirp-bins");
+}
+
+/// The reference bench with one short sustained experiment (two cases of
+/// 2 s at 1000 Hz) and `extra` appended: a headless run of a second or two.
+fn small_plan(dir: &Path, extra: &str) -> PathBuf {
+    let shipped = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/reference_bench.toml"),
+    )
+    .unwrap();
+    let plan = "\n[[experiment]]\nname = \"d\"\nkind = \"sustained\"\nkp = [0.0, 120.0]\n\
+                excitation = { kind = \"sine\", frequency_hz = 3.59, amplitude_m = 0.002 }\n\
+                excite_s = 1.0\nrecord_s = 1.0\n";
+    let path = dir.join("small.toml");
+    std::fs::write(&path, format!("{shipped}{plan}{extra}")).unwrap();
+    path
+}
+
+fn sh(script: &str) -> Output {
+    Command::new("sh")
+        .arg("-c")
+        .arg(script)
+        .env("AVC", env!("CARGO_BIN_EXE_avc-tui"))
+        .env_remove("AVC_PROFILES")
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn a_full_stderr_is_no_panic_and_a_closed_or_full_stdout_is_exit_1() {
+    let dir = tempfile::tempdir().unwrap();
+    // `fit --no-fit` warns on stderr about nothing here, so write its error
+    // there: a bad --start is a usage error printed to a full stderr.
+    let o = sh("\"$AVC\" fit --figures profiles/data/paper_figures.toml --profile bench_shaker --start zeta1=x 2>/dev/full");
+    assert_eq!(o.status.code(), Some(2), "never a panic's 101");
+    // A closed stdout: nothing runs, exit 1, stderr says why.
+    let o = sh("\"$AVC\" model --profile bench_shaker >&-");
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("stdout closed"), "{}", stderr(&o));
+    // A closed stderr: exit 1 too (a file opened later would take its place).
+    let o = sh("\"$AVC\" model --profile bench_shaker 2>&-");
+    assert_eq!(o.status.code(), Some(1));
+    // A full stdout is an error: exit 1, said on stderr.
+    let o = sh("\"$AVC\" model --profile bench_shaker >/dev/full");
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("cannot write to stdout"), "{}", stderr(&o));
+    // A reader that stops (`| head`) is fine: exit 0.
+    let o = sh("\"$AVC\" model --profile bench_shaker | head -c 10 >/dev/null; exit 0");
+    assert!(o.status.success());
+    // Headless with a full stdout once the result is committed: exit 1, the
+    // result in DIR (the README's table says so), and the message says it is there.
+    let out = dir.path().join("run");
+    let profile = small_plan(dir.path(), "");
+    let o = sh(&format!("\"$AVC\" --headless --profile '{}' --out '{}' >/dev/full", s(&profile), s(&out)));
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("its result is complete in"), "{}", stderr(&o));
+    assert!(out.join("summary.json").is_file(), "the committed result stays");
+}
+
+#[test]
+fn paths_are_shown_cut_and_escaped() {
+    let long = format!("{}.toml", "p".repeat(5000));
+    let o = avc(&["model", "--profile", &long]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("(5005 characters)"), "{}", stderr(&o));
+    assert!(stderr(&o).len() < 2000, "not echoed whole: {} bytes", stderr(&o).len());
+}
+
+/// `eprintln!` panics on a full stderr (`fit … 2>/dev/full` exited 101 at its
+/// first warning): the commands write stderr through `errln!`, which cannot.
+#[test]
+fn no_command_writes_stderr_with_a_macro_that_panics() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("src/cli");
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        let text = std::fs::read_to_string(&path).unwrap();
+        for bad in ["eprintln!(", "eprint!(", "println!(", "print!("] {
+            let uses = text.lines().filter(|l| !l.trim_start().starts_with("//") && l.contains(bad));
+            let uses: Vec<&str> = uses.filter(|l| !l.contains("errln!") && !l.contains("outln!")).collect();
+            assert!(uses.is_empty(), "{}: {bad} {uses:?}", path.display());
+        }
+    }
 }

@@ -165,12 +165,12 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
         );
     }
     for w in &report.warnings {
-        eprintln!("warning: {w}");
+        errln!("warning: {w}");
     }
     let text = fitted_profile(&profile_text, &profile, out, &report, &frfs, &profile_path)?;
     let lambda = lambda.filter(|l| {
         if !l.usable {
-            eprintln!("warning: the Eq 24 weights are not written to the profile (see the warnings above)");
+            errln!("warning: the Eq 24 weights are not written to the profile (see the warnings above)");
         }
         l.usable
     });

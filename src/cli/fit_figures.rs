@@ -202,7 +202,7 @@ pub fn run(args: &FitArgs, figures_path: &Path) -> anyhow::Result<()> {
     print_results(&fit.results, f.markdown, &profile.name)?;
     print_skipped(&skipped)?;
     for w in &fit.warnings {
-        eprintln!("warning: {w}");
+        errln!("warning: {w}");
     }
     let svg = match &args.svg {
         Some(path) => {

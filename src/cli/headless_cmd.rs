@@ -53,11 +53,20 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         }
         Err(e) => return Err(e.into()),
     };
-    if args.json {
+    let printed = if args.json {
         print_out(&(avc_tui::report::json::to_string_pretty(&summary)? + "\n"))
     } else {
         print_out(&render(&summary, &out_dir))
-    }
+    };
+    // The result is committed: a failure to print it (a full or failing
+    // stdout) is exit 1, and the message says the result is there (README
+    // "Exit status").
+    printed.map_err(|e| {
+        e.context(format!(
+            "the run succeeded and its result is complete in {}, but its summary could not be printed",
+            super::shown(&out_dir)
+        ))
+    })
 }
 
 /// Everything about the plan that is bad input, found before anything is
@@ -262,7 +271,7 @@ fn render(summary: &Summary, out_dir: &std::path::Path) -> String {
         run.control_ticks as f64 / 1e6,
         run.wall_s,
         super::plural(run.jobs, "thread"),
-        out_dir.display()
+        super::shown(out_dir)
     );
     if let Some(c) = &summary.cost {
         let _ = writeln!(

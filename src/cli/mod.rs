@@ -16,6 +16,12 @@ macro_rules! out {
     ($($t:tt)*) => { $crate::cli::print_out(&format!($($t)*))? };
 }
 
+/// `eprintln!` that never panics: a full or closed stderr (`2>/dev/full`)
+/// loses the line, and the exit status stays the documented one.
+macro_rules! errln {
+    ($($t:tt)*) => { $crate::cli::print_err(&format!("{}\n", format_args!($($t)*))) };
+}
+
 mod fit_cmd;
 mod fit_figures;
 mod fit_figures_svg;
@@ -169,14 +175,80 @@ pub enum Command {
     Fit(Box<fit_cmd::FitArgs>),
 }
 
-/// Write to stdout; a closed pipe (`| head`) ends the output quietly.
+/// Write to stdout; a reader that stopped (`| head`, a broken pipe) ends the
+/// output quietly, any other failure (`>/dev/full`, an I/O error) is an
+/// error: exit 1, the message on stderr.
 pub fn print_out(text: &str) -> anyhow::Result<()> {
     use std::io::Write;
     let mut out = std::io::stdout().lock();
     match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
-        other => Ok(other?),
+        Err(e) => Err(StdoutFailed(e).into()),
+        Ok(()) => Ok(()),
     }
+}
+
+/// Writing the command's output to stdout failed (not a reader that stopped).
+#[derive(Debug, thiserror::Error)]
+#[error("cannot write to stdout: {0}")]
+pub struct StdoutFailed(pub std::io::Error);
+
+/// Write to stderr, ignoring failure: stderr is where failures are told, so
+/// there is nowhere left to report its own.
+pub fn print_err(text: &str) {
+    use std::io::Write;
+    let mut err = std::io::stderr().lock();
+    let _ = err.write_all(text.as_bytes()).and_then(|()| err.flush());
+}
+
+/// `text` safe to print on a terminal: control characters (an ANSI escape in
+/// a profile's `kind`, a carriage return) are written as `\u{1b}`, newlines
+/// and tabs kept.
+pub fn printable(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        if c.is_control() && c != '\n' && c != '\t'
+            || matches!(c, '\u{202a}'..='\u{202e}' | '\u{2066}'..='\u{2069}')
+        {
+            out.push_str(&format!("\\u{{{:x}}}", c as u32));
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+/// A path as command output shows it: [`printable`], and a path longer than
+/// 240 characters cut in the middle with its length (a 5000-character path
+/// is not echoed whole).
+pub fn shown(path: &std::path::Path) -> String {
+    printable(&avc_tui::profile::load::shown_path(path)).replace(['\n', '\t'], " ")
+}
+
+/// Which of stdout and stderr were closed when the program started (`>&-`,
+/// `2>&-`). Rust's runtime opens /dev/null on a closed standard descriptor
+/// before `main` (so no file the program opens can take its number), and
+/// writes to it then succeed and are lost. What tells it from a shell's
+/// `>/dev/null` is the mode: the runtime opens it read-write, a redirection
+/// (or `Stdio::null()`) write-only. Linux only (`/proc/self/fdinfo`);
+/// elsewhere nothing is detected.
+pub fn closed_streams() -> Vec<&'static str> {
+    [(1, "stdout"), (2, "stderr")]
+        .into_iter()
+        .filter(|(fd, _)| reopened_on_dev_null(*fd))
+        .map(|(_, name)| name)
+        .collect()
+}
+
+fn reopened_on_dev_null(fd: u32) -> bool {
+    let Ok(target) = std::fs::read_link(format!("/proc/self/fd/{fd}")) else { return false };
+    if target != std::path::Path::new("/dev/null") {
+        return false;
+    }
+    let Ok(info) = std::fs::read_to_string(format!("/proc/self/fdinfo/{fd}")) else { return false };
+    let flags = info.lines().find_map(|l| l.strip_prefix("flags:")).map(str::trim);
+    // O_ACCMODE = 3, O_RDWR = 2 (flags are printed in octal).
+    flags.and_then(|f| u32::from_str_radix(f, 8).ok()).is_some_and(|f| f & 3 == 2)
 }
 
 pub fn run() -> anyhow::Result<()> {

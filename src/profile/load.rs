@@ -42,10 +42,10 @@ pub enum ProfileError {
         available: Vec<String>,
     },
     /// The file exists but could not be read.
-    #[error("{}: cannot read the profile: {error}", .path.display())]
+    #[error("{}: cannot read the profile: {error}", shown_path(.path))]
     Io { path: PathBuf, error: std::io::Error },
     /// Not valid TOML, or not the profile schema (unknown key, wrong type, missing key).
-    #[error("{}:{line}:{column}: {message}", .path.display())]
+    #[error("{}:{line}:{column}: {message}", shown_path(.path))]
     Parse { path: PathBuf, line: usize, column: usize, message: String },
     /// Parsed, but values are out of range; every problem found is listed.
     #[error("{}", invalid_message(.path, .problems))]
@@ -348,9 +348,24 @@ fn missing_files(profile: &Profile, path: &Path) -> Vec<RangeProblem> {
     out
 }
 
+/// A path as messages show it: one longer than 240 characters is cut in the
+/// middle, with its length (a 5000-character argument is not echoed whole).
+pub fn shown_path(path: &Path) -> String {
+    let text = path.display().to_string();
+    let n = text.chars().count();
+    if n <= 240 {
+        return text;
+    }
+    let head: String = text.chars().take(160).collect();
+    let tail: String = text.chars().skip(n - 60).collect();
+    format!("{head}…{tail} ({n} characters)")
+}
+
 fn not_found_message(name: &str, searched: &[PathBuf], available: &[String]) -> String {
-    let list = |v: &[PathBuf]| v.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ");
-    let mut s = if is_path_name(name) {
+    let list = |v: &[PathBuf]| v.iter().map(|p| shown_path(p)).collect::<Vec<_>>().join(", ");
+    let is_path = is_path_name(name);
+    let name = shown_path(Path::new(name));
+    let mut s = if is_path {
         format!("profile file {name} does not exist")
     } else {
         format!("profile {name:?} not found: looked for {name}.toml in {}", list(searched))
@@ -368,7 +383,7 @@ fn not_found_message(name: &str, searched: &[PathBuf], available: &[String]) -> 
 }
 
 fn invalid_message(path: &Path, problems: &[RangeProblem]) -> String {
-    let file = path.display();
+    let file = shown_path(path);
     let n = problems.len();
     let mut s = format!("{file}: {n} value{} out of range:", if n == 1 { "" } else { "s" });
     for p in problems {
