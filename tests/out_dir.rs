@@ -331,7 +331,8 @@ fn kinematics_out_replaces_only_a_file_avc_tui_wrote() {
     let o = kin(&["path", "--joints", "helix.csv", "--out", "path.csv"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert_eq!(names(tmp.path()), ["helix.csv", "path.csv"]);
-    // A user's file, a directory, the input itself, a missing directory: refused, exit 2.
+    // A user's file, a directory, the input itself, a file as a directory:
+    // refused, exit 2 (a missing directory is made, as for `--out DIR`).
     fs::write(tmp.path().join("mine.csv"), "time_s,x\n0,1\n").expect("user file");
     fs::create_dir(tmp.path().join("dir")).expect("dir");
     let before = snapshot(tmp.path());
@@ -340,7 +341,7 @@ fn kinematics_out_replaces_only_a_file_avc_tui_wrote() {
         (&["path", "--joints", "helix.csv", "--out", "mine.csv"][..], "was not written by avc-tui"),
         (&["helix", "--out", "dir"][..], "not a regular file"),
         (&["path", "--joints", "helix.csv", "--out", "helix.csv"][..], "is the --joints file"),
-        (&["helix", "--out", "missing/helix.csv"][..], "does not exist"),
+        (&["helix", "--out", "mine.csv/helix.csv"][..], "is not a directory"),
     ] {
         let o = kin(args);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));

@@ -24,7 +24,9 @@ use avc_tui::identify::{
 use avc_tui::model::build::build_model;
 use avc_tui::profile::load::{parse_profile, read_input_text};
 use avc_tui::profile::{resolve_profile_path, Excitation, ExperimentKind, Profile, ProfileError};
-use avc_tui::report::{write_atomic, write_own_file, LinePlot, ReportError, Series, SIGNATURE};
+use avc_tui::report::{
+    check_distinct, check_not_input, LinePlot, OutputFile, OwnMark, ReportError, Series, SIGNATURE,
+};
 
 use super::UsageError;
 
@@ -112,10 +114,8 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
         chirp_band(band, profile.controller.sample_rate_hz)?;
     }
     check_inputs(args)?;
-    check_out(out)?;
-    if let Some(svg) = &args.svg {
-        check_svg(svg)?;
-    }
+    let (out_file, svg_file) = check_fit_outputs(args)?;
+    let out_file = out_file.expect("--out is given");
     let schedule = if args.recordings.is_empty() {
         StepSchedule::linear(1.0, 1.0, 1, 1.0, 0.0)?
     } else {
@@ -197,13 +197,13 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
             && close(back.volts_per_tip_metre, p.volts_per_tip_metre),
         "the fitted profile does not rebuild to the fitted values ({back:?} vs {p:?}): not written"
     );
-    if let Some(svg) = &args.svg {
+    if let Some(svg) = &svg_file {
         write_svg(svg, &base, &report, &frfs, options.delay_s)?;
     }
-    write_own_file(out, &text).map_err(output_error)?;
-    outln!("wrote {}", out.display());
-    if let Some(svg) = &args.svg {
-        outln!("wrote {}", svg.display());
+    out_file.write(&text).map_err(output_error)?;
+    outln!("wrote {}", super::shown(out));
+    if let Some(svg) = &svg_file {
+        outln!("wrote {}", super::shown(svg.path()));
     }
     Ok(())
 }
@@ -231,56 +231,61 @@ pub(super) fn check_input(path: &Path) -> Result<(), UsageError> {
         .map_err(|e| UsageError(format!("{}: cannot read: {e}", path.display())))
 }
 
+/// An output that cannot be used is bad input (exit 2); a failure while
+/// writing (a full disk) is exit 1.
 pub(super) fn output_error(e: ReportError) -> anyhow::Error {
-    match e {
-        ReportError::NotOurs { .. } => UsageError(e.to_string()).into(),
-        other => other.into(),
+    if e.is_unusable_output() {
+        UsageError(e.to_string()).into()
+    } else {
+        e.into()
     }
 }
 
-/// Refuses, before any work, an output that `write_own_file` would refuse.
-pub(super) fn check_out(path: &Path) -> anyhow::Result<()> {
-    match std::fs::symlink_metadata(path) {
-        Err(_) => Ok(()),
-        Ok(m) if m.is_file() => {
-            let head = std::fs::read(path).map(|b| b.starts_with(SIGNATURE.as_bytes())).unwrap_or(false);
-            if head {
-                Ok(())
-            } else {
-                Err(UsageError(format!(
-                    "--out {}: the file exists and was not written by avc-tui; give the path of a new file",
-                    path.display()
-                ))
-                .into())
-            }
+/// `--out` and `--svg` checked before any work ([`OutputFile::check`]),
+/// distinct from each other and from every file in `inputs`.
+pub(super) fn check_outputs(
+    out: Option<&Path>,
+    svg: Option<&Path>,
+    inputs: &[(&str, &Path)],
+) -> anyhow::Result<(Option<OutputFile>, Option<OutputFile>)> {
+    for (flag, path) in [("--out", out), ("--svg", svg)] {
+        if let Some(path) = path {
+            check_not_input(flag, path, inputs).map_err(output_error)?;
         }
-        Ok(_) => Err(UsageError(format!(
-            "--out {}: not a regular file; give the path of a new file",
-            path.display()
-        ))
-        .into()),
     }
+    let out = out
+        .map(|p| OutputFile::check("--out", p, OwnMark::Signature, true))
+        .transpose()
+        .map_err(output_error)?;
+    let svg = svg
+        .map(|p| OutputFile::check("--svg", p, OwnMark::Contains(SVG_MARK), false))
+        .transpose()
+        .map_err(output_error)?;
+    let all: Vec<&OutputFile> = out.iter().chain(svg.iter()).collect();
+    check_distinct(&all).map_err(output_error)?;
+    Ok((out, svg))
 }
 
-pub(super) fn check_svg(path: &Path) -> anyhow::Result<()> {
-    match std::fs::symlink_metadata(path) {
-        Err(_) => Ok(()),
-        Ok(m) if m.is_file() => {
-            let ours = std::fs::read(path)
-                .map(|b| String::from_utf8_lossy(&b[..b.len().min(200)]).contains(SVG_MARK))
-                .unwrap_or(false);
-            if ours {
-                Ok(())
-            } else {
-                Err(UsageError(format!(
-                    "--svg {}: the file exists and is not an avc-tui fit plot; give the path of a new file",
-                    path.display()
-                ))
-                .into())
-            }
-        }
-        Ok(_) => Err(UsageError(format!("--svg {}: not a regular file", path.display())).into()),
+/// The files `fit` reads besides the profile, with the flag naming each.
+fn input_files(args: &FitArgs) -> anyhow::Result<Vec<(&'static str, PathBuf)>> {
+    let mut files = Vec::new();
+    for spec in &args.recordings {
+        files.push(("--recording", recording_spec(spec)?.0));
     }
+    for spec in &args.chirps {
+        files.push(("--chirp", recording_spec(spec)?.0));
+    }
+    files.extend(args.decays.iter().map(|p| ("--decay", p.clone())));
+    files.extend(args.summary.iter().map(|p| ("--summary", p.clone())));
+    files.extend(args.figures.figures.iter().map(|p| ("--figures", p.clone())));
+    Ok(files)
+}
+
+/// [`check_outputs`] for `args` (every input file of `fit` in `inputs`).
+pub(super) fn check_fit_outputs(args: &FitArgs) -> anyhow::Result<(Option<OutputFile>, Option<OutputFile>)> {
+    let files = input_files(args)?;
+    let inputs: Vec<(&str, &Path)> = files.iter().map(|(f, p)| (*f, p.as_path())).collect();
+    check_outputs(args.out.as_deref(), args.svg.as_deref(), &inputs)
 }
 
 fn schedule(profile: &Profile, name: Option<&str>) -> anyhow::Result<StepSchedule> {
@@ -510,9 +515,15 @@ fn recording_spec(spec: &str) -> anyhow::Result<(PathBuf, f64)> {
     let kp = kp.ok_or_else(|| {
         UsageError(format!("--recording {spec}: no gain: write {spec}@KP, or name the file …_kp<K>.csv"))
     })?;
+    let kp_max = avc_tui::profile::validate::KP_MAX;
     match kp.parse::<f64>() {
-        Ok(k) if k.is_finite() && k >= 0.0 => Ok((path, k)),
-        _ => Err(UsageError(format!("--recording {spec}: Kp `{kp}` must be a finite number ≥ 0")).into()),
+        Ok(k) if (0.0..=kp_max).contains(&k) => Ok((path, k)),
+        _ => Err(UsageError(format!(
+            "--recording {}: Kp `{}` must be a number from 0 to {kp_max:e} V/V (the largest gain a profile takes)",
+            super::shown(Path::new(spec)),
+            super::shown(Path::new(&kp))
+        ))
+        .into()),
     }
 }
 
@@ -744,7 +755,7 @@ fn fitted_tables(r: &FitReport) -> String {
 }
 
 fn write_svg(
-    path: &Path,
+    path: &OutputFile,
     base: &avc_tui::model::ModalModel,
     r: &FitReport,
     frfs: &[MeasuredFrf],
@@ -771,6 +782,6 @@ fn write_svg(
         Some((decl, rest)) => format!("{decl}\n{SVG_MARK}\n{rest}"),
         None => svg,
     };
-    write_atomic(path, svg)?;
+    path.write(svg).map_err(output_error)?;
     Ok(())
 }

@@ -23,9 +23,9 @@ use avc_tui::identify::figures::{
 use avc_tui::identify::IdentifyError;
 use avc_tui::profile::load::{parse_profile, read_input_text};
 use avc_tui::profile::{resolve_profile_path, Profile, ProfileError};
-use avc_tui::report::{write_own_file, SIGNATURE};
+use avc_tui::report::SIGNATURE;
 
-use super::fit_cmd::{check_out, check_svg, output_error, utc_now, FitArgs};
+use super::fit_cmd::{output_error, utc_now, FitArgs};
 use super::fit_figures_svg;
 use super::UsageError;
 
@@ -76,12 +76,7 @@ pub fn run(args: &FitArgs, figures_path: &Path) -> anyhow::Result<()> {
     super::fit_cmd::check_input(figures_path)?;
     let set = FigureSet::from_file(figures_path).map_err(bad)?;
     let (profile, text, profile_path) = load(&args.profile)?;
-    if let Some(out) = &args.out {
-        check_out(out)?;
-    }
-    if let Some(svg) = &args.svg {
-        check_svg(svg)?;
-    }
+    let (out_file, svg_file) = super::fit_cmd::check_fit_outputs(args)?;
     let own = current_values(&profile).map_err(bad)?;
     let mut start = own.clone();
     let mut taken: Vec<Unknown> = Vec::new();
@@ -111,8 +106,16 @@ pub fn run(args: &FitArgs, figures_path: &Path) -> anyhow::Result<()> {
             _ => return Err(UsageError(format!("--start {s}: `{value}` must be a finite number > 0")).into()),
         }
     }
+    check_values(&profile, &start)?;
     let (figs, skipped) = applicable(&profile, &set);
     let fit_nothing = f.free.as_ref().is_some_and(|n| n.iter().any(|n| n.trim() == "none"));
+    if fit_nothing && f.free.as_ref().is_some_and(|n| n.len() > 1) {
+        return Err(UsageError(format!(
+            "--free {}: `none` fits nothing and stands alone; give `none` or a list of unknowns",
+            f.free.as_deref().unwrap_or_default().join(",")
+        ))
+        .into());
+    }
     if figs.is_empty() && !fit_nothing {
         return Err(UsageError(format!(
             "{}: no figure applies to profile \"{}\" ({})",
@@ -145,11 +148,11 @@ pub fn run(args: &FitArgs, figures_path: &Path) -> anyhow::Result<()> {
         print_values(&start, &[]);
         print_results(&results, f.markdown, &profile.name)?;
         print_skipped(&skipped)?;
-        let svg = match &args.svg {
+        let svg = match &svg_file {
             Some(path) => Some((path, fit_figures_svg::chart(&profile.name, figures_path, &results, &[])?)),
             None => None,
         };
-        if let Some(out) = &args.out {
+        if let Some(out) = &out_file {
             let fit = avc_tui::identify::figures::FiguresFit {
                 values: start.clone(),
                 free: Vec::new(),
@@ -204,13 +207,13 @@ pub fn run(args: &FitArgs, figures_path: &Path) -> anyhow::Result<()> {
     for w in &fit.warnings {
         errln!("warning: {w}");
     }
-    let svg = match &args.svg {
+    let svg = match &svg_file {
         Some(path) => {
             Some((path, fit_figures_svg::chart(&profile.name, figures_path, &fit.results, &fit.free)?))
         }
         None => None,
     };
-    if let Some(out) = &args.out {
+    if let Some(out) = &out_file {
         write_fitted(args, figures_path, &text, &profile, &fit, &skipped, &taken, elapsed, out)?;
     }
     if let Some((path, svg)) = svg {
@@ -229,7 +232,7 @@ fn write_fitted(
     skipped: &[(&avc_tui::identify::figures::Figure, String)],
     taken: &[Unknown],
     elapsed: f64,
-    out: &Path,
+    out: &avc_tui::report::OutputFile,
 ) -> anyhow::Result<()> {
     let f = &args.figures;
     let bad = |e: IdentifyError| anyhow::Error::from(UsageError(e.to_string()));
@@ -265,10 +268,27 @@ fn write_fitted(
                 u.name()
             );
         }
-        write_own_file(out, &written).map_err(output_error)?;
-        outln!("wrote {}", out.display());
+        out.write(&written).map_err(output_error)?;
+        outln!("wrote {}", super::shown(out.path()));
     }
     Ok(())
+}
+
+/// The starting values (`--start`, `--values-from`) put into the profile
+/// must pass its own range checks (ζ₁ below 1, a first mode in 0.1–1000 Hz
+/// …): refused here (exit 2) rather than by a simulation that cannot run.
+fn check_values(profile: &Profile, values: &Values) -> anyhow::Result<()> {
+    let problems = avc_tui::profile::validate::validate(&avc_tui::identify::figures::apply(profile, values));
+    if problems.is_empty() {
+        return Ok(());
+    }
+    let list: Vec<String> = problems.iter().map(|p| format!("  {p}")).collect();
+    Err(UsageError(format!(
+        "the starting values (--start, --values-from) put into profile \"{}\" are out of range:\n{}",
+        profile.name,
+        list.join("\n")
+    ))
+    .into())
 }
 
 /// An unknown named on the command line, which the profile must have.

@@ -10,7 +10,7 @@
 use std::path::Path;
 
 use avc_tui::identify::figures::{with_unit, FigureResult, Unknown};
-use avc_tui::report::{write_atomic, DotChart, DotGroup, DotRow, MarkerShape, OKABE_ITO};
+use avc_tui::report::{DotChart, DotGroup, DotRow, MarkerShape, OKABE_ITO};
 
 use super::fit_cmd::SVG_MARK;
 use super::UsageError;
@@ -92,8 +92,8 @@ fn group_index(g: &DotGroup, groups: &mut Vec<DotGroup>) -> usize {
 }
 
 /// Writes the chart atomically (the path was checked with `check_svg`).
-pub(super) fn write(path: &Path, svg: String) -> anyhow::Result<()> {
-    write_atomic(path, svg)?;
-    outln!("wrote {}", path.display());
+pub(super) fn write(path: &avc_tui::report::OutputFile, svg: String) -> anyhow::Result<()> {
+    path.write(svg).map_err(super::fit_cmd::output_error)?;
+    outln!("wrote {}", super::shown(path.path()));
     Ok(())
 }

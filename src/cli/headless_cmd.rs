@@ -42,7 +42,10 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
             return Err(UsageError(format!("{}: {e}", path.display())).into())
         }
         // So is an --out that cannot be used; refused before any case ran.
-        Err(HeadlessError::Output(e)) => return Err(UsageError(format!("--out: {e}")).into()),
+        // A failure to write there (a full disk) is not bad input: exit 1.
+        Err(HeadlessError::Output(e)) if e.is_unusable_output() => {
+            return Err(UsageError(format!("--out: {e}")).into())
+        }
         Err(HeadlessError::Cancelled) => {
             return Err(interrupts
                 .interrupted(format!(

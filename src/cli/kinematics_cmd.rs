@@ -9,12 +9,11 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::Context;
 use clap::{Args, Subcommand};
 use serde::Serialize;
 
 use avc_tui::profile::load_profile;
-use avc_tui::report::{write_own_file, ReportError, SIGNATURE};
+use avc_tui::report::{check_not_input, OutputFile, OwnMark, SIGNATURE};
 use avc_tui::robot::joints_csv::{joints_csv_text, read_joints_csv, PATH_CSV_HEADER};
 use avc_tui::robot::motion::{check_circle_frequency, HelixPath};
 use avc_tui::robot::trajectory::track_path;
@@ -185,26 +184,21 @@ fn tidy(v: f64) -> f64 {
 }
 
 fn path(args: &PathArgs) -> anyhow::Result<()> {
+    if let Some(out) = &args.out {
+        check_not_input("--out", out, &[("--joints", &args.joints)]).map_err(super::fit_cmd::output_error)?;
+    }
+    let out_file = args.out.as_deref().map(check_out).transpose()?;
     let samples = read_joints_csv(&args.joints).map_err(usage)?;
     let points = samples.end_effector_path();
-    match &args.out {
-        Some(out) => {
-            if let (Ok(a), Ok(b)) = (std::fs::canonicalize(out), std::fs::canonicalize(&args.joints)) {
-                if a == b {
-                    return Err(UsageError(format!(
-                        "--out {} is the --joints file itself: give another file for the path",
-                        out.display()
-                    ))
-                    .into());
-                }
-            }
+    match (&args.out, &out_file) {
+        (Some(out), Some(out_file)) => {
             let mut text =
                 format!("{SIGNATURE} {}: kinematics path\n{PATH_CSV_HEADER}\n", env!("CARGO_PKG_VERSION"));
             for p in &points {
                 text.push_str(&p.csv_row());
                 text.push('\n');
             }
-            write_csv(out, &text)?;
+            out_file.write(&text).map_err(super::fit_cmd::output_error)?;
             let (first, last) = (points[0], points[points.len() - 1]);
             outln!(
                 "{} rows, t = {} … {} s; flange from ({:.4}, {:.4}, {:.4}) to ({:.4}, {:.4}, {:.4}) m; written to {}",
@@ -217,10 +211,10 @@ fn path(args: &PathArgs) -> anyhow::Result<()> {
                 last.position_m[0],
                 last.position_m[1],
                 last.position_m[2],
-                out.display()
+                super::shown(out)
             );
         }
-        None => {
+        _ => {
             outln!("{PATH_CSV_HEADER}");
             for p in &points {
                 outln!("{}", p.csv_row());
@@ -254,6 +248,32 @@ fn circle(args: &CircleArgs) -> anyhow::Result<()> {
     let robot = mount.to_profile();
     for &f in &args.frequency {
         check_circle_frequency(f).map_err(usage)?;
+    }
+    check_circle_frequency(args.ref_frequency).map_err(|e| UsageError(format!("--ref-frequency: {e}")))?;
+    // A circle wider than the arm can reach is bad input, found before any
+    // row: the table's REFUSED rows are for circles within reach that the
+    // joints cannot follow.
+    let num = avc_tui::profile::validate::display_number;
+    if !(args.radius_at_ref > 0.0 && args.radius_at_ref <= CIRCLE_MAX_RADIUS_M) {
+        return Err(UsageError(format!(
+            "--radius-at-ref {} m: must be > 0 and at most {CIRCLE_MAX_RADIUS_M} m (the arm reaches 0.8 m)",
+            num(args.radius_at_ref)
+        ))
+        .into());
+    }
+    for &f in &args.frequency {
+        let r = avc_tui::robot::circle_radius_m(f, args.radius_at_ref, args.ref_frequency);
+        if r > CIRCLE_MAX_RADIUS_M {
+            return Err(UsageError(format!(
+                "--radius-at-ref {} m at {} Hz: the circle at {} Hz has a radius of {} m, more than \
+                 {CIRCLE_MAX_RADIUS_M} m (the arm reaches 0.8 m)",
+                num(args.radius_at_ref),
+                num(args.ref_frequency),
+                num(f),
+                num(r)
+            ))
+            .into());
+        }
     }
     let mut rows = Vec::new();
     for &f in &args.frequency {
@@ -310,6 +330,10 @@ fn circle(args: &CircleArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Largest circle radius, m: half the iiwa 7 R800's 0.8 m reach, so that the
+/// circle's diameter fits inside it.
+const CIRCLE_MAX_RADIUS_M: f64 = 0.4;
+
 /// Longest helix, s, and fastest row rate, Hz (the robot motions' own 1 kHz);
 /// at most 10⁶ rows (about 150 MB of CSV).
 const HELIX_MAX_S: f64 = 3600.0;
@@ -331,6 +355,7 @@ fn helix(args: &HelixArgs) -> anyhow::Result<()> {
             UsageError(format!("--duration {duration} × --rate {rate}: at most {rows:e} rows")).into()
         );
     }
+    let out_file = check_out(&args.out)?;
     let mount = mount_of(args.profile.as_deref())?;
     let path = HelixPath::new(
         flange_pose(&mount.joints),
@@ -348,36 +373,20 @@ fn helix(args: &HelixArgs) -> anyhow::Result<()> {
         env!("CARGO_PKG_VERSION"),
         joints_csv_text(&times, &traj.joints)
     );
-    write_csv(&args.out, &text).with_context(|| "writing the helix joints")?;
+    out_file.write(&text).map_err(super::fit_cmd::output_error)?;
     let (j, pct) = report.worst();
     outln!(
         "{} rows over {} s written to {}; peak joint rate {pct:.1} % of limit (joint {j})",
         times.len(),
         args.duration,
-        display(&args.out)
+        super::shown(&args.out)
     );
     Ok(())
 }
 
-/// Atomic, and never over a file avc-tui did not write (that is bad input: exit 2).
-fn write_csv(path: &Path, text: &str) -> anyhow::Result<()> {
-    let parent = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    if !parent.is_dir() {
-        return Err(UsageError(format!(
-            "--out {}: the directory {} does not exist",
-            path.display(),
-            parent.display()
-        ))
-        .into());
-    }
-    match write_own_file(path, text) {
-        Err(e @ (ReportError::NotOurs { .. } | ReportError::BadPath { .. })) => {
-            Err(UsageError(format!("--out: {e}")).into())
-        }
-        other => Ok(other?),
-    }
-}
-
-fn display(p: &Path) -> String {
-    p.display().to_string()
+/// `--out FILE` checked before any work: a new file, or one avc-tui wrote
+/// (replaced atomically, nothing kept), in a directory that exists or can be
+/// made (exit 2 otherwise, nothing written).
+fn check_out(path: &Path) -> anyhow::Result<OutputFile> {
+    OutputFile::check("--out", path, OwnMark::Signature, false).map_err(super::fit_cmd::output_error)
 }

@@ -70,9 +70,12 @@ pub fn run(args: &ModelArgs) -> anyhow::Result<()> {
             UsageError(format!("--kp: at most {} gains", avc_tui::profile::validate::MAX_GAINS)).into()
         );
     }
-    if let Some(bad) = [args.from_hz, args.to_hz].into_iter().find(|f| *f > MAX_HZ) {
+    if let Some(bad) = [args.from_hz, args.to_hz].into_iter().find(|f| !(0.0..=MAX_HZ).contains(f)) {
         let bad = avc_tui::profile::validate::display_number(bad);
-        return Err(UsageError(format!("--from-hz/--to-hz {bad}: at most {MAX_HZ} Hz")).into());
+        return Err(UsageError(format!(
+            "--from-hz/--to-hz {bad}: must be from 0 to {MAX_HZ} Hz (a frequency of the FRF, not negative)"
+        ))
+        .into());
     }
     let freqs = linear_grid(args.from_hz, args.to_hz, args.points)
         .map_err(|e| UsageError(format!("--from-hz/--to-hz/--points: {e}")))?;
@@ -93,9 +96,14 @@ pub fn run(args: &ModelArgs) -> anyhow::Result<()> {
             (None, None) => None,
             (re, img) => {
                 let (re, img) = (re.unwrap_or(1.0), img.unwrap_or(1.0));
-                if !(re.is_finite() && img.is_finite() && re > 0.0 && img > 0.0) {
+                // The profile's own range for model.lambda_re and lambda_img.
+                if ![re, img].iter().all(|l| (0.1..=10.0).contains(l)) {
+                    let num = avc_tui::profile::validate::display_number;
                     return Err(UsageError(format!(
-                        "--lambda-re {re} / --lambda-img {img}: weights must be > 0"
+                        "--lambda-re {} / --lambda-img {}: each weight must be from 0.1 to 10 \
+                         (a correction of the model: the paper fitted 1.1 and 0.8)",
+                        num(re),
+                        num(img)
                     ))
                     .into());
                 }

@@ -84,8 +84,28 @@ pub const ROBOT_PLAYER_BYTES: u64 = 1024 * 128 + 4096;
 /// Per row of a shaker CSV: time, displacement, spline second derivative,
 /// and the two scratch rows of the spline solve.
 pub const CSV_ROW_BYTES: u64 = 40;
-/// Per row of a joints CSV: the time and seven angles.
-pub const JOINT_ROW_BYTES: u64 = 64;
+/// Per row of a joints CSV, at the peak of reading and resampling it: the
+/// parsed rows (the time and seven angles, 64 B, in vectors that may be
+/// twice their length while they grow: 128 B), the times from the first row
+/// (8 B) and the seven natural splines through them (knot times, values and
+/// second derivatives: 7 × 24 B), with one joint's column and the spline
+/// solve's two scratch rows (24 B) while each is built: 128 + 8 + 168 + 24.
+/// The text itself is counted apart (its size in bytes).
+pub const JOINT_ROW_BYTES: u64 = 128 + 8 + 7 * 24 + 24;
+/// Robot motion samples a plan may generate ([`crate::robot::base::BASE_SAMPLE_RATE_HZ`]
+/// samples per second of motion, each through the inverse kinematics and
+/// checked against Table 1, on one thread and not stopped by a signal): ten
+/// hours of motion, a minute or two of generation on a Raspberry Pi 3 B+.
+/// `--allow-ticks N` raises it in proportion (`N / MAX_TICKS`). A recording's
+/// own span sets it, so a joints CSV whose rows are 10⁵ s apart is refused
+/// here, before its motion is generated.
+pub const MAX_MOTION_SAMPLES: u64 = 36_000_000;
+
+/// The motion-sample cap under `caps` ([`MAX_MOTION_SAMPLES`], raised with the ticks cap).
+fn motion_cap(caps: &CostCaps) -> u64 {
+    let scale = (caps.control_ticks as f64 / MAX_TICKS as f64).max(1.0);
+    count(MAX_MOTION_SAMPLES as f64 * scale)
+}
 /// At most per CSV row written: nine numbers of up to 24 characters
 /// (`-1.2345678901234567e-300`), eight commas and a newline.
 pub const CSV_ROW_MAX_BYTES: u64 = 9 * 24 + 9;
@@ -133,6 +153,9 @@ pub struct PlanCost {
     pub jobs: usize,
     pub simulated_s: f64,
     pub control_ticks: u64,
+    /// Robot motion samples generated before and while the cases run (each
+    /// experiment's motion once, at 1 kHz over its whole length).
+    pub motion_samples: u64,
     pub peak_memory_bytes: u64,
     pub output_bytes: u64,
 }
@@ -203,6 +226,15 @@ impl PlanCost {
                 "control ticks",
                 ticks(self.control_ticks),
                 ticks(caps.control_ticks),
+                "--allow-ticks N",
+            ));
+        }
+        // The motion samples share the ticks cap and its flag.
+        if self.motion_samples > motion_cap(caps) {
+            over.push((
+                "robot motion samples",
+                ticks(self.motion_samples),
+                ticks(motion_cap(caps)),
                 "--allow-ticks N",
             ));
         }
@@ -315,6 +347,7 @@ pub fn estimate(profile: &Profile, recordings: &[Option<Recording>], jobs: usize
     let mut control_ticks: u64 = 0;
     let mut output: u64 = FIXED_OUTPUT_BYTES;
     let mut memory: u64 = BASE_BYTES.saturating_add(WORKER_BYTES.saturating_mul(jobs as u64));
+    let mut motion_samples: u64 = 0;
     for case in &cases {
         let rec = recording(case.experiment);
         let t = case_seconds(profile, case.experiment, &case.kind, rec.as_ref());
@@ -352,6 +385,7 @@ pub fn estimate(profile: &Profile, recordings: &[Option<Recording>], jobs: usize
             .saturating_add(PLOT_BYTES + PLOT_POINT_BYTES * TRACE_PLOT_POINTS);
         let robot_s = robot_motion_seconds(profile, i, rec.as_ref());
         if robot_s > 0.0 {
+            motion_samples = motion_samples.saturating_add(count(robot_s * BASE_SAMPLE_RATE_HZ));
             let cached = count(robot_s * BASE_SAMPLE_RATE_HZ)
                 .saturating_add(16)
                 .min(crate::robot::base::CACHED_SAMPLES as u64);
@@ -376,6 +410,7 @@ pub fn estimate(profile: &Profile, recordings: &[Option<Recording>], jobs: usize
         jobs,
         simulated_s,
         control_ticks,
+        motion_samples,
         peak_memory_bytes: memory,
         output_bytes: output,
     }
@@ -545,12 +580,44 @@ mod tests {
     }
 
     #[test]
+    fn a_recording_far_longer_than_its_cases_is_refused_by_its_motion_samples() {
+        // A response case lasts excite_s + record_s (2 s here), but the motion
+        // of its joints recording is generated over the recording's own span
+        // (rows 10⁹ s apart: 10¹² samples at 1 kHz): that generation spun in
+        // the headless preflight before any cap saw it (issue 21).
+        let mut p = profile();
+        p.robot = Some(crate::profile::Robot {
+            model: "kuka_iiwa7_r800".into(),
+            mount_joints_deg: vec![0.0, 30.0, 0.0, -60.0, 0.0, 90.0, 0.0],
+            bending_axis_flange: [1.0, 0.0, 0.0],
+            joint_acceleration_deg_s2: 500.0,
+        });
+        let mut e = sustained(1.0, 1.0, vec![0.0]);
+        e.excitation = Excitation::JointCsv { path: "x.csv".into() };
+        e.kind = ExperimentKind::Response;
+        p.experiments = vec![e];
+        for span_s in [1e5, 1e9, 1e308] {
+            let rec = Recording { rows: 2, span_s, file_bytes: 100 };
+            let c = estimate(&p, &[Some(rec)], 1);
+            assert!(c.control_ticks < 10_000, "the cases are short: {c:?}");
+            assert!(c.motion_samples as f64 >= (span_s * 1e3).min(u64::MAX as f64) * 0.999, "{c:?}");
+            let err = c.check(&CostCaps::default()).expect_err("refused before generation");
+            assert_eq!(err.over[0].0, "robot motion samples", "{err}");
+        }
+        // A span of an hour: 3.6·10⁶ samples, well inside the cap.
+        let c = estimate(&p, &[Some(Recording { rows: 2, span_s: 3600.0, file_bytes: 100 })], 1);
+        assert_eq!(c.motion_samples, 3_600_000);
+        assert!(c.check(&CostCaps::default()).is_ok(), "{c:?}");
+    }
+
+    #[test]
     fn caps_name_only_what_is_over() {
         let c = PlanCost {
             cases: 1,
             jobs: 1,
             simulated_s: 1.0,
             control_ticks: 10,
+            motion_samples: 0,
             peak_memory_bytes: 300 * MB,
             output_bytes: 10,
         };

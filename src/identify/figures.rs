@@ -119,9 +119,41 @@ struct RawFigure {
     source: toml::Spanned<String>,
 }
 
-fn line_of(text: &str, offset: usize) -> usize {
-    text.as_bytes()[..offset.min(text.len())].iter().filter(|&&b| b == b'\n').count() + 1
+/// Lines of a text by byte offset, from the newlines found once (a figures
+/// file of 10⁵ figures was counted from its start for each: quadratic).
+struct Lines(Vec<usize>);
+
+impl Lines {
+    fn of(text: &str) -> Lines {
+        Lines(text.bytes().enumerate().filter(|(_, b)| *b == b'\n').map(|(i, _)| i).collect())
+    }
+
+    /// 1-based line of byte `offset`.
+    fn line(&self, offset: usize) -> usize {
+        self.0.partition_point(|&nl| nl < offset) + 1
+    }
 }
+
+/// What each quantity's value may be, with the reason: a figure outside is
+/// a typo or a unit slip, not a measurement of this bench.
+fn value_range(q: Quantity) -> ((f64, f64), &'static str) {
+    match q {
+        Quantity::NaturalFrequency | Quantity::SensorCorner => {
+            ((0.1, 1000.0), "Hz, a first bending mode or a sensor corner of a bench link")
+        }
+        Quantity::SettlingTime => ((1e-3, 3600.0), "s, from one sample at 1 kHz to an hour"),
+        Quantity::PercentDecrease => ((0.0, 100.0), "%, exclusive: a decrease of a positive amplitude"),
+        Quantity::SensorAmplitude => ((0.0, 1000.0), "V, a PZT patch's voltage"),
+        Quantity::GammaV => ((0.0, 1000.0), "in the figure's unit, a tip deflection per sensor volt"),
+    }
+}
+
+/// Longest figure id, characters (ids are names such as `fig5_settling_kp760`).
+pub const ID_MAX_CHARS: usize = 64;
+
+/// Largest settling band, m: the link's tip moves millimetres; a band of a
+/// metre would settle at once.
+pub const BAND_MAX_M: f64 = 1.0;
 
 impl FigureSet {
     /// Read and check a figures file: every problem is `file:line: figure
@@ -133,9 +165,10 @@ impl FigureSet {
     }
 
     pub fn parse(text: &str, path: &Path) -> Result<FigureSet, IdentifyError> {
+        let lines = Lines::of(text);
         let bad = |offset: usize, problem: String| IdentifyError::Recording {
             path: path.to_path_buf(),
-            line: line_of(text, offset),
+            line: lines.line(offset),
             problem,
         };
         let raw: RawFile = toml::from_str(text).map_err(|e| {
@@ -151,31 +184,38 @@ impl FigureSet {
             let start = f.span().start;
             let r = f.into_inner();
             let id = r.id.get_ref().clone();
-            let field = |name: &str| format!("figure \"{id}\".{name}");
-            if id.is_empty() || !id.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+            let n = id.chars().count();
+            if id.is_empty() || n > ID_MAX_CHARS || !id.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+            {
                 return Err(bad(
                     r.id.span().start,
-                    format!("{}: must be non-empty, letters, digits and _", field("id")),
+                    format!(
+                        "figure {}.id: must be 1 to {ID_MAX_CHARS} letters, digits and _",
+                        crate::profile::validate::quoted(&id)
+                    ),
                 ));
             }
+            let field = |name: &str| format!("figure \"{id}\".{name}");
             if seen.insert(id.clone(), ()).is_some() {
                 return Err(bad(r.id.span().start, format!("{}: \"{id}\" is given twice", field("id"))));
             }
             let quantity = *r.quantity.get_ref();
             let value = *r.value.get_ref();
+            let ((lo, hi), why) = value_range(quantity);
             let value_ok = match quantity {
-                Quantity::PercentDecrease => value.is_finite() && value > 0.0 && value < 100.0,
-                _ => value.is_finite() && value > 0.0,
+                Quantity::PercentDecrease | Quantity::SensorAmplitude | Quantity::GammaV => {
+                    value > lo && value < hi
+                }
+                _ => value >= lo && value <= hi,
             };
             if !value_ok {
-                let range = if quantity == Quantity::PercentDecrease {
-                    "0 < value < 100"
-                } else {
-                    "a finite number > 0"
-                };
                 return Err(bad(
                     r.value.span().start,
-                    format!("{}: {value} is out of range ({range})", field("value")),
+                    format!(
+                        "{}: {} is out of range ({lo} to {hi} {why})",
+                        field("value"),
+                        crate::profile::validate::display_number(value)
+                    ),
                 ));
             }
             let unit = r.unit.get_ref().clone();
@@ -206,10 +246,15 @@ impl FigureSet {
                 other => other.map(|c| c.into_inner()),
             };
             let kp = *r.kp.get_ref();
-            if !(kp.is_finite() && kp >= 0.0) {
+            let kp_max = crate::profile::validate::KP_MAX;
+            if !(kp.is_finite() && (0.0..=kp_max).contains(&kp)) {
                 return Err(bad(
                     r.kp.span().start,
-                    format!("{}: {kp} is out of range (a finite number ≥ 0)", field("kp")),
+                    format!(
+                        "{}: {} is out of range (0 to {kp_max:e} V/V, the largest gain a profile takes)",
+                        field("kp"),
+                        crate::profile::validate::display_number(kp)
+                    ),
                 ));
             }
             let needs_zero = matches!(quantity, Quantity::GammaV | Quantity::SensorAmplitude);
@@ -223,10 +268,14 @@ impl FigureSet {
                 return Err(bad(r.kp.span().start, format!("{}: a decrease needs Kp > 0", field("kp"))));
             }
             let band_m = match r.band_m {
-                Some(b) if !(b.get_ref().is_finite() && *b.get_ref() > 0.0) => {
+                Some(b) if !(*b.get_ref() > 0.0 && *b.get_ref() <= BAND_MAX_M) => {
                     return Err(bad(
                         b.span().start,
-                        format!("{}: {} is out of range (> 0 m)", field("band_m"), b.get_ref()),
+                        format!(
+                            "{}: {} is out of range (> 0 and at most {BAND_MAX_M} m: a band on |tip − base|)",
+                            field("band_m"),
+                            crate::profile::validate::display_number(*b.get_ref())
+                        ),
                     ))
                 }
                 Some(b) if quantity != Quantity::SettlingTime => {
@@ -262,7 +311,7 @@ impl FigureSet {
                 band_m,
                 weight,
                 source,
-                line: line_of(text, start),
+                line: lines.line(start),
             });
         }
         Ok(FigureSet { path: path.to_path_buf(), figures })

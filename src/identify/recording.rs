@@ -41,6 +41,21 @@ pub const KNOWN_COLUMNS: [(&str, &str); 9] = [
 
 const REQUIRED: [&str; 3] = ["time", "base", "tip"];
 
+/// Largest magnitude of each known column (in [`KNOWN_COLUMNS`] order), with
+/// the reason: a value beyond is a unit slip or a corrupt file, not a
+/// recording of this bench.
+const VALUE_LIMITS: [(f64, &str); 9] = [
+    (1e6, "eleven days: longer than any run"),
+    (2.0, "the robot's reach is 0.8 m and a shaker's stroke centimetres"),
+    (2.0, "the robot's reach is 0.8 m and a shaker's stroke centimetres"),
+    (1.0, "the link is 0.27 m long"),
+    (1e3, "a PZT patch's voltage"),
+    (1e3, "a sensor reading"),
+    (1e3, "a sensor reading"),
+    (1e3, "the DRV2700 drives 0 to 350 V"),
+    (1e3, "the DRV2700 drives 0 to 350 V"),
+];
+
 /// A recorded time series, SI units. Optional channels are empty vectors when
 /// the file has no such column.
 #[derive(Debug, Clone, PartialEq)]
@@ -167,6 +182,17 @@ impl Recording {
                     return Err(bad(
                         line_no,
                         format!("`{header_name}` = `{raw}` is not finite (NaN or infinite)"),
+                    ));
+                }
+                let (limit, why) = VALUE_LIMITS[k];
+                if v.abs() > limit {
+                    return Err(bad(
+                        line_no,
+                        format!(
+                            "`{header_name}` = {} is out of range (|value| ≤ {limit:e} {}: {why})",
+                            crate::profile::validate::display_number(v),
+                            KNOWN_COLUMNS[k].1
+                        ),
                     ));
                 }
                 if k == 0 {

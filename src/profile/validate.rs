@@ -72,7 +72,47 @@ pub fn validate(profile: &Profile) -> Vec<RangeProblem> {
         plan::robot(&mut c, robot);
     }
     plan::experiments(&mut c, profile);
+    nyquist(&mut c, profile);
     c.problems
+}
+
+/// Every excitation frequency below half the loop rate: above it the loop's
+/// samples alias the motion to another frequency, and the controller, the
+/// sweep's fit and a recording see something that is not there.
+fn nyquist(c: &mut Checker, profile: &Profile) {
+    use super::schema::Excitation as X;
+    let fs = profile.controller.sample_rate_hz;
+    if !(fs.is_finite() && fs > 0.0) {
+        return; // reported by the controller's own range
+    }
+    let limit = fs / 2.0;
+    for (i, e) in profile.experiments.iter().enumerate() {
+        let freqs: Vec<(&str, f64)> = match e.excitation {
+            X::Sine { frequency_hz, .. } | X::RobotCircle { frequency_hz, .. } => {
+                vec![("frequency_hz", frequency_hz)]
+            }
+            X::SteppedSine { start_hz, stop_hz, .. }
+            | X::Chirp { start_hz, stop_hz, .. }
+            | X::RobotCircleSweep { start_hz, stop_hz, .. } => {
+                vec![("start_hz", start_hz), ("stop_hz", stop_hz)]
+            }
+            _ => Vec::new(),
+        };
+        for (key, f) in freqs {
+            if f.is_finite() && f >= limit {
+                c.problem(
+                    format!("experiment[{i}].excitation.{key}"),
+                    num(f),
+                    format!(
+                        "< {} Hz, half of controller.sample_rate_hz = {} Hz (the Nyquist frequency: the loop's \
+                         samples would alias the motion)",
+                        num(limit),
+                        num(fs)
+                    ),
+                );
+            }
+        }
+    }
 }
 
 /// One end of an interval.
@@ -255,6 +295,36 @@ fn link(c: &mut Checker, l: &Link) {
     c.up_to("link.length_m", l.length_m, 5.0, "m", "a link a bench clamps (Table 2: 0.272 m)");
     c.up_to("link.width_m", l.width_m, 0.5, "m", "a beam, not a plate (Table 2: 0.04 m)");
     c.up_to("link.thickness_m", l.thickness_m, 0.05, "m", "a flexible link (Table 2: 3 mm)");
+    // The model is a beam bending about its thin axis: a strip much longer
+    // than wide, and thinner than wide (Table 2: 272 × 40 × 3 mm).
+    let (len, w, t) = (l.length_m, l.width_m, l.thickness_m);
+    if len > 0.0 && w > 0.0 && w > len / 2.0 {
+        c.problem(
+            "link.width_m",
+            num(w),
+            format!(
+                "at most half of link.length_m = {} m (a beam, longer than wide: Table 2 is 272 × 40 mm)",
+                num(len)
+            ),
+        );
+    }
+    if w > 0.0 && t > 0.0 && t > w {
+        c.problem(
+            "link.thickness_m",
+            num(t),
+            format!("at most link.width_m = {} m (the link bends about its thin axis)", num(w)),
+        );
+    }
+    if len > 0.0 && t > 0.0 && t > len / 10.0 {
+        c.problem(
+            "link.thickness_m",
+            num(t),
+            format!(
+                "at most a tenth of link.length_m = {} m (a slender beam, as the model assumes)",
+                num(len)
+            ),
+        );
+    }
     c.between("link.density_kg_m3", l.density_kg_m3, DENSITY_KG_M3, "kg/m³", DENSITY_WHY);
     c.between("link.youngs_modulus_pa", l.youngs_modulus_pa, MODULUS_PA, "Pa", MODULUS_WHY);
     // The camera at the tip weighs 12 g; 10 kg on a 0.3 m flexible link is a

@@ -125,6 +125,12 @@ impl OutputDir {
         let parent = parent_of(&final_path)?;
         refuse_working_directory(&final_path)?;
         let previous = suffixed(&final_path, PREVIOUS_SUFFIX)?;
+        // The longest sibling this run may make: the temporary directory.
+        let longest_tmp = suffixed(&final_path, &format!(".tmp-{}-{}", u32::MAX, u64::MAX))?;
+        for p in [dir.as_ref(), &final_path, &previous, &longest_tmp] {
+            check_name_lengths(p)
+                .map_err(|why| ReportError::Unusable { path: dir.as_ref().to_path_buf(), why })?;
+        }
         if let Existing::Result(_) = existing(&final_path)? {
             existing(&previous).map_err(|e| in_the_way(&previous, &final_path, e))?;
         }
@@ -343,6 +349,296 @@ pub fn write_own_file(path: impl AsRef<Path>, bytes: impl AsRef<[u8]>) -> Result
         }
     }
     write_atomic(path, bytes)
+}
+
+/// How a single output file shows it was written by this program.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OwnMark {
+    /// Its first line starts with [`SIGNATURE`] (profiles, CSVs).
+    Signature,
+    /// This text is in its first 200 bytes (an SVG, whose first line must
+    /// be the XML declaration).
+    Contains(&'static str),
+}
+
+impl OwnMark {
+    fn found_in(self, head: &[u8]) -> bool {
+        match self {
+            OwnMark::Signature => head.starts_with(SIGNATURE.as_bytes()),
+            OwnMark::Contains(mark) => String::from_utf8_lossy(&head[..head.len().min(200)]).contains(mark),
+        }
+    }
+
+    fn what(self) -> String {
+        match self {
+            OwnMark::Signature => format!("its first line is not `{SIGNATURE} …`"),
+            OwnMark::Contains(mark) => format!("it has no `{mark}` line"),
+        }
+    }
+}
+
+/// Longest file name a Linux file system takes, bytes (`NAME_MAX`).
+pub const NAME_MAX_BYTES: usize = 255;
+/// Longest path the kernel takes, bytes (`PATH_MAX` less its NUL).
+pub const PATH_MAX_BYTES: usize = 4095;
+
+/// A single output file a user names (a fitted profile, an SVG, a CSV),
+/// checked before any work by [`OutputFile::check`] and written by
+/// [`OutputFile::write`]: the same rules as a result directory
+/// ([`OutputDir`]), for one file.
+///
+/// - The path: a name of at most [`NAME_MAX_BYTES`] per component and
+///   [`PATH_MAX_BYTES`] in all; its nearest existing ancestor a directory
+///   the program can create files in (missing parents are made when it is
+///   written, as for `--out DIR`).
+/// - What is there: nothing, or a regular file this program wrote
+///   ([`OwnMark`]); and at `FILE.previous` nothing or such a file too.
+/// - On writing, the new file is written atomically; with `keep_previous`
+///   (a fitted profile, which may replace the very profile it was fitted
+///   from) an earlier file of ours is first kept as `FILE.previous` (one
+///   already there replaced), as a result directory keeps `DIR.previous`.
+///   Plots and CSVs, made again from their inputs, are replaced.
+///
+/// [`check_distinct`] refuses two outputs that are one file, and an output
+/// that is one of the inputs.
+#[derive(Debug, Clone)]
+pub struct OutputFile {
+    flag: &'static str,
+    given: PathBuf,
+    resolved: PathBuf,
+    previous: PathBuf,
+    mark: OwnMark,
+    keep_previous: bool,
+}
+
+impl OutputFile {
+    /// Every check that can be made before the work (see the type's doc).
+    /// `flag` names the option in messages (`--out`). Every error is a
+    /// refusal ([`ReportError::is_unusable_output`]).
+    pub fn check(
+        flag: &'static str,
+        path: impl AsRef<Path>,
+        mark: OwnMark,
+        keep_previous: bool,
+    ) -> Result<OutputFile, ReportError> {
+        let given = path.as_ref().to_path_buf();
+        let unusable =
+            |why: String| ReportError::Unusable { path: given.clone(), why: format!("{flag}: {why}") };
+        check_name_lengths(&given).map_err(unusable)?;
+        let resolved = resolve(&given)?;
+        check_name_lengths(&resolved).map_err(unusable)?;
+        let previous = suffixed(&resolved, PREVIOUS_SUFFIX)?;
+        check_name_lengths(&previous).map_err(unusable)?;
+        own_or_absent(&resolved, mark).map_err(|e| with_flag(flag, e))?;
+        if keep_previous {
+            own_or_absent(&previous, mark)
+                .map_err(|e| in_the_way(&previous, &resolved, e))
+                .map_err(|e| with_flag(flag, e))?;
+        }
+        let parent = parent_of(&resolved)?;
+        writable_ancestor(&parent).map_err(unusable)?;
+        Ok(OutputFile { flag, given, resolved, previous, mark, keep_previous })
+    }
+
+    /// The path as the user gave it.
+    pub fn path(&self) -> &Path {
+        &self.given
+    }
+
+    /// Where an earlier file of ours is kept when this one is written
+    /// (with `keep_previous`).
+    pub fn previous_path(&self) -> &Path {
+        &self.previous
+    }
+
+    /// Makes the missing parents, keeps an earlier file of ours as
+    /// `FILE.previous` and writes `bytes` atomically. What is there is
+    /// checked again (the work may have taken minutes); a failure leaves the
+    /// earlier file at its place.
+    pub fn write(&self, bytes: impl AsRef<[u8]>) -> Result<(), ReportError> {
+        let bytes = bytes.as_ref();
+        debug_assert!(self.mark.found_in(bytes), "an output must carry its own mark");
+        let parent = parent_of(&self.resolved)?;
+        let made: Vec<PathBuf> =
+            parent.ancestors().take_while(|p| p.symlink_metadata().is_err()).map(Path::to_path_buf).collect();
+        fs::create_dir_all(&parent)
+            .map_err(|e| ReportError::io("create the parent directory", &parent, e))?;
+        let result = (|| {
+            let here = own_or_absent(&self.resolved, self.mark).map_err(|e| with_flag(self.flag, e))?;
+            if here && self.keep_previous {
+                if own_or_absent(&self.previous, self.mark)
+                    .map_err(|e| in_the_way(&self.previous, &self.resolved, e))?
+                {
+                    fs::remove_file(&self.previous)
+                        .map_err(|e| ReportError::io("remove the file before last", &self.previous, e))?;
+                }
+                // A second name for the earlier file (a copy where links are
+                // not supported): the rename below then replaces only its
+                // first name, atomically.
+                if fs::hard_link(&self.resolved, &self.previous).is_err() {
+                    fs::copy(&self.resolved, &self.previous)
+                        .map_err(|e| ReportError::io("keep the earlier file aside", &self.previous, e))?;
+                }
+            }
+            write_atomic(&self.resolved, bytes)
+        })();
+        if result.is_err() {
+            remove_empty(&made);
+        }
+        result
+    }
+}
+
+/// `e` with the flag in front of its reason, for a refusal of `check`.
+fn with_flag(flag: &str, e: ReportError) -> ReportError {
+    match e {
+        ReportError::NotOurs { path, why, fix } => {
+            ReportError::NotOurs { path, why: format!("{flag}: {why}"), fix }
+        }
+        other => other,
+    }
+}
+
+/// Whether a file of ours is at `path` (`false`: nothing is), or why not.
+fn own_or_absent(path: &Path, mark: OwnMark) -> Result<bool, ReportError> {
+    let meta = match path.symlink_metadata() {
+        Ok(m) => m,
+        // ENOTDIR: a parent is a file, which the ancestor check names.
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound || e.raw_os_error() == Some(20) => {
+            return Ok(false)
+        }
+        Err(e) => {
+            return Err(ReportError::Unusable {
+                path: path.to_path_buf(),
+                why: format!("cannot be inspected: {e}"),
+            })
+        }
+    };
+    if meta.file_type().is_symlink() {
+        return Err(not_ours(path, "it is a symbolic link", "give the path of a new file"));
+    }
+    if !meta.is_file() {
+        return Err(not_ours(path, "it is not a regular file", "give the path of a new file"));
+    }
+    let mut head = Vec::new();
+    File::open(path).and_then(|f| f.take(200).read_to_end(&mut head)).map_err(|e| ReportError::Unusable {
+        path: path.to_path_buf(),
+        why: format!("cannot be read: {e}"),
+    })?;
+    if !mark.found_in(&head) {
+        return Err(not_ours(
+            path,
+            &format!("it exists and was not written by {PROGRAM} ({})", mark.what()),
+            "give the path of a new file, or move that file away",
+        ));
+    }
+    Ok(true)
+}
+
+/// A path's components within `NAME_MAX`, the whole within `PATH_MAX`.
+fn check_name_lengths(path: &Path) -> Result<(), String> {
+    let total = path.as_os_str().len();
+    if total > PATH_MAX_BYTES {
+        return Err(format!(
+            "the path is {total} bytes long, more than the {PATH_MAX_BYTES} the system takes"
+        ));
+    }
+    for c in path.components() {
+        let n = c.as_os_str().len();
+        if n > NAME_MAX_BYTES {
+            return Err(format!(
+                "a name in the path is {n} bytes long, more than the {NAME_MAX_BYTES} a file system takes"
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The nearest existing ancestor of `dir` (itself included) must be a
+/// directory the program can create a file in: tried by creating and
+/// removing an empty probe file, which answers for permissions, ACLs, a
+/// read-only file system and root alike.
+fn writable_ancestor(dir: &Path) -> Result<(), String> {
+    let Some(existing) = dir.ancestors().find(|p| p.symlink_metadata().is_ok()) else {
+        return Err(format!("no part of `{}` exists", dir.display()));
+    };
+    let meta =
+        fs::metadata(existing).map_err(|e| format!("`{}` cannot be inspected: {e}", existing.display()))?;
+    if !meta.is_dir() {
+        return Err(format!("`{}` is not a directory", existing.display()));
+    }
+    loop {
+        let probe = existing.join(format!(
+            ".{PROGRAM}-probe-{}-{}",
+            std::process::id(),
+            COUNTER.fetch_add(1, Ordering::Relaxed)
+        ));
+        match fs::OpenOptions::new().write(true).create_new(true).open(&probe) {
+            Ok(_) => {
+                let _ = fs::remove_file(&probe);
+                return Ok(());
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(e) => {
+                return Err(format!(
+                    "no file can be created in `{}` ({e}): choose a directory you can write to",
+                    existing.display()
+                ))
+            }
+        }
+    }
+}
+
+/// Whether `a` and `b` are one file: the same path, or (both existing) the
+/// same file under two names.
+fn same_file(a: &Path, b: &Path) -> bool {
+    if a == b {
+        return true;
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        if let (Ok(x), Ok(y)) = (fs::metadata(a), fs::metadata(b)) {
+            return x.dev() == y.dev() && x.ino() == y.ino();
+        }
+    }
+    false
+}
+
+/// Refuses an output `path` (named by `flag`) that is one of `inputs` (with
+/// the flag that names each): writing there would overwrite what is read.
+/// Called before [`OutputFile::check`], whose refusal of a file it did not
+/// write would hide the reason. The profile a fit rewrites is not among the
+/// inputs: an earlier fit of ours is replaced and kept as `FILE.previous`.
+pub fn check_not_input(flag: &str, path: &Path, inputs: &[(&str, &Path)]) -> Result<(), ReportError> {
+    let output = resolve(path).unwrap_or_else(|_| path.to_path_buf());
+    for (input_flag, input) in inputs {
+        let input = fs::canonicalize(input).unwrap_or_else(|_| input.to_path_buf());
+        if same_file(&output, &input) {
+            return Err(ReportError::Unusable {
+                path: path.to_path_buf(),
+                why: format!("{flag} is the {input_flag} file itself: writing it would overwrite the input"),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Refuses two outputs that are one file (after resolving the path, or the
+/// same file under two names, or one the other's kept `FILE.previous`).
+pub fn check_distinct(outputs: &[&OutputFile]) -> Result<(), ReportError> {
+    for (i, a) in outputs.iter().enumerate() {
+        for b in &outputs[i + 1..] {
+            let kept = |o: &OutputFile, p: &Path| o.keep_previous && same_file(&o.previous, p);
+            if same_file(&a.resolved, &b.resolved) || kept(b, &a.resolved) || kept(a, &b.resolved) {
+                return Err(ReportError::Unusable {
+                    path: b.given.clone(),
+                    why: format!("{} and {} name the same file: give each its own", a.flag, b.flag),
+                });
+            }
+        }
+    }
+    Ok(())
 }
 
 fn not_ours(path: &Path, why: &str, fix: &str) -> ReportError {

@@ -39,7 +39,8 @@ use std::io;
 use std::path::PathBuf;
 
 pub use atomic::{
-    sync_soon, write_atomic, write_own_file, OutputDir, MARKER_FILE, PREVIOUS_SUFFIX, SIGNATURE,
+    check_distinct, check_not_input, sync_soon, write_atomic, write_own_file, OutputDir, OutputFile, OwnMark,
+    MARKER_FILE, PREVIOUS_SUFFIX, SIGNATURE,
 };
 pub use csv::{Column, CsvWriter};
 pub use decimate::{decimate_sorted, Decimator};
@@ -53,14 +54,20 @@ pub use table::{Align, Table};
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
     /// A file-system operation failed.
-    #[error("could not {action} `{path}`: {source}{hint}", hint = io_hint(source))]
+    /// (The OS error is part of the message and not a `source`: a chain
+    /// printed whole would say it twice.)
+    #[error("could not {action} `{path}`: {error}{hint}", hint = io_hint(error))]
     Io {
         /// What was being done, e.g. "create the temporary output directory".
         action: &'static str,
         path: PathBuf,
-        #[source]
-        source: io::Error,
+        error: io::Error,
     },
+    /// An output path that cannot be used, found before any work: a name
+    /// too long, a parent that is not a writable directory, two outputs that
+    /// are one file, an input that would be overwritten.
+    #[error("`{path}` cannot be used: {why}")]
+    Unusable { path: PathBuf, why: String },
     /// The output path exists but is a file, so a directory cannot replace it.
     #[error("`{path}` exists and is not a directory; choose another output directory or remove that file")]
     NotADirectory { path: PathBuf },
@@ -78,7 +85,27 @@ pub enum ReportError {
 
 impl ReportError {
     pub(crate) fn io(action: &'static str, path: impl Into<PathBuf>, source: io::Error) -> Self {
-        ReportError::Io { action, path: path.into(), source }
+        ReportError::Io { action, path: path.into(), error: source }
+    }
+
+    /// Whether this is an output that cannot be used at all — refused, or
+    /// failing for a reason the user must fix in the path (permissions, a
+    /// read-only file system, a name too long, a missing or non-directory
+    /// parent) — rather than a failure while writing (a full disk, an I/O
+    /// error). The first is bad input (exit 2), the second exit 1.
+    pub fn is_unusable_output(&self) -> bool {
+        match self {
+            ReportError::NotADirectory { .. }
+            | ReportError::NotOurs { .. }
+            | ReportError::BadPath { .. }
+            | ReportError::Unusable { .. } => true,
+            ReportError::Io { error, .. } => {
+                // EPERM, ENOENT, EACCES, ENOTDIR, EISDIR, EROFS, ENAMETOOLONG, ELOOP.
+                matches!(error.raw_os_error(), Some(1 | 2 | 13 | 20 | 21 | 30 | 36 | 40))
+                    || error.kind() == io::ErrorKind::PermissionDenied
+            }
+            ReportError::Plot { .. } => false,
+        }
     }
 }
 

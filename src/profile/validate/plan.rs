@@ -536,6 +536,22 @@ fn kind_parts(c: &mut Checker, i: usize, e: &Experiment) {
                     "the grid's steps plus what the sweep may insert around the peak",
                 );
             }
+            // An inserted step starts from rest and fades in over settle_s:
+            // with settle_s = 0 the first one inserted stopped the run (exit 1).
+            let inserts = e.max_points.map_or(true, |n| n > steps);
+            if let Excitation::SteppedSine { settle_s, .. } = e.excitation {
+                if inserts && settle_s == 0.0 {
+                    c.problem(
+                        f("excitation.settle_s"),
+                        num(settle_s),
+                        format!(
+                            "> 0 while the sweep may insert steps (max_points {} > steps = {steps}): each starts \
+                             from rest and fades in over settle_s; or set max_points = {steps}",
+                            e.max_points.map_or_else(|| format!("default {}", steps + crate::headless::cases::DEFAULT_REFINE_POINTS), |n| n.to_string())
+                        ),
+                    );
+                }
+            }
             for (key, v) in [("excite_s", e.excite_s), ("record_s", e.record_s)] {
                 if let Some(v) = v {
                     c.problem(
