@@ -416,3 +416,185 @@ fn every_leaf_at_an_extreme_is_refused_or_bounded() {
         }
     }
 }
+
+/// A recording in the program's format: 40 rows at 1 kHz of a 4 Hz sine.
+fn small_recording() -> Vec<String> {
+    let mut lines = vec!["time_s,base_m,tip_m,sensor0_read_V,sensor1_read_V".to_string()];
+    for k in 0..40 {
+        let t = k as f64 / 1000.0;
+        let b = 1e-4 * (std::f64::consts::TAU * 4.0 * t).sin();
+        lines.push(format!("{t},{b},{},0.1,-0.1", 3.0 * b));
+    }
+    lines
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: cases(), failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// `fit`'s recordings: a cell at an extreme, rows swapped, a BOM, a
+    /// column renamed. Refused, or finite, increasing and within each
+    /// column's range.
+    #[test]
+    fn mutated_fit_recordings_are_refused_or_bounded(
+        row in any::<Index>(),
+        column in 0usize..5,
+        value in extreme_float(),
+        swap in any::<bool>(),
+        bom in any::<bool>(),
+        rename in proptest::option::of("[a-z_]{0,12}"),
+    ) {
+        let mut lines = small_recording();
+        let r = 1 + row.index(lines.len() - 1);
+        let mut fields: Vec<String> = lines[r].split(',').map(str::to_string).collect();
+        fields[column] = format!("{value:e}");
+        lines[r] = fields.join(",");
+        if swap && r + 1 < lines.len() {
+            lines.swap(r, r + 1);
+        }
+        if let Some(name) = rename {
+            let mut header: Vec<String> = lines[0].split(',').map(str::to_string).collect();
+            header[column] = name;
+            lines[0] = header.join(",");
+        }
+        let mut text = lines.join("\n");
+        if bom {
+            text.insert(0, '\u{feff}');
+        }
+        let Ok(rec) = avc_tui::identify::Recording::parse(&text, Path::new("r.csv")) else { return Ok(()) };
+        prop_assert!(rec.time_s.windows(2).all(|w| w[1] > w[0]));
+        prop_assert!(rec.time_s.iter().all(|t| t.is_finite() && t.abs() <= 1e6));
+        for v in rec.base_m.iter().chain(&rec.tip_m).chain(&rec.relative_tip_m) {
+            prop_assert!(v.is_finite() && v.abs() <= 4.0, "{v}");
+        }
+        for v in rec.sensor0_read_v.iter().chain(&rec.sensor1_read_v) {
+            prop_assert!(v.is_finite() && v.abs() <= 1e3, "{v}");
+        }
+    }
+
+    /// The figures file: one leaf of the shipped file mutated. Refused with
+    /// a line, or every figure within its ranges.
+    #[test]
+    fn mutated_figures_files_are_refused_or_bounded(pick in any::<Index>(), m in mutation()) {
+        use avc_tui::identify::figures::FigureSet;
+        let text = std::fs::read_to_string(root().join("profiles/data/paper_figures.toml")).expect("figures");
+        let text = mutate(&text, &pick, &m);
+        match FigureSet::parse(&text, Path::new("f.toml")) {
+            Ok(set) => {
+                for f in &set.figures {
+                    prop_assert!(f.value.is_finite() && f.value > 0.0 && f.value <= 3600.0, "{f:?}");
+                    prop_assert!((0.0..=1e5).contains(&f.kp), "{f:?}");
+                    prop_assert!(f.band_m.is_none_or(|b| b > 0.0 && b <= 1.0), "{f:?}");
+                    prop_assert!(f.id.chars().count() <= 64 && f.line >= 1, "{f:?}");
+                }
+            }
+            Err(e) => {
+                let e = e.to_string();
+                prop_assert!(e.starts_with("f.toml:"), "{e}");
+                prop_assert!(e.len() < 2000, "a short message: {} bytes", e.len());
+            }
+        }
+    }
+}
+
+/// A value for a flag: a number at an extreme, a list, text, or nothing.
+fn flag_value() -> impl Strategy<Value = String> {
+    prop_oneof![
+        4 => extreme_float().prop_map(|v| format!("{v}")),
+        1 => (extreme_float(), extreme_float()).prop_map(|(a, b)| format!("{a},{b}")),
+        1 => prop_oneof![
+            Just(String::new()),
+            Just("none,zeta1".to_string()),
+            Just("zeta1= 5".to_string()),
+            Just("zeta1=1e23".to_string()),
+            Just("\u{1b}[31m".to_string()),
+            Just("x".repeat(5000)),
+            "[ -~]{0,12}",
+        ],
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: (cases() / 4).max(1), failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// Every subcommand's value flags, one at a time, at an extreme value,
+    /// through the binary: never a panic's 101, never a raw control
+    /// character on stderr, and the exit status the README's table gives.
+    /// Each command is set up so that, whatever the flag, it ends quickly:
+    /// `fit` reads a recording too short for its sweep (exit 2 if the flag
+    /// passes), `--headless` a profile without experiments (exit 2).
+    #[test]
+    fn every_subcommand_flag_at_an_extreme_is_refused_or_runs(which in any::<Index>(), value in flag_value()) {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let rec = dir.path().join("r_kp0.csv");
+        std::fs::write(&rec, small_recording().join("\n")).expect("recording");
+        let empty = dir.path().join("empty.toml");
+        let fixture = std::fs::read_to_string(root().join("tests/fixtures/reference_bench.toml")).expect("fixture");
+        std::fs::write(&empty, fixture).expect("profile");
+        let out = dir.path().join("x.toml");
+        // A robot figure only: nothing applies to bench_shaker, so a `fit
+        // --figures` whose flags pass stops there (exit 2) instead of fitting.
+        let figs = dir.path().join("figures.toml");
+        std::fs::write(
+            &figs,
+            "[[figure]]\nid = \"r\"\nquantity = \"natural_frequency\"\nvalue = 3.59\nunit = \"Hz\"\n\
+             bench = \"robot\"\nkp = 0.0\nsource = \"t\"\n",
+        )
+        .expect("figures");
+        let (rec, empty, out) = (rec.to_str().expect("utf-8"), empty.to_str().expect("utf-8"), out.to_str().expect("utf-8"));
+        let figs = figs.to_str().expect("utf-8");
+        let fit = ["fit", "--profile", "bench_sweep", "--recording", rec, "--out", out];
+        let figures = ["fit", "--figures", figs, "--profile", "bench_shaker", "--out", out];
+        let headless = ["--headless", "--profile", empty, "--out", out];
+        // (command, flag, the statuses it may end with)
+        let table: Vec<(Vec<&str>, &str, &[i32])> = vec![
+            (vec!["model", "--profile", "bench_shaker", "--points", "3"], "--kp", &[0, 2]),
+            (vec!["model", "--profile", "bench_shaker", "--points", "3"], "--from-hz", &[0, 2]),
+            (vec!["model", "--profile", "bench_shaker", "--points", "3"], "--to-hz", &[0, 2]),
+            (vec!["model", "--profile", "bench_shaker"], "--points", &[0, 2]),
+            (vec!["model", "--profile", "bench_shaker", "--points", "3"], "--modes", &[0, 2]),
+            (vec!["model", "--profile", "bench_shaker", "--points", "3"], "--lambda-re", &[0, 2]),
+            (vec!["model", "--profile", "bench_shaker", "--points", "3"], "--lambda-img", &[0, 2]),
+            (vec!["kinematics", "fk"], "--deg", &[0, 2]),
+            (vec!["kinematics", "circle"], "--frequency", &[0, 1, 2]),
+            (vec!["kinematics", "circle"], "--radius-at-ref", &[0, 1, 2]),
+            (vec!["kinematics", "circle"], "--ref-frequency", &[0, 1, 2]),
+            (vec!["kinematics", "helix", "--out", "/proc/self/x/h.csv"], "--duration", &[2]),
+            (vec!["kinematics", "helix", "--out", "/proc/self/x/h.csv"], "--rate", &[2]),
+            (vec!["kinematics", "helix", "--out", "/proc/self/x/h.csv"], "--radius", &[2]),
+            (fit.to_vec(), "--chirp-bins", &[2]),
+            (fit.to_vec(), "--chirp-band", &[2]),
+            (fit.to_vec(), "--experiment", &[2]),
+            (fit.to_vec(), "--summary", &[2]),
+            (figures.to_vec(), "--start", &[2]),
+            (figures.to_vec(), "--free", &[0, 2]),
+            (figures.to_vec(), "--max-iters", &[2]),
+            (figures.to_vec(), "--take", &[2]),
+            (headless.to_vec(), "--jobs", &[2]),
+            (headless.to_vec(), "--allow-ticks", &[2]),
+            (headless.to_vec(), "--allow-memory-mb", &[2]),
+        ];
+        let (base, flag, allowed) = &table[which.index(table.len())];
+        let mut args: Vec<String> = base.iter().map(|s| s.to_string()).collect();
+        // `--take` needs `--values-from`.
+        if *flag == "--take" {
+            args.extend(["--values-from".into(), "bench_shaker".into()]);
+        }
+        args.push(format!("{flag}={value}"));
+        let o = std::process::Command::new(BIN)
+            .args(&args)
+            .current_dir(root())
+            .env_remove("AVC_PROFILES")
+            .stdin(std::process::Stdio::null())
+            .output()
+            .expect("the binary runs");
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        let code = o.status.code().unwrap_or(-1);
+        prop_assert!(allowed.contains(&code), "{:?}: exit {} {}", args, code, stderr);
+        prop_assert!(
+            !o.stderr.iter().any(|&b| b < 0x20 && b != b'\n' && b != b'\t'),
+            "raw control character on stderr: {:?}",
+            stderr
+        );
+        prop_assert!(stderr.len() < 20_000, "{:?}: {} bytes of stderr", args, stderr.len());
+    }
+}

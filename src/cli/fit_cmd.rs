@@ -78,7 +78,9 @@ pub struct FitArgs {
     /// Which columns are the sensor voltage.
     #[arg(long, value_enum, default_value_t = SensorArg::Auto)]
     pub sensor: SensorArg,
-    /// The fitted profile to write (a new file, or one avc-tui wrote).
+    /// The fitted profile to write (a new file, or one avc-tui wrote, which
+    /// is kept as FILE.previous: even the --profile itself). Checked before
+    /// any work; missing parent directories are made.
     #[arg(long, value_name = "FILE", required_unless_present = "figures")]
     pub out: Option<PathBuf>,
     /// A free-decay recording (excitation, then the base stops; Kp 0): its

@@ -40,6 +40,12 @@
 //!   CSV is read as text, parsed ([`JOINT_ROW_BYTES`] per row) and resampled
 //!   into a robot motion as above.
 //!
+//! Robot motion samples: every robot experiment's motion is generated once
+//! over its whole length at [`crate::robot::base::BASE_SAMPLE_RATE_HZ`]
+//! (a joints recording: its own span, however short its cases), capped by
+//! [`MAX_MOTION_SAMPLES`] so that a recording whose rows are far apart is
+//! refused before its motion is generated.
+//!
 //! Output (bytes): the time-series CSVs (rows at the CSV rate, at most
 //! [`CSV_ROW_MAX_BYTES`] each: nine numbers of up to 24 characters and their
 //! separators), `summary.json` and `profile.toml`, and the plots (each at most

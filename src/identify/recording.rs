@@ -317,10 +317,11 @@ mod tests {
     fn minimal_columns_in_any_order_and_relative_tip_derived() {
         let mut s = String::from("tip_m,extra_thing,time_s,base_m");
         for i in 0..16 {
-            s.push_str(&format!("\n{},7,{},{}", 3.0 * i as f64, i as f64, i as f64));
+            // Millimetres, in metres: within the columns' ranges.
+            s.push_str(&format!("\n{},7,{},{}", 3e-3 * i as f64, i as f64, 1e-3 * i as f64));
         }
         let r = Recording::parse(&s, Path::new("x.csv")).expect("valid");
-        assert_eq!(r.relative_tip_m[5], 10.0);
+        assert!((r.relative_tip_m[5] - 0.010).abs() < 1e-15, "{}", r.relative_tip_m[5]);
         assert!(r.sensor_v(SensorSignal::True).is_err());
     }
 
