@@ -26,6 +26,15 @@ fn main() -> ExitCode {
         Err(err) => {
             // A full or closed stderr must not turn the status into a panic's
             // 101: the message is lost, the status stays documented.
+            if let Some(cli::CommandLine(e)) = err.downcast_ref::<cli::CommandLine>() {
+                let text = e.render().to_string();
+                if e.use_stderr() {
+                    cli::print_err(&cli::printable(&text));
+                } else if cli::print_out(&text).is_err() {
+                    return ExitCode::FAILURE;
+                }
+                return ExitCode::from(u8::try_from(e.exit_code()).unwrap_or(2));
+            }
             if let Some(i) = err.downcast_ref::<cli::signals::Interrupted>() {
                 let _ = writeln!(std::io::stderr().lock(), "avc-tui: {i}");
                 return ExitCode::from(i.signal.exit_status());

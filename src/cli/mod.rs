@@ -251,8 +251,15 @@ fn reopened_on_dev_null(fd: u32) -> bool {
     flags.and_then(|f| u32::from_str_radix(f, 8).ok()).is_some_and(|f| f & 3 == 2)
 }
 
+/// What clap says about the command line (an error, or `--help`), printed
+/// by `main` with its status: clap echoes the values it refuses, so an
+/// escape sequence in one is escaped before it reaches the terminal.
+#[derive(Debug, thiserror::Error)]
+#[error("{}", .0.render())]
+pub struct CommandLine(pub clap::Error);
+
 pub fn run() -> anyhow::Result<()> {
-    let cli = Cli::parse();
+    let cli = Cli::try_parse().map_err(CommandLine)?;
     match cli.command {
         Some(Command::Model(args)) => model_cmd::run(&args),
         Some(Command::Kinematics(args)) => kinematics_cmd::run(&args),
