@@ -404,7 +404,11 @@ fn bad_chirp_recordings_and_summaries_exit_2_naming_the_problem() {
         &["--chirp", &write("tiny.csv", &with(&good[..5]))],
         &["tiny.csv:", "only 5 data rows"],
     );
-    refused(dir.path(), &["--chirp", &short, "--chirp-bins", "1"], &["--chirp-bins 1"]);
+    refused(
+        dir.path(),
+        &["--chirp", &short, "--chirp-bins", "1"],
+        &["--chirp-bins <N>", "1 is not in 2..=1024"],
+    );
 
     // A summary that is not of the recording's run.
     std::fs::write(dir.path().join("truth.toml"), profile_text(ADAPTIVE_PLAN)).expect("profile");
