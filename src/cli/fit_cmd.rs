@@ -22,9 +22,11 @@ use avc_tui::identify::{
     IdentifyError, MeasuredFrf, Params, Recording, SensorSignal, StepSchedule,
 };
 use avc_tui::model::build::build_model;
-use avc_tui::profile::load::parse_profile;
-use avc_tui::profile::{resolve_profile_path, Excitation, ExperimentKind, Profile};
-use avc_tui::report::{write_atomic, write_own_file, LinePlot, ReportError, Series, Style, SIGNATURE};
+use avc_tui::profile::load::{parse_profile, read_input_text};
+use avc_tui::profile::{resolve_profile_path, Excitation, ExperimentKind, Profile, ProfileError};
+use avc_tui::report::{
+    check_distinct, check_not_input, LinePlot, OutputFile, OwnMark, ReportError, Series, Style, SIGNATURE,
+};
 
 use super::UsageError;
 
@@ -58,11 +60,13 @@ pub struct FitArgs {
     pub chirps: Vec<String>,
     /// The band of the chirp FRFs, Hz (default: the profile's chirp
     /// experiment's sweep, 10 % of its span in from each end).
-    #[arg(long, value_name = "FROM,TO", value_delimiter = ',', num_args = 2)]
+    #[arg(long, value_name = "FROM,TO", value_delimiter = ',', num_args = 1..=2, allow_hyphen_values = true)]
     pub chirp_band: Option<Vec<f64>>,
-    /// DFT bins averaged per chirp FRF point (the coherence needs at least 2).
-    #[arg(long, value_name = "N", default_value_t = 4)]
-    pub chirp_bins: usize,
+    /// DFT bins averaged per chirp FRF point (the coherence needs at least 2;
+    /// more than 1024 would average a 1 mHz record into one point).
+    #[arg(long, value_name = "N", default_value_t = 4,
+          value_parser = clap::value_parser!(u64).range(2..=1024))]
+    pub chirp_bins: u64,
     /// Also fit the λ_RE, λ_IMG weights of Eq 24 to the measured sensor
     /// voltages (after the other constants), and write them to [model].
     #[arg(long)]
@@ -74,7 +78,9 @@ pub struct FitArgs {
     /// Which columns are the sensor voltage.
     #[arg(long, value_enum, default_value_t = SensorArg::Auto)]
     pub sensor: SensorArg,
-    /// The fitted profile to write (a new file, or one avc-tui wrote).
+    /// The fitted profile to write (a new file, or one avc-tui wrote, which
+    /// is kept as FILE.previous: even the --profile itself). Checked before
+    /// any work; missing parent directories are made.
     #[arg(long, value_name = "FILE", required_unless_present = "figures")]
     pub out: Option<PathBuf>,
     /// A free-decay recording (excitation, then the base stops; Kp 0): its
@@ -103,13 +109,15 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
     let out =
         args.out.as_ref().ok_or_else(|| UsageError("--out FILE is required with --recording".into()))?;
     let profile_path = resolve_profile_path(&args.profile)?;
-    let profile_text = avc_tui::profile::load::read_input_text(&profile_path)
-        .with_context(|| format!("reading profile {}", avc_tui::profile::builtin::label(&profile_path)))?;
+    let profile_text = read_input_text(&profile_path)
+        .map_err(|error| ProfileError::Io { path: profile_path.clone(), error })?;
     let profile = parse_profile(&profile_text, &profile_path)?;
-    check_out(out)?;
-    if let Some(svg) = &args.svg {
-        check_svg(svg)?;
+    if let Some(band) = &args.chirp_band {
+        chirp_band(band, profile.controller.sample_rate_hz)?;
     }
+    check_inputs(args)?;
+    let (out_file, svg_file) = check_fit_outputs(args)?;
+    let out_file = out_file.expect("--out is given");
     let schedule = if args.recordings.is_empty() {
         StepSchedule::linear(1.0, 1.0, 1, 1.0, 0.0)?
     } else {
@@ -159,12 +167,12 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
         );
     }
     for w in &report.warnings {
-        eprintln!("warning: {w}");
+        errln!("warning: {w}");
     }
     let text = fitted_profile(&profile_text, &profile, out, &report, &frfs, &profile_path)?;
     let lambda = lambda.filter(|l| {
         if !l.usable {
-            eprintln!("warning: the Eq 24 weights are not written to the profile (see the warnings above)");
+            errln!("warning: the Eq 24 weights are not written to the profile (see the warnings above)");
         }
         l.usable
     });
@@ -191,67 +199,95 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
             && close(back.volts_per_tip_metre, p.volts_per_tip_metre),
         "the fitted profile does not rebuild to the fitted values ({back:?} vs {p:?}): not written"
     );
-    if let Some(svg) = &args.svg {
+    if let Some(svg) = &svg_file {
         write_svg(svg, &base, &report, &frfs, options.delay_s)?;
     }
-    write_own_file(out, &text).map_err(output_error)?;
-    outln!("wrote {}", out.display());
-    if let Some(svg) = &args.svg {
-        outln!("wrote {}", svg.display());
+    out_file.write(&text).map_err(output_error)?;
+    outln!("wrote {}", super::shown(out));
+    if let Some(svg) = &svg_file {
+        outln!("wrote {}", super::shown(svg.path()));
     }
     Ok(())
 }
 
+/// Every file `fit` will read, checked before the first is read: a FIFO, a
+/// device, a missing or oversized file and a bad `@KP` are refused (exit 2)
+/// before any work.
+fn check_inputs(args: &FitArgs) -> anyhow::Result<()> {
+    let mut paths: Vec<PathBuf> = Vec::new();
+    for spec in args.recordings.iter().chain(&args.chirps) {
+        paths.push(recording_spec(spec)?.0);
+    }
+    paths.extend(args.decays.iter().cloned());
+    paths.extend(args.summary.iter().cloned());
+    for p in &paths {
+        check_input(p)?;
+    }
+    Ok(())
+}
+
+/// [`avc_tui::profile::load::check_input_file`] as a usage error naming the file.
+pub(super) fn check_input(path: &Path) -> Result<(), UsageError> {
+    avc_tui::profile::load::check_input_file(path)
+        .map(|_| ())
+        .map_err(|e| UsageError(format!("{}: cannot read: {e}", path.display())))
+}
+
+/// An output that cannot be used is bad input (exit 2); a failure while
+/// writing (a full disk) is exit 1.
 pub(super) fn output_error(e: ReportError) -> anyhow::Error {
-    match e {
-        ReportError::NotOurs { .. } => UsageError(e.to_string()).into(),
-        other => other.into(),
+    if e.is_unusable_output() {
+        UsageError(e.to_string()).into()
+    } else {
+        e.into()
     }
 }
 
-/// Refuses, before any work, an output that `write_own_file` would refuse.
-pub(super) fn check_out(path: &Path) -> anyhow::Result<()> {
-    match std::fs::symlink_metadata(path) {
-        Err(_) => Ok(()),
-        Ok(m) if m.is_file() => {
-            let head = std::fs::read(path).map(|b| b.starts_with(SIGNATURE.as_bytes())).unwrap_or(false);
-            if head {
-                Ok(())
-            } else {
-                Err(UsageError(format!(
-                    "--out {}: the file exists and was not written by avc-tui; give the path of a new file",
-                    path.display()
-                ))
-                .into())
-            }
+/// `--out` and `--svg` checked before any work ([`OutputFile::check`]),
+/// distinct from each other and from every file in `inputs`.
+pub(super) fn check_outputs(
+    out: Option<&Path>,
+    svg: Option<&Path>,
+    inputs: &[(&str, &Path)],
+) -> anyhow::Result<(Option<OutputFile>, Option<OutputFile>)> {
+    for (flag, path) in [("--out", out), ("--svg", svg)] {
+        if let Some(path) = path {
+            check_not_input(flag, path, inputs).map_err(output_error)?;
         }
-        Ok(_) => Err(UsageError(format!(
-            "--out {}: not a regular file; give the path of a new file",
-            path.display()
-        ))
-        .into()),
     }
+    let out = out
+        .map(|p| OutputFile::check("--out", p, OwnMark::Signature, true))
+        .transpose()
+        .map_err(output_error)?;
+    let svg = svg
+        .map(|p| OutputFile::check("--svg", p, OwnMark::Contains(SVG_MARK), false))
+        .transpose()
+        .map_err(output_error)?;
+    let all: Vec<&OutputFile> = out.iter().chain(svg.iter()).collect();
+    check_distinct(&all).map_err(output_error)?;
+    Ok((out, svg))
 }
 
-pub(super) fn check_svg(path: &Path) -> anyhow::Result<()> {
-    match std::fs::symlink_metadata(path) {
-        Err(_) => Ok(()),
-        Ok(m) if m.is_file() => {
-            let ours = std::fs::read(path)
-                .map(|b| String::from_utf8_lossy(&b[..b.len().min(200)]).contains(SVG_MARK))
-                .unwrap_or(false);
-            if ours {
-                Ok(())
-            } else {
-                Err(UsageError(format!(
-                    "--svg {}: the file exists and is not an avc-tui fit plot; give the path of a new file",
-                    path.display()
-                ))
-                .into())
-            }
-        }
-        Ok(_) => Err(UsageError(format!("--svg {}: not a regular file", path.display())).into()),
+/// The files `fit` reads besides the profile, with the flag naming each.
+fn input_files(args: &FitArgs) -> anyhow::Result<Vec<(&'static str, PathBuf)>> {
+    let mut files = Vec::new();
+    for spec in &args.recordings {
+        files.push(("--recording", recording_spec(spec)?.0));
     }
+    for spec in &args.chirps {
+        files.push(("--chirp", recording_spec(spec)?.0));
+    }
+    files.extend(args.decays.iter().map(|p| ("--decay", p.clone())));
+    files.extend(args.summary.iter().map(|p| ("--summary", p.clone())));
+    files.extend(args.figures.figures.iter().map(|p| ("--figures", p.clone())));
+    Ok(files)
+}
+
+/// [`check_outputs`] for `args` (every input file of `fit` in `inputs`).
+pub(super) fn check_fit_outputs(args: &FitArgs) -> anyhow::Result<(Option<OutputFile>, Option<OutputFile>)> {
+    let files = input_files(args)?;
+    let inputs: Vec<(&str, &Path)> = files.iter().map(|(f, p)| (*f, p.as_path())).collect();
+    check_outputs(args.out.as_deref(), args.svg.as_deref(), &inputs)
 }
 
 fn schedule(profile: &Profile, name: Option<&str>) -> anyhow::Result<StepSchedule> {
@@ -321,7 +357,7 @@ fn chirp_frfs(profile: &Profile, args: &FitArgs, sensor: SensorSignal) -> anyhow
         return Ok(Vec::new());
     }
     let (from_hz, to_hz) = match &args.chirp_band {
-        Some(b) => (b[0], b[1]),
+        Some(b) => chirp_band(b, profile.controller.sample_rate_hz)?,
         None => {
             let band = profile.experiments.iter().find_map(|e| match e.excitation {
                 Excitation::Chirp { start_hz, stop_hz, .. } => {
@@ -339,14 +375,7 @@ fn chirp_frfs(profile: &Profile, args: &FitArgs, sensor: SensorSignal) -> anyhow
             (a + 0.1 * (b - a), b - 0.1 * (b - a))
         }
     };
-    if args.chirp_bins < 2 {
-        return Err(UsageError(format!(
-            "--chirp-bins {}: the coherence needs at least 2 bins per point",
-            args.chirp_bins
-        ))
-        .into());
-    }
-    let options = ChirpOptions { from_hz, to_hz, bins_per_point: args.chirp_bins };
+    let options = ChirpOptions { from_hz, to_hz, bins_per_point: args.chirp_bins as usize };
     let bad = |e: IdentifyError| anyhow::Error::from(UsageError(e.to_string()));
     let mut out = Vec::new();
     for spec in &args.chirps {
@@ -369,6 +398,26 @@ fn chirp_frfs(profile: &Profile, args: &FitArgs, sensor: SensorSignal) -> anyhow
         out.push(frf);
     }
     Ok(out)
+}
+
+/// `--chirp-band FROM,TO` (or `FROM TO`): two finite frequencies, rising,
+/// below the Nyquist frequency of the loop that recorded the chirp.
+fn chirp_band(band: &[f64], sample_rate_hz: f64) -> Result<(f64, f64), UsageError> {
+    let nyquist = sample_rate_hz / 2.0;
+    match *band {
+        [from, to] if from.is_finite() && to.is_finite() && from > 0.0 && from < to && to < nyquist => {
+            Ok((from, to))
+        }
+        [from, to] => Err(UsageError(format!(
+            "--chirp-band {from},{to}: must be 0 < FROM < TO < {nyquist} Hz (half the profile's \
+             controller.sample_rate_hz: a recording holds nothing above it)"
+        ))),
+        _ => Err(UsageError(format!(
+            "--chirp-band: give two frequencies, FROM,TO in Hz (got {} value{})",
+            band.len(),
+            if band.len() == 1 { "" } else { "s" }
+        ))),
+    }
 }
 
 /// `--lambda`: the circuit by Eq 25 with it free (the paper's procedure)
@@ -468,9 +517,15 @@ fn recording_spec(spec: &str) -> anyhow::Result<(PathBuf, f64)> {
     let kp = kp.ok_or_else(|| {
         UsageError(format!("--recording {spec}: no gain: write {spec}@KP, or name the file …_kp<K>.csv"))
     })?;
+    let kp_max = avc_tui::profile::validate::KP_MAX;
     match kp.parse::<f64>() {
-        Ok(k) if k.is_finite() && k >= 0.0 => Ok((path, k)),
-        _ => Err(UsageError(format!("--recording {spec}: Kp `{kp}` must be a finite number ≥ 0")).into()),
+        Ok(k) if (0.0..=kp_max).contains(&k) => Ok((path, k)),
+        _ => Err(UsageError(format!(
+            "--recording {}: Kp `{}` must be a number from 0 to {kp_max:e} V/V (the largest gain a profile takes)",
+            super::shown(Path::new(spec)),
+            super::shown(Path::new(&kp))
+        ))
+        .into()),
     }
 }
 
@@ -702,7 +757,7 @@ fn fitted_tables(r: &FitReport) -> String {
 }
 
 fn write_svg(
-    path: &Path,
+    path: &OutputFile,
     base: &avc_tui::model::ModalModel,
     r: &FitReport,
     frfs: &[MeasuredFrf],
@@ -746,6 +801,6 @@ fn write_svg(
         Some((decl, rest)) => format!("{decl}\n{SVG_MARK}\n{rest}"),
         None => svg,
     };
-    write_atomic(path, svg)?;
+    path.write(svg).map_err(output_error)?;
     Ok(())
 }

@@ -42,7 +42,10 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
             return Err(UsageError(format!("{}: {e}", avc_tui::profile::builtin::label(&path))).into())
         }
         // So is an --out that cannot be used; refused before any case ran.
-        Err(HeadlessError::Output(e)) => return Err(UsageError(format!("--out: {e}")).into()),
+        // A failure to write there (a full disk) is not bad input: exit 1.
+        Err(HeadlessError::Output(e)) if e.is_unusable_output() => {
+            return Err(UsageError(format!("--out: {e}")).into())
+        }
         Err(HeadlessError::Cancelled) => {
             return Err(interrupts
                 .interrupted(format!(
@@ -53,11 +56,20 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         }
         Err(e) => return Err(e.into()),
     };
-    if args.json {
+    let printed = if args.json {
         print_out(&(avc_tui::report::json::to_string_pretty(&summary)? + "\n"))
     } else {
         print_out(&render(&summary, &out_dir))
-    }
+    };
+    // The result is committed: a failure to print it (a full or failing
+    // stdout) is exit 1, and the message says the result is there (README
+    // "Exit status").
+    printed.map_err(|e| {
+        e.context(format!(
+            "the run succeeded and its result is complete in {}, but its summary could not be printed",
+            super::shown(&out_dir)
+        ))
+    })
 }
 
 /// Everything about the plan that is bad input, found before anything is
@@ -262,7 +274,7 @@ fn render(summary: &Summary, out_dir: &std::path::Path) -> String {
         run.control_ticks as f64 / 1e6,
         run.wall_s,
         super::plural(run.jobs, "thread"),
-        out_dir.display()
+        super::shown(out_dir)
     );
     if let Some(c) = &summary.cost {
         let _ = writeln!(

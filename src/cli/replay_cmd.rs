@@ -10,10 +10,10 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use avc_tui::bench::rpi::replay::{self, ReplayError};
 use avc_tui::profile::load_profile;
-use avc_tui::report::{write_own_file, SIGNATURE};
+use avc_tui::report::{check_not_input, OutputFile, OwnMark, SIGNATURE};
 use clap::Args;
 
-use super::fit_cmd::{check_out, output_error};
+use super::fit_cmd::output_error;
 use super::{print_out, UsageError, PROFILE_HELP};
 
 #[derive(Debug, Args)]
@@ -36,37 +36,18 @@ pub struct ReplayArgs {
 
 /// The recording's text, refusing anything but a regular file before opening it
 /// (a FIFO would block, a device never end).
+/// The recording through the program's one input layer (a FIFO or a device
+/// refused before opening, the size capped, a BOM dropped, a UTF-8 error
+/// located).
 fn read_recording(path: &Path) -> anyhow::Result<String> {
-    let meta = std::fs::metadata(path)
-        .map_err(|e| UsageError(format!("--adc {}: cannot read it: {e}", path.display())))?;
-    if !meta.is_file() {
-        return Err(UsageError(format!(
-            "--adc {}: not a regular file (a FIFO, a device or a directory); give a CSV file of recorded codes",
-            path.display()
-        ))
-        .into());
-    }
-    std::fs::read_to_string(path)
-        .map_err(|e| UsageError(format!("--adc {}: cannot read it as text: {e}", path.display())).into())
-}
-
-fn same_file(a: &Path, b: &Path) -> bool {
-    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
-        (Ok(a), Ok(b)) => a == b,
-        _ => false,
-    }
+    avc_tui::profile::load::read_input_text(path)
+        .map_err(|e| UsageError(format!("--adc {}: cannot read it: {e}", super::shown(path))).into())
 }
 
 pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
     let profile = load_profile(&args.profile)?;
-    if same_file(&args.adc, &args.out) {
-        return Err(UsageError(format!(
-            "--out {}: that is the recording given as --adc; give the path of a new file",
-            args.out.display()
-        ))
-        .into());
-    }
-    check_out(&args.out)?;
+    let out = OutputFile::check("--out", &args.out, OwnMark::Signature, false).map_err(output_error)?;
+    check_not_input("--out", &args.out, &[("--adc", &args.adc)]).map_err(output_error)?;
     let text = read_recording(&args.adc)?;
     let bad = |e: ReplayError| -> anyhow::Error {
         match e {
@@ -86,7 +67,7 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
         summary.deadband_codes,
         replay::log_csv(&ticks)
     );
-    write_own_file(&args.out, log).map_err(output_error).context("writing the replay log")?;
+    out.write(log).map_err(output_error).context("writing the replay log")?;
     if args.json {
         let value = serde_json::json!({
             "program": env!("CARGO_PKG_NAME"),

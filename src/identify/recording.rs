@@ -41,6 +41,21 @@ pub const KNOWN_COLUMNS: [(&str, &str); 9] = [
 
 const REQUIRED: [&str; 3] = ["time", "base", "tip"];
 
+/// Largest magnitude of each known column (in [`KNOWN_COLUMNS`] order), with
+/// the reason: a value beyond is a unit slip or a corrupt file, not a
+/// recording of this bench.
+const VALUE_LIMITS: [(f64, &str); 9] = [
+    (1e6, "eleven days: longer than any run"),
+    (2.0, "the robot's reach is 0.8 m and a shaker's stroke centimetres"),
+    (2.0, "the robot's reach is 0.8 m and a shaker's stroke centimetres"),
+    (1.0, "the link is 0.27 m long"),
+    (1e3, "a PZT patch's voltage"),
+    (1e3, "a sensor reading"),
+    (1e3, "a sensor reading"),
+    (1e3, "the DRV2700 drives 0 to 350 V"),
+    (1e3, "the DRV2700 drives 0 to 350 V"),
+];
+
 /// A recorded time series, SI units. Optional channels are empty vectors when
 /// the file has no such column.
 #[derive(Debug, Clone, PartialEq)]
@@ -86,13 +101,15 @@ impl SensorSignal {
 impl Recording {
     /// Reads and checks `path`.
     pub fn from_file(path: &Path) -> Result<Recording, IdentifyError> {
-        let text = std::fs::read_to_string(path)
+        let text = crate::profile::load::read_input_text(path)
             .map_err(|e| IdentifyError::Io { path: path.to_path_buf(), message: e.to_string() })?;
         Recording::parse(&text, path)
     }
 
     /// Parses the text of a recording; `path` names it in errors.
     pub fn parse(text: &str, path: &Path) -> Result<Recording, IdentifyError> {
+        // A UTF-8 byte-order mark (a spreadsheet's export) is not part of the header.
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let bad = |line: usize, problem: String| IdentifyError::Recording {
             path: path.to_path_buf(),
             line,
@@ -165,6 +182,17 @@ impl Recording {
                     return Err(bad(
                         line_no,
                         format!("`{header_name}` = `{raw}` is not finite (NaN or infinite)"),
+                    ));
+                }
+                let (limit, why) = VALUE_LIMITS[k];
+                if v.abs() > limit {
+                    return Err(bad(
+                        line_no,
+                        format!(
+                            "`{header_name}` = {} is out of range (|value| ≤ {limit:e} {}: {why})",
+                            crate::profile::validate::display_number(v),
+                            KNOWN_COLUMNS[k].1
+                        ),
                     ));
                 }
                 if k == 0 {
@@ -289,10 +317,11 @@ mod tests {
     fn minimal_columns_in_any_order_and_relative_tip_derived() {
         let mut s = String::from("tip_m,extra_thing,time_s,base_m");
         for i in 0..16 {
-            s.push_str(&format!("\n{},7,{},{}", 3.0 * i as f64, i as f64, i as f64));
+            // Millimetres, in metres: within the columns' ranges.
+            s.push_str(&format!("\n{},7,{},{}", 3e-3 * i as f64, i as f64, 1e-3 * i as f64));
         }
         let r = Recording::parse(&s, Path::new("x.csv")).expect("valid");
-        assert_eq!(r.relative_tip_m[5], 10.0);
+        assert!((r.relative_tip_m[5] - 0.010).abs() < 1e-15, "{}", r.relative_tip_m[5]);
         assert!(r.sensor_v(SensorSignal::True).is_err());
     }
 

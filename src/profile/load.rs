@@ -47,10 +47,10 @@ pub enum ProfileError {
         available: Vec<String>,
     },
     /// The file exists but could not be read.
-    #[error("{}: cannot read the profile: {error}", .path.display())]
+    #[error("{}: cannot read the profile: {error}", shown_path(.path))]
     Io { path: PathBuf, error: std::io::Error },
     /// Not valid TOML, or not the profile schema (unknown key, wrong type, missing key).
-    #[error("{}:{line}:{column}: {message}", .path.display())]
+    #[error("{}:{line}:{column}: {message}", shown_path(.path))]
     Parse { path: PathBuf, line: usize, column: usize, message: String },
     /// Parsed, but values are out of range; every problem found is listed.
     #[error("{}", invalid_message(.path, .problems))]
@@ -184,6 +184,34 @@ fn not_regular(meta: &std::fs::Metadata) -> String {
     format!("is {kind}; a profile or recording must be a regular file")
 }
 
+fn too_big(n: u64) -> std::io::Error {
+    std::io::Error::new(
+        std::io::ErrorKind::InvalidData,
+        format!("is {n} bytes, more than the {} MB a profile or recording may be", MAX_INPUT_BYTES >> 20),
+    )
+}
+
+/// What [`read_input_text`] checks before it opens `path`: a regular file
+/// (a FIFO or a device would block or be read forever) of at most
+/// [`MAX_INPUT_BYTES`]. Returns its size. Callers that read several files
+/// check them all with this first, so that a bad last file is refused
+/// before the first is parsed.
+pub fn check_input_file(path: &Path) -> std::io::Result<u64> {
+    if builtin::is_builtin(path) {
+        return builtin::file(path).map(|t| t.len() as u64).ok_or_else(|| {
+            std::io::Error::new(std::io::ErrorKind::NotFound, "is not one of the files built into avc-tui")
+        });
+    }
+    let meta = std::fs::metadata(path)?;
+    if !meta.is_file() {
+        return Err(std::io::Error::new(std::io::ErrorKind::InvalidInput, not_regular(&meta)));
+    }
+    if meta.len() > MAX_INPUT_BYTES {
+        return Err(too_big(meta.len()));
+    }
+    Ok(meta.len())
+}
+
 /// The text of a profile or recording: a regular file (checked before it is
 /// opened, so a FIFO or a device is not read forever), at most
 /// [`MAX_INPUT_BYTES`], UTF-8 (an error gives the line and column of the
@@ -198,36 +226,27 @@ pub fn read_input_text(path: &Path) -> std::io::Result<String> {
             .map(str::to_string)
             .ok_or_else(|| Error::new(ErrorKind::NotFound, "is not one of the files built into avc-tui"));
     }
-    let meta = std::fs::metadata(path)?;
-    if !meta.is_file() {
-        return Err(Error::new(ErrorKind::InvalidInput, not_regular(&meta)));
-    }
-    let too_big = |n: u64| {
-        Error::new(
-            ErrorKind::InvalidData,
-            format!("is {n} bytes, more than the {} MB a profile or recording may be", MAX_INPUT_BYTES >> 20),
-        )
-    };
-    if meta.len() > MAX_INPUT_BYTES {
-        return Err(too_big(meta.len()));
-    }
-    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    let len = check_input_file(path)?;
+    let mut bytes = Vec::with_capacity(len as usize);
     std::fs::File::open(path)?.take(MAX_INPUT_BYTES + 1).read_to_end(&mut bytes)?;
     if bytes.len() as u64 > MAX_INPUT_BYTES {
         return Err(too_big(bytes.len() as u64));
     }
-    let body = bytes.strip_prefix(b"\xEF\xBB\xBF".as_slice()).unwrap_or(&bytes);
-    match std::str::from_utf8(body) {
-        Ok(text) => Ok(text.to_string()),
-        Err(e) => {
-            let valid = std::str::from_utf8(&body[..e.valid_up_to()]).unwrap_or_default();
-            let (line, column) = locate::line_col(valid, valid.len());
-            Err(Error::new(
-                ErrorKind::InvalidData,
-                format!("invalid UTF-8 at line {line}, column {column}: the file must be UTF-8 text"),
-            ))
-        }
+    // The BOM is dropped in place and the bytes become the string without a
+    // copy: a recording near the cap is held once, not twice.
+    if bytes.starts_with(b"\xEF\xBB\xBF") {
+        bytes.drain(..3);
     }
+    String::from_utf8(bytes).map_err(|e| {
+        let body = e.as_bytes();
+        let valid_up_to = e.utf8_error().valid_up_to();
+        let valid = std::str::from_utf8(&body[..valid_up_to]).unwrap_or_default();
+        let (line, column) = locate::line_col(valid, valid.len());
+        Error::new(
+            ErrorKind::InvalidData,
+            format!("invalid UTF-8 at line {line}, column {column}: the file must be UTF-8 text"),
+        )
+    })
 }
 
 /// Longest message from the TOML parser kept, in characters.
@@ -365,14 +384,29 @@ fn missing_files(profile: &Profile, path: &Path) -> Vec<RangeProblem> {
     out
 }
 
+/// A path as messages show it: one longer than 240 characters is cut in the
+/// middle, with its length (a 5000-character argument is not echoed whole).
+pub fn shown_path(path: &Path) -> String {
+    let text = path.display().to_string();
+    let n = text.chars().count();
+    if n <= 240 {
+        return text;
+    }
+    let head: String = text.chars().take(160).collect();
+    let tail: String = text.chars().skip(n - 60).collect();
+    format!("{head}…{tail} ({n} characters)")
+}
+
 fn not_found_message(name: &str, searched: &[PathBuf], built_in: bool, available: &[String]) -> String {
-    let list = |v: &[PathBuf]| v.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ");
-    let mut s = if is_path_name(name) {
+    let list = |v: &[PathBuf]| v.iter().map(|p| shown_path(p)).collect::<Vec<_>>().join(", ");
+    let is_path = is_path_name(name);
+    let name = shown_path(Path::new(name));
+    let mut s = if is_path {
         format!("profile file {name} does not exist")
     } else {
         format!("profile {name:?} not found: looked for {name}.toml in {}", list(searched))
     };
-    if built_in && !is_path_name(name) {
+    if built_in && !is_path {
         s.push_str(" and among the profiles built into avc-tui");
     }
     if available.is_empty() {
@@ -388,7 +422,7 @@ fn not_found_message(name: &str, searched: &[PathBuf], built_in: bool, available
 }
 
 fn invalid_message(path: &Path, problems: &[RangeProblem]) -> String {
-    let file = path.display();
+    let file = shown_path(path);
     let n = problems.len();
     let mut s = format!("{file}: {n} value{} out of range:", if n == 1 { "" } else { "s" });
     for p in problems {
