@@ -722,6 +722,8 @@ fn rpi_refusal_to_arm_without_a_commissioning_record() {
     let (code, err) = tui_rpi(&path);
     assert_eq!(code, Some(2), "{row}: {err}");
     assert!(err.contains("does not match the profile: [controller] changed"), "{row}: {err}");
+}
+
 /// The mock hardware of the `hw_*` rows.
 struct Hw {
     events: MockEvents,
