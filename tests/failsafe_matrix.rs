@@ -803,7 +803,9 @@ fn hw_en_low_first_on_a_fault_and_held_until_the_next_arm() {
     }));
     let (reason, exit, rec) = rpi_to_fault(r);
     assert!(matches!(&reason, StopReason::BenchError(m) if m.contains("stuck ADC")), "{reason:?}");
-    rec.assert_fail_safe(row, Duration::from_secs_f64(1.5));
+    // Channel 0 frozen at 300 from 1 s: the frozen-channel detector fires
+    // T1/4 = 105 periods later (as in rpi_a_stuck_adc).
+    rec.assert_fail_safe(row, Duration::from_secs_f64(1.0) + 105 * PERIOD);
     let ev = hw.events.all();
     let driven = first_drive(&ev).expect("driven before the fault");
     let en_low = find(&ev, driven, is_en_low).expect("EN pulled low at the fault");

@@ -187,7 +187,7 @@ fn mutate(text: &str, pick: &Index, m: &Mutation) -> String {
                     Mutation::Grow(n) => {
                         if let Value::Array(a) = v {
                             if let Some(first) = a.first().cloned() {
-                                a.extend(std::iter::repeat(first).take(*n));
+                                a.extend(std::iter::repeat_n(first, *n));
                             }
                         }
                     }
@@ -216,7 +216,7 @@ fn check_profile(text: &str, path: &Path) -> Result<(), TestCaseError> {
     // The loader has built the model once already (its derived checks);
     // building it here again costs a debug-build FE solve per case, so only
     // every eighth accepted profile is rebuilt and inspected.
-    if cost.control_ticks % 8 == 0 {
+    if cost.control_ticks.is_multiple_of(8) {
         let model = build_model(&p);
         prop_assert!(model.is_ok(), "accepted profile whose model fails: {:?}", model.err());
         if let Ok(m) = model {

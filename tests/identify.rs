@@ -290,8 +290,8 @@ fn paper_figures_file_is_complete() {
         assert_eq!(fig.value, value, "{id}");
         assert!(!fig.unit.is_empty() && !fig.source.is_empty() && !fig.quantity.is_empty(), "{id}");
         assert!(fig.bench == "shaker" || fig.bench == "robot", "{id}");
-        assert!(fig.kp >= 0.0 && fig.band_m.map_or(true, |b| b > 0.0), "{id}");
-        assert!(fig.chain.as_deref().map_or(true, |c| c == "rpi"), "{id}");
-        assert!(fig.weight.map_or(true, |w| w == 0.0), "{id}: the shipped file weights a figure 1 or 0");
+        assert!(fig.kp >= 0.0 && fig.band_m.is_none_or(|b| b > 0.0), "{id}");
+        assert!(fig.chain.as_deref().is_none_or(|c| c == "rpi"), "{id}");
+        assert!(fig.weight.is_none_or(|w| w == 0.0), "{id}: the shipped file weights a figure 1 or 0");
     }
 }

@@ -400,7 +400,7 @@ fn bad_input_and_outputs_that_are_not_ours_are_refused_with_exit_2() {
     // A FIFO or a device is refused before it is opened (opening a FIFO would block).
     let o = run(&["replay", "--profile", &shaker, "--adc", "/dev/zero", "--out", &d("log.csv")]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("not a regular file"));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("must be a regular file"));
     let fifo = d("fifo");
     assert!(Command::new("mkfifo").arg(&fifo).status().unwrap().success());
     let o = run(&["replay", "--profile", &shaker, "--adc", &fifo, "--out", &d("log.csv")]);

@@ -76,7 +76,7 @@ fn tui_sweep_equals_headless_and_its_points_arrive_as_measured() {
         h.run(4.0);
         t += 4.0;
         if let Some(v) = &h.app.sweep {
-            if v.running() && seen.last().map_or(true, |s| s.len() != v.points.len()) {
+            if v.running() && seen.last().is_none_or(|s| s.len() != v.points.len()) {
                 seen.push(v.points.clone());
             }
         }

@@ -310,7 +310,7 @@ impl SimBench {
     #[cold]
     fn end_motion_if_due(&mut self) -> Result<(), BenchError> {
         let Some(m) = &self.motion else { return Ok(()) };
-        if !m.end_tick.is_some_and(|end| self.tick >= end) {
+        if m.end_tick.is_none_or(|end| self.tick < end) {
             return Ok(());
         }
         let mut now = self.base_at_tick(self.tick);

@@ -122,6 +122,14 @@ fn meter_prompt(what: &MeterWhat) -> String {
     }
 }
 
+/// A prompt on stdout, flushed, without a panic on a closed or full stdout
+/// (the answer is then the end of input: the step stops).
+fn prompt_out(text: &str) -> Result<(), CommissionError> {
+    super::print_out(text).map_err(|e| CommissionError::Stopped(format!("a prompt ({e})")))?;
+    let _ = std::io::stdout().flush();
+    Ok(())
+}
+
 impl Operator for Terminal {
     fn say(&mut self, line: &str) {
         say_line(line);
@@ -132,8 +140,7 @@ impl Operator for Terminal {
             say_line(prompt);
             return Ok(true);
         }
-        print!("{prompt}\n  Enter goes on, q stops: ");
-        let _ = std::io::stdout().flush();
+        prompt_out(&format!("{prompt}\n  Enter goes on, q stops: "))?;
         Ok(matches!(read_line()?, Some(answer) if !answer.eq_ignore_ascii_case("q")))
     }
 
@@ -145,8 +152,7 @@ impl Operator for Terminal {
             return Ok(v);
         }
         for _ in 0..5 {
-            print!("{prompt}");
-            let _ = std::io::stdout().flush();
+            prompt_out(&prompt)?;
             let Some(answer) = read_line()? else {
                 return Err(CommissionError::Stopped("a meter reading (end of input)".into()));
             };

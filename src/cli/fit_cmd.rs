@@ -294,7 +294,7 @@ fn schedule(profile: &Profile, name: Option<&str>) -> anyhow::Result<StepSchedul
     let found = profile.experiments.iter().find(|e| {
         e.kind == ExperimentKind::Sweep
             && matches!(e.excitation, Excitation::SteppedSine { .. })
-            && name.map_or(true, |n| e.name == n)
+            && name.is_none_or(|n| e.name == n)
     });
     match found.map(|e| &e.excitation) {
         Some(Excitation::SteppedSine { start_hz, stop_hz, steps, dwell_s, settle_s, .. }) => {
@@ -325,7 +325,7 @@ fn ran_schedule(
         .find(|e| {
             e.kind == ExperimentKind::Sweep
                 && matches!(e.excitation, Excitation::SteppedSine { .. })
-                && args.experiment.as_deref().map_or(true, |n| e.name == n)
+                && args.experiment.as_deref().is_none_or(|n| e.name == n)
         })
         .map(|e| e.name.clone())
         .unwrap_or_default();

@@ -149,7 +149,7 @@ pub struct RunArgs {
     /// With --backend rpi: arm even when the control thread could not get
     /// SCHED_FIFO or locked memory (arming is refused without them: the
     /// loop's deadlines are then not kept).
-    #[arg(long)]
+    #[arg(long, help_heading = HARDWARE)]
     pub allow_no_rt: bool,
     /// Terminal UI: most redraws per second (1..=60).
     #[arg(long, default_value_t = 15.0, help_heading = TUI)]
@@ -197,7 +197,7 @@ pub struct RunArgs {
     /// (default: beside the profile, <profile stem>.commissioning.json).
     /// Without a passed hardware record that matches the profile, the UI
     /// refuses to start with an actuator limit above 35 V.
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", help_heading = HARDWARE)]
     pub commissioning: Option<PathBuf>,
 }
 
@@ -220,9 +220,9 @@ pub enum Command {
     /// Identify f1, ζ1 and the sensor circuit from stepped-sine recordings; write a fitted profile.
     Fit(Box<fit_cmd::FitArgs>),
     /// Commission the Raspberry Pi bench at a low voltage limit (rest noise,
-    /// driver table, sign test, damping check) and write its record; the
-    /// terminal UI on --backend rpi arms above 35 V only with a record that
-    /// matches the profile (docs/raspberry-pi.md, "Commissioning").
+    /// driver table, sign test, damping check) and write its record: the
+    /// hardware bench arms above 35 V only with a record that matches the
+    /// profile (docs/raspberry-pi.md, "Commissioning").
     Commission(Box<commission_cmd::CommissionArgs>),
     /// Run recorded MCP3008 codes through the Raspberry Pi bench's logic; log every tick's duties, EN and fault.
     Replay(replay_cmd::ReplayArgs),

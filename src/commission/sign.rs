@@ -252,7 +252,7 @@ pub fn pulse_train(
             out.push(c);
         }
     }
-    out.extend(std::iter::repeat(ActuatorCommand::SAFE).take(tail));
+    out.extend(std::iter::repeat_n(ActuatorCommand::SAFE, tail));
     out
 }
 

@@ -87,7 +87,7 @@ pub fn next_frequency(points: &[(f64, f64)]) -> Next {
     // (excess over what is allowed, lower index, why)
     let mut worst: Option<(f64, usize, &'static str)> = None;
     let mut consider = |excess: f64, a: usize, why: &'static str| {
-        if excess > 1.0 && worst.map_or(true, |w| excess > w.0) {
+        if excess > 1.0 && worst.is_none_or(|w| excess > w.0) {
             worst = Some((excess, a, why));
         }
     };

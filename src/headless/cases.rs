@@ -80,7 +80,7 @@ impl Procedure for Stoppable<'_> {
     fn on_frame(&mut self, frame: &Frame, ctx: &mut LoopContext<'_>) -> ProcedureStatus {
         let status = self.inner.on_frame(frame, ctx);
         self.frames += 1;
-        if self.frames % CANCEL_CHECK_TICKS == 0 {
+        if self.frames.is_multiple_of(CANCEL_CHECK_TICKS) {
             self.status(status)
         } else {
             status
@@ -615,7 +615,7 @@ fn run_case(
             // Rows at the ticks that are multiples of `every`, found
             // without a division per tick.
             if f.tick >= *next && csv_error.is_none() {
-                let on_row = f.tick % *every == 0;
+                let on_row = f.tick.is_multiple_of(*every);
                 *next = (f.tick / *every + 1) * *every;
                 if on_row {
                     let row = [

@@ -30,9 +30,10 @@ const PROFILES: [(&str, &str); 6] = [
 ];
 
 /// `(path relative to profiles/, text)` of every data file in `profiles/data/`.
-const DATA: [(&str, &str); 2] = [
+const DATA: [(&str, &str); 3] = [
     ("data/helix_joints.csv", include_str!("../../profiles/data/helix_joints.csv")),
     ("data/paper_figures.toml", include_str!("../../profiles/data/paper_figures.toml")),
+    ("data/shaker_decay_codes.csv", include_str!("../../profiles/data/shaker_decay_codes.csv")),
 ];
 
 /// Names of the built-in profiles, sorted.

@@ -167,6 +167,10 @@ pub struct Controller {
 }
 
 /// The signal chain between the PZT patches and the controller.
+// The Pi variant carries its hardware description (the driver table, the
+// liveness input): a profile's chain is built once per run, never on the
+// loop's path, so its size costs nothing and boxing it would only add noise.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Chain {

@@ -219,7 +219,7 @@ impl Checker {
 
     /// An integer count in `lo..=hi`.
     pub fn count(&mut self, field: impl Into<String>, v: u64, lo: u64, hi: Option<u64>, why: &str) {
-        let ok = v >= lo && hi.map_or(true, |h| v <= h);
+        let ok = v >= lo && hi.is_none_or(|h| v <= h);
         if !ok {
             let mut allowed = match hi {
                 Some(h) => format!("an integer from {lo} to {h}"),

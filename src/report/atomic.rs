@@ -919,7 +919,7 @@ fn process_alive(pid: u32, token: Option<&str>) -> bool {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => false,
         Err(_) => true,
         // The pid reused by another process: the writer is gone.
-        Ok(stat) => start_time(&stat).map_or(true, |s| s == start),
+        Ok(stat) => start_time(&stat).is_none_or(|s| s == start),
     }
 }
 

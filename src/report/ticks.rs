@@ -148,7 +148,7 @@ pub fn log_ticks(lo: f64, hi: f64, max_labels: usize) -> AxisTicks {
         for k in (k_min - 1)..=k_max {
             let decade = 10f64.powi(k);
             if k >= k_min {
-                if (k - k_min) as usize % stride == 0 {
+                if ((k - k_min) as usize).is_multiple_of(stride) {
                     major.push(Tick { value: decade, label: decade_label(k) });
                 } else {
                     minor.push(decade);

@@ -58,7 +58,7 @@ impl FrfCurves {
         let stability_limit = p.stability_limit();
         Self {
             kp,
-            stable: stability_limit.map_or(true, |l| kp < l),
+            stable: stability_limit.is_none_or(|l| kp < l),
             stability_limit,
             frequencies_hz,
             at_kp,
@@ -70,6 +70,6 @@ impl FrfCurves {
     pub fn retarget(&mut self, p: &Predictor, kp: f64) {
         self.at_kp = curve(p, kp, &self.frequencies_hz);
         self.kp = kp;
-        self.stable = self.stability_limit.map_or(true, |l| kp < l);
+        self.stable = self.stability_limit.is_none_or(|l| kp < l);
     }
 }

@@ -106,7 +106,7 @@ impl Predictor {
 
     /// The prediction at `kp`, with a sine of `excitation` (Hz, m) if given.
     pub fn predict(&self, kp: f64, excitation: Option<(f64, f64)>) -> Prediction {
-        let stable = self.stability_limit.map_or(true, |limit| kp < limit);
+        let stable = self.stability_limit.is_none_or(|limit| kp < limit);
         let spectral_radius = self.sampled.spectral_radius(kp).unwrap_or(f64::NAN);
         let saturates_above_v = if kp > 0.0 { self.limit_v / kp } else { f64::INFINITY };
         let relay_from_kp = self.smallest_reading_v.filter(|v| *v > 0.0).map(|v| self.limit_v / v);

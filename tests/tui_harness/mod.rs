@@ -206,11 +206,11 @@ impl Harness {
             let f = self.lp.tick().expect("tick");
             if let Some(p) = self.procedure.as_mut() {
                 let status = p.on_frame(&f, &mut self.lp.context());
-                if f.tick % FRAME_EVERY == 0 {
+                if f.tick.is_multiple_of(FRAME_EVERY) {
                     self.telemetry(Telemetry::Frame(f));
                 }
                 self.procedure_status(status);
-            } else if f.tick % FRAME_EVERY == 0 {
+            } else if f.tick.is_multiple_of(FRAME_EVERY) {
                 self.telemetry(Telemetry::Frame(f));
             }
         }

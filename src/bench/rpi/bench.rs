@@ -570,7 +570,7 @@ impl<A: AdcBus, P: PwmOut> Bench for RpiBench<A, P> {
         // The command held over the period that ends at this sample.
         // Driven: any count but the safe one (an inverted driver's 0 V is its top duty).
         let safe = self.safe_count;
-        self.detector.note_drive(self.written.iter().any(|w| w.map_or(true, |c| c != safe)));
+        self.detector.note_drive(self.written.iter().any(|w| w.is_none_or(|c| c != safe)));
         if let Err(f) = self.detector.observe(codes, liveness) {
             self.last_fault = Some(f.clone());
             let e = f.into_bench_error(&self.adc.device());

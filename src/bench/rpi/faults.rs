@@ -484,7 +484,7 @@ impl FaultDetector {
             return None;
         }
         let first = self.lobes.front().map_or(0, |l| l.end);
-        if !self.driven_at.is_some_and(|d| d >= first) {
+        if self.driven_at.is_none_or(|d| d < first) {
             return None;
         }
         let mut v = [0.0; GROWTH_LOBES];
@@ -585,7 +585,7 @@ mod tests {
     fn one_frozen_channel_is_caught_while_the_other_flickers() {
         // Channel 0 frozen at 300, channel 1 flickering 0/1 or blipping: the old
         // rule (both unchanged) never fired. 105 periods frozen = 106 equal samples.
-        for other in [|k: u64| (k % 2) as u16, |k: u64| if k % 50 == 0 { 9 } else { 0 }] {
+        for other in [|k: u64| (k % 2) as u16, |k: u64| if k.is_multiple_of(50) { 9 } else { 0 }] {
             let mut d = detector(RpiFaults::default());
             let (n, f) = samples_until_fault(&mut d, |k| [300, other(k)], 10_000).unwrap();
             assert_eq!(n, 106, "{f}");
@@ -716,7 +716,7 @@ mod tests {
         // A single sample of both non-zero (a glitch) within a live signal is not.
         let mut d = detector(RpiFaults::default());
         let live = sine(3.0, F1);
-        let glitchy = |k: u64| if k % 40 == 0 { [5, 5] } else { live(k) };
+        let glitchy = |k: u64| if k.is_multiple_of(40) { [5, 5] } else { live(k) };
         assert_eq!(samples_until_fault(&mut d, glitchy, 10_000), None);
     }
 

@@ -106,7 +106,7 @@ pub fn path_at(doc: &DeTable<'_>, target: Range<usize>) -> Option<String> {
 
 fn consider(span: Range<usize>, path: &str, target: &Range<usize>, best: &mut Option<(usize, String)>) {
     let hit = span.start <= target.start && target.end <= span.end;
-    if hit && best.as_ref().map_or(true, |(len, _)| span.len() < *len) {
+    if hit && best.as_ref().is_none_or(|(len, _)| span.len() < *len) {
         *best = Some((span.len(), path.to_string()));
     }
 }

@@ -538,7 +538,7 @@ fn kind_parts(c: &mut Checker, i: usize, e: &Experiment) {
             }
             // An inserted step starts from rest and fades in over settle_s:
             // with settle_s = 0 the first one inserted stopped the run (exit 1).
-            let inserts = e.max_points.map_or(true, |n| n > steps);
+            let inserts = e.max_points.is_none_or(|n| n > steps);
             if let Excitation::SteppedSine { settle_s, .. } = e.excitation {
                 if inserts && settle_s == 0.0 {
                     c.problem(
