@@ -101,12 +101,33 @@ impl FirstSignal {
 pub struct Caught {
     wake: Receiver<i32>,
     first: FirstSignal,
+    hangup_grace: std::time::Duration,
 }
+
+/// How long the UI waits, after its terminal failed and no signal was yet
+/// caught, for the SIGHUP of a hang-up: the kernel makes the terminal fail
+/// before it sends the signal, and the catcher's thread may run later still.
+pub const HANGUP_GRACE: std::time::Duration = std::time::Duration::from_millis(500);
 
 impl Caught {
     /// From its parts (a test, or a UI driven without a catcher).
     pub fn new(wake: Receiver<i32>, first: FirstSignal) -> Self {
-        Self { wake, first }
+        Self { wake, first, hangup_grace: HANGUP_GRACE }
+    }
+
+    /// The same, waiting up to `grace` in [`Caught::first_after_terminal_lost`]
+    /// (a test that must not depend on its threads' scheduling waits long).
+    pub fn with_hangup_grace(self, grace: std::time::Duration) -> Self {
+        Self { hangup_grace: grace, ..self }
+    }
+
+    /// The first signal, after the terminal failed: waits up to the hang-up
+    /// grace for one to be caught, returning as soon as one is.
+    pub fn first_after_terminal_lost(&self) -> Option<Signal> {
+        if self.first().is_none() {
+            let _ = self.wake.recv_timeout(self.hangup_grace);
+        }
+        self.first()
     }
 
     /// Never wakes, no signal.

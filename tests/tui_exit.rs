@@ -195,3 +195,58 @@ fn the_exit_completes_with_the_telemetry_channel_full() {
     assert!(lines.iter().any(|l| l == "base stopped"), "{lines:?}");
     assert_eq!(lines.last().map(String::as_str), Some("end: last actuator command [0, 0] V"), "{lines:?}");
 }
+
+/// The terminal closing fails its input before the kernel's SIGHUP is
+/// caught (the order the kernel keeps in a hang-up, and the catcher's thread
+/// may run later still): the UI waits for the signal, and the outcome names
+/// it (exit 129), not a terminal error (exit 1). Here the input closes, then
+/// the signal is recorded, in that order, on another thread; the grace is
+/// long so that the test waits on the event, not on the scheduler.
+#[test]
+fn a_hang_up_caught_after_the_terminal_failed_still_sets_the_exit_status() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let log = dir.path().join("actuators.log");
+    let (handle, app) = spawned(&log, SpawnOptions::default());
+    let (key_tx, keys) = crossbeam_channel::unbounded();
+    // The sine, arm: driving when the terminal goes.
+    for c in "xa".chars() {
+        key_tx.send(key(c)).expect("key");
+    }
+    let first = FirstSignal::default();
+    let (wake_tx, wake) = crossbeam_channel::bounded(1);
+    let caught = Caught::new(wake, first.clone()).with_hangup_grace(std::time::Duration::from_secs(120));
+    // Only the UI stops the loop here: it sees its input fail, whenever the
+    // signal comes.
+    let hangup = std::thread::spawn(move || {
+        drop(key_tx);
+        assert!(first.record(Signal::SIGHUP));
+        wake_tx.send(1).expect("wake");
+    });
+    let mut term = Terminal::new(TestBackend::new(120, 40)).expect("terminal");
+    let outcome = drive(app, handle, &mut term, keys, caught, Default::default()).expect("a clean stop");
+    hangup.join().expect("the hang-up thread");
+    assert_eq!(outcome.signal, Some(1), "SIGHUP: exit 129");
+    assert_eq!(outcome.make_safe_error, None);
+    let lines = log_lines(&log);
+    assert_eq!(lines.last().map(String::as_str), Some("end: last actuator command [0, 0] V"), "{lines:?}");
+}
+
+/// The terminal failing with no signal after it: the UI ends on the
+/// terminal error (exit 1) once the grace is over, the bench safe.
+#[test]
+fn a_terminal_that_fails_without_a_hang_up_is_an_error() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let log = dir.path().join("actuators.log");
+    let (handle, app) = spawned(&log, SpawnOptions::default());
+    let (key_tx, keys) = crossbeam_channel::unbounded();
+    key_tx.send(key('x')).expect("key");
+    drop(key_tx);
+    let (_wake_tx, wake) = crossbeam_channel::bounded(1);
+    let caught = Caught::new(wake, FirstSignal::default()).with_hangup_grace(std::time::Duration::ZERO);
+    let mut term = Terminal::new(TestBackend::new(120, 40)).expect("terminal");
+    let err =
+        drive(app, handle, &mut term, keys, caught, Default::default()).expect_err("the terminal failed");
+    assert!(matches!(&err, RunError::Terminal(e) if e.to_string().contains("input closed")), "{err}");
+    let lines = log_lines(&log);
+    assert_eq!(lines.last().map(String::as_str), Some("end: last actuator command [0, 0] V"), "{lines:?}");
+}

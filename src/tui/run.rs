@@ -254,11 +254,14 @@ pub fn drive<Bk: Backend, B: Bench + 'static, C: Clock + 'static>(
     // reason (and the exit status). Read after the join: the catcher records
     // the signal before its `Quit`, so a loop it stopped is never taken for
     // one that stopped on its own, even before the UI's channel heard.
+    // The kernel fails the terminal before it sends the SIGHUP, and the
+    // catcher's thread may run later still: after a terminal failure the UI
+    // waits (up to `HANGUP_GRACE`) for the signal that explains it.
     let ui = match ui {
-        Ok(None) | Err(RunError::Terminal(_)) => match signals.first() {
-            Some(sig) => Ok(Some(sig.raw())),
-            None => ui,
-        },
+        Ok(None) => signals.first().map_or(ui, |sig| Ok(Some(sig.raw()))),
+        Err(RunError::Terminal(_)) => {
+            signals.first_after_terminal_lost().map_or(ui, |sig| Ok(Some(sig.raw())))
+        }
         other => other,
     };
     let signal = ui?;
@@ -302,8 +305,6 @@ fn ui_loop<Bk: Backend>(
         send(app, files, effects);
     };
     let mut dirty = true;
-    let mut input_open = true;
-    let no_input = crossbeam_channel::never();
     term.draw(|f| super::render::render(f, app))?;
     loop {
         select! {
@@ -320,7 +321,7 @@ fn ui_loop<Bk: Backend>(
                     app.quit = true;
                 }
             },
-            recv(if input_open { keys } else { &no_input }) -> ev => match ev {
+            recv(keys) -> ev => match ev {
                 Ok(Event::Key(k)) => {
                     let effects = update(app, Message::Key(k));
                     send(app, files, effects);
@@ -331,10 +332,13 @@ fn ui_loop<Bk: Backend>(
                     dirty = true;
                 }
                 Ok(_) => {}
-                // The terminal is gone: stop as after a hang-up.
+                // The terminal is gone: stop as after a hang-up (whose
+                // signal `drive` waits for).
                 Err(_) => {
-                    input_open = false;
-                    app.quit = true;
+                    return Err(RunError::Terminal(io::Error::new(
+                        io::ErrorKind::BrokenPipe,
+                        "terminal input closed (the terminal is gone)",
+                    )));
                 }
             },
             recv(tick) -> _ => {
