@@ -284,7 +284,9 @@ impl Procedure for Sweep {
         let (t, f) = match self.phase {
             Phase::Grid => {
                 let t = frame.time_s - self.t0;
-                let step = (t / self.dwell_s).floor() as usize;
+                // `as usize` floors here as `floor` would (below 0 both give
+                // 0), without the C library's call.
+                let step = (t / self.dwell_s) as usize;
                 if step > self.step {
                     if let Err(e) = self.close_step(false) {
                         return ProcedureStatus::Failed(e);

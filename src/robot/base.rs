@@ -536,6 +536,8 @@ impl MotionPlayer {
 
 impl RobotMotion {
     /// Fill `w` with the window that starts at sample `start` (a multiple of `CHUNK`).
+    #[cold]
+    #[inline(never)]
     fn fill(&self, w: &mut Window, start: usize) {
         let end = (start + CHUNK).min(self.n - 1);
         let h = self.dt;
@@ -594,11 +596,19 @@ impl RobotMotion {
     #[inline]
     fn sample_index(&self, t: f64) -> Option<usize> {
         let y = t * self.rate;
-        let whole = y.trunc();
+        // `trunc` without the C library's call: below 2^53 the conversion
+        // to a (signed: one instruction each way) integer and back is exact
+        // and truncates.
+        const EXACT: f64 = 9.0e15;
+        let whole = if y < EXACT { (y as i64) as f64 } else { y.trunc() };
         let margin = 8.0 * f64::EPSILON * y;
         let x = if y - whole > margin && whole + 1.0 - y > margin { y } else { t / self.dt };
         // 0 < x: the truncation is the floor (without a call to `floor`).
-        (x < usize::MAX as f64).then_some(x as usize)
+        if x < EXACT {
+            usize::try_from(x as i64).ok()
+        } else {
+            (x < usize::MAX as f64).then_some(x as usize)
+        }
     }
 
     /// The state at `t` through the window `w`, refilled when `t` is outside it.
