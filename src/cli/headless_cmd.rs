@@ -33,7 +33,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let path = resolve_profile_path(name)?;
     let out_dir = args.out.clone().unwrap_or_else(|| PathBuf::from("out").join(&profile.name));
     let jobs = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    preflight(&profile, &path, jobs, args)?;
+    preflight(&profile, &path, jobs, args, &interrupts, &out_dir)?;
     let options = HeadlessOptions { out_dir: out_dir.clone(), jobs, progress: true };
     let summary = match run_plan_until(&profile, &path, &options, interrupts.stop_flag()) {
         Ok(s) => s,
@@ -50,7 +50,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
             return Err(interrupts
                 .interrupted(format!(
                     "the run stopped and removed what it had written; {} is as it was",
-                    out_dir.display()
+                    super::shown(&out_dir)
                 ))
                 .into())
         }
@@ -80,6 +80,8 @@ fn preflight(
     path: &std::path::Path,
     jobs: usize,
     args: &RunArgs,
+    interrupts: &Interrupts,
+    out_dir: &std::path::Path,
 ) -> anyhow::Result<PlanCost> {
     let bad = |m: String| UsageError(format!("{}: {m}", avc_tui::profile::builtin::label(path)));
     if profile.experiments.is_empty() {
@@ -101,8 +103,26 @@ fn preflight(
     if let Some(robot) = &profile.robot {
         for e in &profile.experiments {
             if let avc_tui::profile::Excitation::JointCsv { path: file } = &e.excitation {
-                avc_tui::robot::base::joint_csv_motion(robot, &base_dir.join(file))
-                    .map_err(|err| bad(format!("experiment {:?}: {err}", e.name)))?;
+                // A long recording takes seconds to generate: say so, and
+                // stop at once on a signal (nothing is written yet).
+                errln!(
+                    "avc-tui: experiment {:?}: checking the spline through the recording against Table 1; \
+                     Ctrl-C stops it",
+                    e.name
+                );
+                let stop = interrupts.stop_flag();
+                match avc_tui::robot::joint_csv_motion_until(robot, &base_dir.join(file), stop) {
+                    Ok(_) => {}
+                    Err(avc_tui::robot::RobotError::Cancelled) => {
+                        return Err(interrupts
+                            .interrupted(format!(
+                                "the run stopped before writing anything; {} is as it was",
+                                super::shown(out_dir)
+                            ))
+                            .into())
+                    }
+                    Err(err) => return Err(bad(format!("experiment {:?}: {err}", e.name)).into()),
+                }
             }
         }
     }

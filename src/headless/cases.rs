@@ -240,7 +240,31 @@ pub fn plan_cases(profile: &Profile) -> Vec<Case> {
 /// Robot motions of a run, one per experiment, built by the first case that
 /// needs one and shared by the others: every gain of an experiment follows the
 /// same trajectory, and its inverse kinematics is the expensive part.
-pub(crate) type RobotMotions = [OnceLock<Result<Arc<RobotMotion>, String>>];
+/// The generation stops as soon as the run's stop flag is set (a signal):
+/// a long motion takes seconds to build, before the first tick of its case.
+pub(crate) struct RobotMotions<'a> {
+    cells: Vec<OnceLock<Result<Arc<RobotMotion>, String>>>,
+    stop: &'a AtomicBool,
+    /// Say on stderr when a motion starts being generated (the binary's run).
+    announce: bool,
+}
+
+/// The flag of runs that are never stopped.
+static NEVER: AtomicBool = AtomicBool::new(false);
+
+impl<'a> RobotMotions<'a> {
+    /// None built yet, one per experiment of `profile`.
+    fn new(profile: &Profile, stop: &'a AtomicBool, announce: bool) -> Self {
+        Self { cells: profile.experiments.iter().map(|_| OnceLock::new()).collect(), stop, announce }
+    }
+}
+
+impl RobotMotions<'static> {
+    /// For a run that is never stopped, silent.
+    fn unstopped(profile: &Profile) -> Self {
+        Self::new(profile, &NEVER, false)
+    }
+}
 
 /// The base motion an experiment asks for, lasting at least `duration_s`
 /// (the same for every case of the experiment).
@@ -256,11 +280,36 @@ fn motion(
         return Ok(m);
     }
     let robot = profile.robot.as_ref().ok_or("this excitation needs the profile's [robot] table")?;
-    let shared = robot_motions[index].get_or_init(|| {
-        crate::robot::robot_motion_from_profile(&e.excitation, robot, duration_s, base_dir)
-            .map_err(|err| err.to_string())?
-            .map(Arc::new)
-            .ok_or_else(|| format!("no motion for the excitation {:?}", e.excitation))
+    let shared = robot_motions.cells[index].get_or_init(|| {
+        if robot_motions.announce {
+            use std::io::Write;
+            // What a user waits for before the first case moves; a test's
+            // moment to interrupt the generation. stderr may be gone.
+            let _ = writeln!(
+                std::io::stderr().lock(),
+                "avc-tui: experiment {:?}: generating its {} robot motion; Ctrl-C stops it",
+                e.name,
+                e.excitation.kind_name()
+            );
+        }
+        let stop = robot_motions.stop;
+        let m =
+            crate::robot::robot_motion_from_profile_until(&e.excitation, robot, duration_s, base_dir, stop)
+                .map_err(|err| err.to_string())?
+                .ok_or_else(|| format!("no motion for the excitation {:?}", e.excitation))?;
+        if robot_motions.announce {
+            use std::io::Write;
+            let (joint, percent) = m.joint_rates().worst();
+            let _ = writeln!(
+                std::io::stderr().lock(),
+                "avc-tui: experiment {:?}: robot motion generated, {} samples at {} Hz, peak joint rate \
+                 {percent:.1} % of limit (joint {joint})",
+                e.name,
+                m.samples(),
+                m.sample_rate_hz()
+            );
+        }
+        Ok(Arc::new(m))
     });
     Ok(Box::new(shared.as_ref().map_err(Clone::clone)?.player()))
 }
@@ -718,22 +767,20 @@ pub fn run_one(
     base_dir: &Path,
     case: &Case,
 ) -> Result<CaseRun, String> {
-    let robot_motions: Vec<_> = profile.experiments.iter().map(|_| OnceLock::new()).collect();
+    let robot_motions = RobotMotions::unstopped(profile);
     let case = Case { csv_rate_hz: None, ..case.clone() };
     run_whole(profile, model, base_dir, &case, base_dir, &robot_motions, &AtomicBool::new(false))
 }
 
 /// The procedure a headless run builds for `case`: the TUI starts the same one.
 pub fn case_procedure(profile: &Profile, case: &Case, base_dir: &Path) -> Result<Box<dyn Procedure>, String> {
-    let robot_motions: Vec<_> = profile.experiments.iter().map(|_| OnceLock::new()).collect();
-    procedure(profile, case, base_dir, &robot_motions)
+    procedure(profile, case, base_dir, &RobotMotions::unstopped(profile))
 }
 
 /// The sweep headless builds for a `CaseKind::Sweep` case, unboxed: the TUI
 /// starts the same one and watches [`Sweep::points`] as they arrive.
 pub fn sweep_procedure(profile: &Profile, case: &Case, base_dir: &Path) -> Result<Sweep, String> {
-    let robot_motions: Vec<_> = profile.experiments.iter().map(|_| OnceLock::new()).collect();
-    sweep(profile, case, base_dir, &robot_motions)
+    sweep(profile, case, base_dir, &RobotMotions::unstopped(profile))
 }
 
 /// Whether cases that can share their excitation do ([`SharedExcitation`]).
@@ -896,9 +943,10 @@ pub(crate) fn run_pool(
     stop: &AtomicBool,
     sharing: Sharing,
     stop_on_failure: bool,
+    announce_motions: bool,
     on_case_done: &(dyn Fn() + Sync),
 ) -> PoolRuns {
-    let robot_motions: Vec<_> = profile.experiments.iter().map(|_| OnceLock::new()).collect();
+    let robot_motions = RobotMotions::new(profile, stop, announce_motions);
     let families = match sharing {
         Sharing::On => families(profile, base_dir, cases, &robot_motions),
         Sharing::Off => Vec::new(),
@@ -1044,7 +1092,8 @@ pub fn run_all(
 ) -> Vec<Result<CaseRun, String>> {
     let cases: Vec<Case> = cases.iter().map(|c| Case { csv_rate_hz: None, ..c.clone() }).collect();
     let stop = AtomicBool::new(false);
-    let pool = run_pool(profile, model, base_dir, &cases, jobs, base_dir, &stop, Sharing::On, false, &|| {});
+    let pool =
+        run_pool(profile, model, base_dir, &cases, jobs, base_dir, &stop, Sharing::On, false, false, &|| {});
     pool.runs.into_iter().map(|r| r.unwrap_or_else(|| Err("not run".into()))).collect()
 }
 
@@ -1071,8 +1120,19 @@ pub(crate) fn run_cases(
     let done = AtomicUsize::new(0);
     let progress = super::output::Progress::new(options.progress, cases.len());
     let on_done = || progress.update(done.fetch_add(1, Ordering::Relaxed) + 1);
-    let pool =
-        run_pool(profile, model, base_dir, cases, options.jobs, csv_dir, stop, sharing, true, &on_done);
+    let pool = run_pool(
+        profile,
+        model,
+        base_dir,
+        cases,
+        options.jobs,
+        csv_dir,
+        stop,
+        sharing,
+        true,
+        options.progress,
+        &on_done,
+    );
     progress.finish();
     if stop.load(Ordering::Relaxed) {
         return Err(HeadlessError::Cancelled);

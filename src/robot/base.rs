@@ -91,6 +91,7 @@
 //! whole trajectory had been kept: the same operations in the same order.
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use serde::Serialize;
 
@@ -147,6 +148,23 @@ pub enum MotionInfo {
 
 /// Accelerations kept when a motion is built, shared by every case (8 bytes each).
 pub const CACHED_SAMPLES: usize = 1 << 20;
+
+/// Samples generated between two looks at the stop flag: about a
+/// millisecond of work unoptimised, against the seconds a long motion takes.
+const STOP_EVERY: usize = 1024;
+
+/// Joint samples solved by inverse kinematics between two looks at the stop
+/// flag: each takes up to 50 iterations (hundreds of microseconds unoptimised
+/// while the tracker is settling in).
+const STOP_EVERY_IK: usize = 32;
+
+/// [`RobotError::Cancelled`] once `stop` is set, looked at every `every` samples.
+fn look(stop: &AtomicBool, k: usize, every: usize) -> Result<(), RobotError> {
+    if k.is_multiple_of(every) && stop.load(Ordering::Relaxed) {
+        return Err(RobotError::Cancelled);
+    }
+    Ok(())
+}
 
 /// Samples a case integrates at a time.
 const CHUNK: usize = 1024;
@@ -374,15 +392,17 @@ enum Checks {
 }
 
 impl RobotMotion {
-    /// Generate `n` samples from `source` once: check them, keep the cache.
+    /// Generate `n` samples from `source` once: check them, keep the cache;
+    /// [`RobotError::Cancelled`] as soon as `stop` is set.
     fn build(
         source: Source,
         n: usize,
         mount: &RobotMount,
         checks: Checks,
         info: MotionInfo,
+        stop: &AtomicBool,
     ) -> Result<Self, RobotError> {
-        Self::build_caching(source, n, mount, checks, info, CACHED_SAMPLES)
+        Self::build_caching(source, n, mount, checks, info, CACHED_SAMPLES, stop)
     }
 
     /// [`Self::build`] keeping the first `cache` accelerations.
@@ -393,6 +413,7 @@ impl RobotMotion {
         checks: Checks,
         info: MotionInfo,
         cache: usize,
+        stop: &AtomicBool,
     ) -> Result<Self, RobotError> {
         if n < 4 {
             return Err(RobotError::invalid(
@@ -411,6 +432,7 @@ impl RobotMotion {
         let mut resume = None;
         let mut last = Sample::default();
         for k in 0..n {
+            look(stop, k, STOP_EVERY)?;
             if k == cache {
                 // The checks stay here: a copy only regenerates.
                 resume = Some(gen.clone());
@@ -461,6 +483,11 @@ impl RobotMotion {
 
     pub fn sample_rate_hz(&self) -> f64 {
         1.0 / self.dt
+    }
+
+    /// Samples generated, at [`Self::sample_rate_hz`].
+    pub fn samples(&self) -> usize {
+        self.n
     }
 
     /// The stepped circles, for a sweep or a single circle's one step.
@@ -664,6 +691,17 @@ pub fn joint_move_motion(
     angle_deg: f64,
     velocity_deg_s: f64,
 ) -> Result<RobotMotion, RobotError> {
+    joint_move_motion_until(robot, joint, angle_deg, velocity_deg_s, &AtomicBool::new(false))
+}
+
+/// [`joint_move_motion`], [`RobotError::Cancelled`] as soon as `stop` is set.
+fn joint_move_motion_until(
+    robot: &profile::Robot,
+    joint: usize,
+    angle_deg: f64,
+    velocity_deg_s: f64,
+    stop: &AtomicBool,
+) -> Result<RobotMotion, RobotError> {
     let mount = RobotMount::from_profile(robot)?;
     if !(1..=JOINTS).contains(&joint) {
         return Err(RobotError::invalid("joint move", format!("joint must be 1..=7, got {joint}")));
@@ -707,15 +745,16 @@ pub fn joint_move_motion(
         lever_arm_m,
     };
     let source = Source::Joints(JointSource::Move { mount: mount.joints, joint: i, profile });
-    RobotMotion::build(source, n, &mount, Checks::Given(rates), info)
+    RobotMotion::build(source, n, &mount, Checks::Given(rates), info, stop)
 }
 
 fn circle_path_motion(
     mount: &RobotMount,
     schedule: SweepSchedule,
     info: MotionInfo,
+    stop: &AtomicBool,
 ) -> Result<RobotMotion, RobotError> {
-    circle_path_motion_caching(mount, schedule, info, CACHED_SAMPLES)
+    circle_path_motion_caching(mount, schedule, info, CACHED_SAMPLES, stop)
 }
 
 fn circle_path_motion_caching(
@@ -723,14 +762,15 @@ fn circle_path_motion_caching(
     schedule: SweepSchedule,
     info: MotionInfo,
     cache: usize,
+    stop: &AtomicBool,
 ) -> Result<RobotMotion, RobotError> {
     let pose = flange_pose(&mount.joints);
     let path = CirclePath { mount: pose, schedule };
-    let rates = circle_limits(&path, &mount.joints)?;
+    let rates = circle_limits(&path, &mount.joints, stop)?;
     let n = PathTracker::new(&path, &mount.joints, BASE_SAMPLE_RATE_HZ)?.samples();
     let axis = pose.rotation * mount.bending_axis_flange.into_inner();
     let source = Source::Circle { walk: Box::new(ScheduleWalk::new(path.schedule)), axis };
-    RobotMotion::build_caching(source, n, mount, Checks::Given(rates), info, cache)
+    RobotMotion::build_caching(source, n, mount, Checks::Given(rates), info, cache, stop)
 }
 
 /// Warm-up of a re-seeded stretch of [`circle_limits`], samples.
@@ -780,12 +820,17 @@ fn circle_check_spans(schedule: &SweepSchedule, n: usize) -> Vec<(usize, usize)>
 /// (5.6e-5 at 6.75 Hz, far inside the limits' margin); more of its own for
 /// a joint that barely moves, whose rate has harmonics (joint 3 of the
 /// default mount: 1e-4 of its 0.02–0.03 °/s).
-fn circle_limits(path: &CirclePath, mount_joints: &Joints) -> Result<JointRateReport, RobotError> {
+fn circle_limits(
+    path: &CirclePath,
+    mount_joints: &Joints,
+    stop: &AtomicBool,
+) -> Result<JointRateReport, RobotError> {
     let whole = || {
         let mut tracker = PathTracker::new(path, mount_joints, BASE_SAMPLE_RATE_HZ)?;
         let n = tracker.samples();
         let mut check = LimitCheck::new(1.0 / BASE_SAMPLE_RATE_HZ);
         for k in 0..n {
+            look(stop, k, STOP_EVERY_IK)?;
             check.push(k, &tracker.next_joints()?);
         }
         check.finish(n)
@@ -806,12 +851,17 @@ fn circle_limits(path: &CirclePath, mount_joints: &Joints) -> Result<JointRateRe
             tracker.restart_at(start);
             check.restart(a);
             for k in start..=b {
+                look(stop, k, STOP_EVERY_IK)?;
                 check.push(k, &tracker.next_joints()?);
             }
         }
         check.finish(n)
     };
-    spanned().or_else(|_| whole())
+    match spanned() {
+        Err(RobotError::Cancelled) => Err(RobotError::Cancelled),
+        Ok(report) => Ok(report),
+        Err(_) => whole(),
+    }
 }
 
 /// The flange circles in the world x–z plane at `frequency_hz` for
@@ -826,6 +876,25 @@ pub fn circle_motion(
     ref_frequency_hz: f64,
     duration_s: f64,
 ) -> Result<RobotMotion, RobotError> {
+    circle_motion_until(
+        robot,
+        frequency_hz,
+        radius_m_at_ref,
+        ref_frequency_hz,
+        duration_s,
+        &AtomicBool::new(false),
+    )
+}
+
+/// [`circle_motion`], [`RobotError::Cancelled`] as soon as `stop` is set.
+fn circle_motion_until(
+    robot: &profile::Robot,
+    frequency_hz: f64,
+    radius_m_at_ref: f64,
+    ref_frequency_hz: f64,
+    duration_s: f64,
+    stop: &AtomicBool,
+) -> Result<RobotMotion, RobotError> {
     let mount = RobotMount::from_profile(robot)?;
     let schedule = SweepSchedule::single(frequency_hz, radius_m_at_ref, ref_frequency_hz, duration_s)?;
     let step = schedule.steps[0];
@@ -834,7 +903,7 @@ pub fn circle_motion(
         radius_m: step.radius_m,
         centripetal_m_s2: step.centripetal_m_s2(),
     };
-    circle_path_motion(&mount, schedule, info)
+    circle_path_motion(&mount, schedule, info, stop)
 }
 
 /// Circles stepped over `steps` frequencies from `start_hz` to `stop_hz`, each
@@ -851,6 +920,26 @@ pub fn circle_sweep_motion(
     radius_m_at_ref: f64,
     ref_frequency_hz: f64,
 ) -> Result<RobotMotion, RobotError> {
+    let never = AtomicBool::new(false);
+    let sweep = (start_hz, stop_hz, steps, dwell_s, settle_s, radius_m_at_ref, ref_frequency_hz);
+    circle_sweep_motion_until(robot, sweep, &never)
+}
+
+/// [`circle_sweep_motion`] (its arguments in order after `robot`),
+/// [`RobotError::Cancelled`] as soon as `stop` is set.
+fn circle_sweep_motion_until(
+    robot: &profile::Robot,
+    (start_hz, stop_hz, steps, dwell_s, settle_s, radius_m_at_ref, ref_frequency_hz): (
+        f64,
+        f64,
+        usize,
+        f64,
+        f64,
+        f64,
+        f64,
+    ),
+    stop: &AtomicBool,
+) -> Result<RobotMotion, RobotError> {
     let mount = RobotMount::from_profile(robot)?;
     let schedule = SweepSchedule::linear(
         start_hz,
@@ -861,7 +950,7 @@ pub fn circle_sweep_motion(
         radius_m_at_ref,
         ref_frequency_hz,
     )?;
-    circle_path_motion(&mount, schedule.clone(), MotionInfo::CircleSweep { schedule })
+    circle_path_motion(&mount, schedule.clone(), MotionInfo::CircleSweep { schedule }, stop)
 }
 
 /// Recorded joint angles (section 3.4) as the base excitation, with the
@@ -871,13 +960,27 @@ pub fn circle_sweep_motion(
 /// ([`RobotError::SplineOutsideLimits`]); the motion starts at the first
 /// row's time.
 pub fn joint_csv_motion(robot: &profile::Robot, path: &Path) -> Result<RobotMotion, RobotError> {
+    joint_csv_motion_until(robot, path, &AtomicBool::new(false))
+}
+
+/// [`joint_csv_motion`] that stops generating as soon as `stop` is set
+/// ([`RobotError::Cancelled`]; the file is read and its spline set up first,
+/// both bounded by the input's size cap).
+pub fn joint_csv_motion_until(
+    robot: &profile::Robot,
+    path: &Path,
+    stop: &AtomicBool,
+) -> Result<RobotMotion, RobotError> {
+    if stop.load(Ordering::Relaxed) {
+        return Err(RobotError::Cancelled);
+    }
     let mount = RobotMount::from_profile(robot)?;
     let samples = read_joints_csv(path)?;
     let grid = samples.resampler(BASE_SAMPLE_RATE_HZ);
     let t0 = samples.times_s[0];
     let info = MotionInfo::JointCsv { path: path.to_path_buf(), rows: samples.joints.len() };
     let n = grid.samples();
-    RobotMotion::build(Source::Joints(JointSource::Recording(grid)), n, &mount, Checks::Limits, info)
+    RobotMotion::build(Source::Joints(JointSource::Recording(grid)), n, &mount, Checks::Limits, info, stop)
         .map_err(|e| spline_outside_limits(e, path, t0))
 }
 
@@ -909,13 +1012,26 @@ pub fn robot_motion_from_profile(
     duration_s: f64,
     base_dir: &Path,
 ) -> Result<Option<RobotMotion>, RobotError> {
+    robot_motion_from_profile_until(exc, robot, duration_s, base_dir, &AtomicBool::new(false))
+}
+
+/// [`robot_motion_from_profile`] that stops generating as soon as `stop` is
+/// set ([`RobotError::Cancelled`]): a long motion (minutes of circles, a long
+/// recording) takes seconds to build, and a signal must not wait for it.
+pub fn robot_motion_from_profile_until(
+    exc: &profile::Excitation,
+    robot: &profile::Robot,
+    duration_s: f64,
+    base_dir: &Path,
+    stop: &AtomicBool,
+) -> Result<Option<RobotMotion>, RobotError> {
     use profile::Excitation as E;
     let motion = match exc {
         E::JointMove { joint, angle_deg, velocity_deg_s } => {
-            joint_move_motion(robot, *joint, *angle_deg, *velocity_deg_s)?
+            joint_move_motion_until(robot, *joint, *angle_deg, *velocity_deg_s, stop)?
         }
         E::RobotCircle { frequency_hz, radius_m_at_ref, ref_frequency_hz } => {
-            circle_motion(robot, *frequency_hz, *radius_m_at_ref, *ref_frequency_hz, duration_s)?
+            circle_motion_until(robot, *frequency_hz, *radius_m_at_ref, *ref_frequency_hz, duration_s, stop)?
         }
         E::RobotCircleSweep {
             start_hz,
@@ -925,17 +1041,12 @@ pub fn robot_motion_from_profile(
             settle_s,
             radius_m_at_ref,
             ref_frequency_hz,
-        } => circle_sweep_motion(
+        } => circle_sweep_motion_until(
             robot,
-            *start_hz,
-            *stop_hz,
-            *steps,
-            *dwell_s,
-            *settle_s,
-            *radius_m_at_ref,
-            *ref_frequency_hz,
+            (*start_hz, *stop_hz, *steps, *dwell_s, *settle_s, *radius_m_at_ref, *ref_frequency_hz),
+            stop,
         )?,
-        E::JointCsv { path } => joint_csv_motion(robot, &base_dir.join(path))?,
+        E::JointCsv { path } => joint_csv_motion_until(robot, &base_dir.join(path), stop)?,
         E::Sine { .. } | E::SteppedSine { .. } | E::Chirp { .. } | E::Csv { .. } => return Ok(None),
     };
     Ok(Some(motion))
@@ -1074,7 +1185,14 @@ mod tests {
         let info = MotionInfo::CircleSweep { schedule: schedule.clone() };
         // Everything cached, the cache ending inside the second window, nothing cached.
         for cache in [CACHED_SAMPLES, 1500, 0] {
-            let m = circle_path_motion_caching(&mount, schedule.clone(), info.clone(), cache).expect("valid");
+            let m = circle_path_motion_caching(
+                &mount,
+                schedule.clone(),
+                info.clone(),
+                cache,
+                &AtomicBool::new(false),
+            )
+            .expect("valid");
             assert_eq!(m.accel.len(), n.min(cache));
             assert_eq!(m.resume.is_some(), cache < n);
             // The peak rates of the whole track, to the sampling's phase over
@@ -1166,7 +1284,7 @@ mod tests {
             .expect("reachable")
             .check_limits()
             .expect("inside Table 1");
-        let spanned = circle_limits(&path, &mount.joints).expect("inside Table 1");
+        let spanned = circle_limits(&path, &mount.joints, &AtomicBool::new(false)).expect("inside Table 1");
         // Every joint's peak rate within the sampling-phase bound of the
         // largest, (2π·4 Hz·1 ms)²/8 = 7.9e-5 (measured with a 2000-sample
         // warm-up: 3e-12 above on joints 2, 4, 6 and the same on 1, 5, 7; joint 3,
@@ -1180,7 +1298,7 @@ mod tests {
         // A sweep too large for joint rates is still refused (the whole track's error).
         let big = SweepSchedule::linear(1.5, 1.6, 2, 5.0, 2.0, 0.02, 3.59).expect("valid");
         let path = CirclePath { mount: flange_pose(&mount.joints), schedule: big };
-        match circle_limits(&path, &mount.joints) {
+        match circle_limits(&path, &mount.joints, &AtomicBool::new(false)) {
             Err(RobotError::JointRateExceeded { .. }) => {}
             other => panic!("expected a rate refusal, got {other:?}"),
         }
@@ -1191,6 +1309,44 @@ mod tests {
     // its mirror image, so M₁ = M₂ = −(6/5) c = −1.2 c. On [0, 1]
     // S(t) = c t + (t³ − t) M/6 = 1.2 c t − 0.2 c t³, so S'(0) = 1.2 c per
     // second; at t = 1.5 (a = b = ½) S = c + 2·(⅛ − ½)·M/6 = c + 0.15 c = 1.15 c.
+
+    #[test]
+    fn a_stop_flag_already_set_cancels_every_kind_of_motion_before_its_first_sample() {
+        let robot = RobotMount::default().to_profile();
+        let stop = AtomicBool::new(true);
+        let (_dir, file) = recording(2, [45.0, 46.0, 47.0, 48.0], 0.0);
+        let kinds = [
+            profile::Excitation::JointMove { joint: 1, angle_deg: 10.0, velocity_deg_s: 98.0 },
+            profile::Excitation::RobotCircle {
+                frequency_hz: 3.59,
+                radius_m_at_ref: 0.0015,
+                ref_frequency_hz: 3.59,
+            },
+            profile::Excitation::RobotCircleSweep {
+                start_hz: 1.5,
+                stop_hz: 6.75,
+                steps: 3,
+                dwell_s: 10.0,
+                settle_s: 5.0,
+                radius_m_at_ref: 0.0015,
+                ref_frequency_hz: 3.59,
+            },
+            profile::Excitation::JointCsv { path: file.to_string_lossy().into_owned() },
+        ];
+        for exc in &kinds {
+            match robot_motion_from_profile_until(exc, &robot, 5.0, Path::new("."), &stop) {
+                Err(RobotError::Cancelled) => {}
+                other => panic!("{}: expected Cancelled, got {other:?}", exc.kind_name()),
+            }
+            // The same motion unstopped is built (so the refusal above was the flag's).
+            robot_motion_from_profile(exc, &robot, 5.0, Path::new(".")).expect("feasible").expect("robot");
+        }
+        // A circle's limit check stopped is not retried over the whole track.
+        let mount = RobotMount::default();
+        let schedule = SweepSchedule::linear(1.5, 6.75, 3, 10.0, 5.0, 0.0015, 3.59).expect("valid");
+        let path = CirclePath { mount: flange_pose(&mount.joints), schedule };
+        assert!(matches!(circle_limits(&path, &mount.joints, &stop), Err(RobotError::Cancelled)));
+    }
 
     #[test]
     fn recording_whose_spline_overshoots_the_range_is_refused() {

@@ -38,8 +38,9 @@ pub mod trajectory;
 use std::path::PathBuf;
 
 pub use base::{
-    circle_motion, circle_sweep_motion, from_profile, joint_csv_motion, joint_move_motion,
-    robot_motion_from_profile, MotionInfo, RobotMotion, BASE_SAMPLE_RATE_HZ,
+    circle_motion, circle_sweep_motion, from_profile, joint_csv_motion, joint_csv_motion_until,
+    joint_move_motion, robot_motion_from_profile, robot_motion_from_profile_until, MotionInfo, RobotMotion,
+    BASE_SAMPLE_RATE_HZ,
 };
 pub use dh::{flange_pose, frames, Pose};
 pub use ik::{solve_ik, IkOptions, IkSolution};
@@ -124,6 +125,9 @@ pub enum RobotError {
         /// A joint (1-based) that sat at its range limit when the solver gave up.
         limited_joint: Option<usize>,
     },
+    /// The stop flag was set while the motion was being generated (a signal).
+    #[error("stopped while the robot motion was being generated")]
+    Cancelled,
     #[error("{what}: {message}")]
     InvalidParameter { what: String, message: String },
     #[error("robot model \"{0}\" is not built in; the only model is \"KUKA iiwa 7 R800\"")]
