@@ -49,6 +49,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let allowed = avc_tui::control::thread::allowed_cpus();
     let spin = spin_for(args, profile.controller.sample_rate_hz, allowed.len())?;
     let loop_cpu = loop_cpu_for(args, &allowed, rt_cpu(&profile))?;
+    let outputs = check_outputs(args, &profile, &path)?;
     // The hardware is opened first, so that off a Pi (or with SPI or the PWM
     // overlay not enabled) the message names the device whatever the terminal.
     let hardware = match args.backend {
@@ -76,7 +77,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     if !(args.dead_man_s.is_finite() && (0.1..=60.0).contains(&args.dead_man_s)) {
         return Err(UsageError(format!("--dead-man-s {}: give seconds in 0.1..=60", args.dead_man_s)).into());
     }
-    let files = files_and_prediction(args, &profile)?;
+    let files = files_and_prediction(args, &profile, outputs)?;
     let settings = LoopSettings { spin, cpu: loop_cpu, profile_path: path };
     let model = build_model(&profile)?;
     // The predictions before a gain is applied come from the profile's chain,
@@ -199,9 +200,76 @@ fn pin_refused(args: &RunArgs, profile_path: &Path, refused: &PinRefused, allowe
 /// Where the TUI's files go, and the headless prediction of settling vs Kp.
 struct Files {
     record_dir: PathBuf,
+    outputs: Outputs,
     prediction: Option<avc_tui::tui::headless_result::HeadlessSettling>,
     /// Why the default directory gave none.
     note: Option<String>,
+}
+
+/// The TUI's outputs, checked before anything starts (the output layer,
+/// `avc_tui::report`): made only once every other check has passed, and
+/// removed again if the control thread then does not start.
+struct Outputs {
+    /// `--record-dir`, or the state directory (made with mode 0700).
+    record_dir: avc_tui::report::FilesDir,
+    default_dir: bool,
+    actuator_log: Option<avc_tui::report::NewFile>,
+}
+
+/// A refusal of the output layer as bad input (exit 2), any other failure as is.
+fn output_error(e: avc_tui::report::ReportError) -> anyhow::Error {
+    if e.is_unusable_output() {
+        UsageError(e.to_string()).into()
+    } else {
+        e.into()
+    }
+}
+
+/// `--record-dir` (or the state directory) and `--actuator-log` checked before
+/// the hardware is touched or the terminal looked at: lengths, a directory
+/// (or a path under one) the program can create files in, an actuator log
+/// that is new (never over anything), is no input of the run (the profile,
+/// its recordings) and is not the record directory itself. Nothing is made yet.
+fn check_outputs(args: &RunArgs, profile: &Profile, profile_path: &Path) -> anyhow::Result<Outputs> {
+    use avc_tui::report::{check_not_input, FilesDir, NewFile};
+    let (dir, default_dir) = match &args.record_dir {
+        Some(dir) => (dir.clone(), false),
+        None => (
+            default_record_dir(std::env::var_os("XDG_STATE_HOME"), std::env::var_os("HOME")).ok_or_else(
+                || {
+                    UsageError(
+                    "neither XDG_STATE_HOME nor HOME is set (as an absolute path): give --record-dir DIR \
+                     for the run log and the recordings"
+                        .into(),
+                )
+                },
+            )?,
+            true,
+        ),
+    };
+    let flag = if default_dir { "the state directory (give --record-dir DIR)" } else { "--record-dir" };
+    let record_dir = FilesDir::check(flag, &dir).map_err(output_error)?;
+    let actuator_log = match &args.actuator_log {
+        Some(path) => {
+            let base_dir = profile_path.parent().unwrap_or(Path::new("."));
+            let recordings: Vec<PathBuf> = profile
+                .experiments
+                .iter()
+                .filter_map(|e| match &e.excitation {
+                    Excitation::Csv { path } | Excitation::JointCsv { path } => Some(base_dir.join(path)),
+                    _ => None,
+                })
+                .collect();
+            let mut inputs: Vec<(&str, &Path)> = vec![("--profile", profile_path)];
+            inputs.extend(recordings.iter().map(|p| ("recording", p.as_path())));
+            check_not_input("--actuator-log", path, &inputs).map_err(output_error)?;
+            let log = NewFile::check("--actuator-log", path).map_err(output_error)?;
+            record_dir.check_apart(&log).map_err(output_error)?;
+            Some(log)
+        }
+        None => None,
+    };
+    Ok(Outputs { record_dir, default_dir, actuator_log })
 }
 
 /// The per-user directory of the TUI's files when `--record-dir` is not
@@ -218,46 +286,10 @@ pub(crate) fn default_record_dir(
         .or_else(|| absolute(home).map(|h| h.join(".local/state/avc-tui")))
 }
 
-/// `--record-dir` (created if missing), or [`default_record_dir`] (created
-/// with mode 0700, as the XDG rule asks), and `--prediction` (or the default
-/// `out/<profile>`), checked before anything starts: a bad one exits 2.
-fn files_and_prediction(args: &RunArgs, profile: &Profile) -> anyhow::Result<Files> {
-    let record_dir = match &args.record_dir {
-        Some(dir) => {
-            std::fs::create_dir_all(dir).map_err(|e| {
-                UsageError(format!(
-                    "--record-dir {}: cannot create it: {e} (give a directory)",
-                    dir.display()
-                ))
-            })?;
-            dir.clone()
-        }
-        None => {
-            let dir = default_record_dir(std::env::var_os("XDG_STATE_HOME"), std::env::var_os("HOME"))
-                .ok_or_else(|| {
-                    UsageError(
-                        "neither XDG_STATE_HOME nor HOME is set (as an absolute path): give --record-dir DIR \
-                         for the run log and the recordings"
-                            .into(),
-                    )
-                })?;
-            let mut builder = std::fs::DirBuilder::new();
-            std::os::unix::fs::DirBuilderExt::mode(builder.recursive(true), 0o700);
-            builder.create(&dir).map_err(|e| {
-                UsageError(format!(
-                    "{}: cannot create the directory for the run log and the recordings: {e} \
-                     (give --record-dir DIR)",
-                    dir.display()
-                ))
-            })?;
-            dir
-        }
-    };
-    let record_dir = &record_dir;
-    if !record_dir.is_dir() {
-        return Err(UsageError(format!("--record-dir {}: not a directory", record_dir.display())).into());
-    }
-    let record_dir = record_dir.clone();
+/// The record directory (checked, not yet made) and `--prediction` (or the
+/// default `out/<profile>`), checked before anything starts: a bad one exits 2.
+fn files_and_prediction(args: &RunArgs, profile: &Profile, outputs: Outputs) -> anyhow::Result<Files> {
+    let record_dir = outputs.record_dir.path().to_path_buf();
     let settling = profile.experiments.iter().find(|e| e.kind == avc_tui::profile::ExperimentKind::Settling);
     let simulated = args.backend == Backend::Sim;
     let load = |dir: &Path| match settling {
@@ -295,7 +327,7 @@ fn files_and_prediction(args: &RunArgs, profile: &Profile) -> anyhow::Result<Fil
         }
         (None, _) => (None, None),
     };
-    Ok(Files { record_dir, prediction, note })
+    Ok(Files { record_dir, outputs, prediction, note })
 }
 
 /// Start the UI on `bench`, wrapped in the actuator log when one is asked for.
@@ -310,17 +342,17 @@ fn with_log<B: Bench + 'static>(
     settings: LoopSettings,
     files: Files,
 ) -> anyhow::Result<()> {
-    match &args.actuator_log {
-        Some(path) => {
-            let logged = LoggedBench::create(bench, path).map_err(|e| {
-                UsageError(format!(
-                    "--actuator-log {}: cannot create it: {e} (give a new file)",
-                    path.display()
-                ))
-            })?;
-            start(logged, simulated, profile, model, predictor, args, settings, files)
+    // Made now, every check passed; removed again (`Made`) unless the
+    // control thread starts.
+    let outputs = &files.outputs;
+    let made = outputs.record_dir.create(outputs.default_dir.then_some(0o700)).map_err(output_error)?;
+    match &outputs.actuator_log {
+        Some(log) => {
+            let (file, made_log) = log.create().map_err(output_error)?;
+            let logged = LoggedBench::to_file(bench, file);
+            start(logged, simulated, profile, model, predictor, args, settings, files, made.and(made_log))
         }
-        None => start(bench, simulated, profile, model, predictor, args, settings, files),
+        None => start(bench, simulated, profile, model, predictor, args, settings, files, made),
     }
 }
 
@@ -382,6 +414,7 @@ fn start<B: Bench + 'static>(
     args: &RunArgs,
     settings: LoopSettings,
     files: Files,
+    mut made: avc_tui::report::Made,
 ) -> anyhow::Result<()> {
     let LoopSettings { spin, cpu, profile_path } = settings;
     let path_dir = profile_path.parent().map_or_else(|| PathBuf::from("."), Path::to_path_buf);
@@ -405,6 +438,8 @@ fn start<B: Bench + 'static>(
         }
         None => e.into(),
     })?;
+    // The control thread runs: its log and the record directory are the run's.
+    made.keep();
     // What the control thread got, not what was asked.
     let loop_cpu = handle.cpu().clone();
     if let Some(cpu) = loop_cpu.pinned() {
@@ -444,7 +479,7 @@ fn start<B: Bench + 'static>(
     let outcome = run_tui(app, handle, factories)?;
     // After a hang-up there may be no terminal left to tell: ignore write errors.
     let mut err = std::io::stderr();
-    let _ = writeln!(err, "avc-tui: run log and recordings (if any) in {}", files.record_dir.display());
+    let _ = writeln!(err, "avc-tui: run log and recordings (if any) in {}", super::shown(&files.record_dir));
     let safe = match &outcome.make_safe_error {
         None => "actuators at 0 V".to_string(),
         Some(e) => format!("COULD NOT MAKE THE BENCH SAFE: {e}"),

@@ -502,6 +502,208 @@ impl OutputFile {
     }
 }
 
+/// A file written as the work goes rather than once at its end (a log that
+/// must be on disk while the program runs, should it be cut off: the TUI's
+/// `--actuator-log`). It cannot be written atomically, so it is only ever
+/// created new, never over anything: checked before any work
+/// ([`NewFile::check`]: the path's lengths and its nearest existing ancestor
+/// as for an [`OutputFile`], and nothing at all at the path), and created
+/// ([`NewFile::create`]) only when the work is about to start, with a
+/// [`Made`] that removes it again if the work never starts.
+#[derive(Debug, Clone)]
+pub struct NewFile {
+    flag: &'static str,
+    given: PathBuf,
+    resolved: PathBuf,
+}
+
+impl NewFile {
+    /// Every check that can be made before the work; every error is a
+    /// refusal ([`ReportError::is_unusable_output`]).
+    pub fn check(flag: &'static str, path: impl AsRef<Path>) -> Result<NewFile, ReportError> {
+        let given = path.as_ref().to_path_buf();
+        let unusable =
+            |why: String| ReportError::Unusable { path: given.clone(), why: format!("{flag}: {why}") };
+        check_name_lengths(&given).map_err(unusable)?;
+        let resolved = resolve(&given)?;
+        check_name_lengths(&resolved).map_err(unusable)?;
+        if let Ok(meta) = resolved.symlink_metadata() {
+            let what = if meta.file_type().is_symlink() {
+                "a symbolic link"
+            } else if meta.is_dir() {
+                "a directory"
+            } else {
+                "a file"
+            };
+            return Err(not_ours(
+                &given,
+                &format!("{flag}: it exists ({what}), and this file is only ever created new"),
+                "give the path of a new file, or move that one away",
+            ));
+        }
+        writable_ancestor(&parent_of(&resolved)?).map_err(unusable)?;
+        Ok(NewFile { flag, given, resolved })
+    }
+
+    /// The path as the user gave it.
+    pub fn path(&self) -> &Path {
+        &self.given
+    }
+
+    /// Makes the missing parents and creates the file new (refused if
+    /// something appeared there since the check). The [`Made`] removes the
+    /// file and those parents when dropped, unless kept.
+    pub fn create(&self) -> Result<(File, Made), ReportError> {
+        let parent = parent_of(&self.resolved)?;
+        let mut made = Made::dirs(missing_ancestors(&parent));
+        fs::create_dir_all(&parent)
+            .map_err(|e| ReportError::io("create the parent directory", &parent, e))?;
+        let file = fs::OpenOptions::new().write(true).create_new(true).open(&self.resolved).map_err(|e| {
+            if e.kind() == std::io::ErrorKind::AlreadyExists {
+                not_ours(
+                    &self.given,
+                    &format!(
+                        "{}: it appeared since the start, and this file is only ever created new",
+                        self.flag
+                    ),
+                    "give the path of a new file",
+                )
+            } else {
+                ReportError::io("create", &self.given, e)
+            }
+        })?;
+        made.file = Some(self.resolved.clone());
+        Ok((file, made))
+    }
+}
+
+/// A directory that files are created in, each new, as the work goes (the
+/// TUI's recordings and run log): checked before any work
+/// ([`FilesDir::check`]: the path's lengths; an existing directory, or a
+/// path whose nearest existing ancestor is a directory, that the program
+/// can create files in), and made ([`FilesDir::create`]) only when the work
+/// is about to start. Nothing in it is ever replaced: whoever writes there
+/// creates new names.
+#[derive(Debug, Clone)]
+pub struct FilesDir {
+    flag: &'static str,
+    given: PathBuf,
+    resolved: PathBuf,
+}
+
+impl FilesDir {
+    /// Every check that can be made before the work; every error is a
+    /// refusal ([`ReportError::is_unusable_output`]).
+    pub fn check(flag: &'static str, dir: impl AsRef<Path>) -> Result<FilesDir, ReportError> {
+        let given = dir.as_ref().to_path_buf();
+        let unusable =
+            |why: String| ReportError::Unusable { path: given.clone(), why: format!("{flag}: {why}") };
+        check_name_lengths(&given).map_err(unusable)?;
+        let resolved = resolve(&given)?;
+        check_name_lengths(&resolved).map_err(unusable)?;
+        // A link to a directory is a directory here: files are created in it.
+        match fs::metadata(&resolved) {
+            Ok(m) if m.is_dir() => writable_ancestor(&resolved).map_err(unusable)?,
+            Ok(_) => return Err(unusable("it exists and is not a directory (give a directory)".into())),
+            Err(_) => {
+                writable_ancestor(&resolved).map_err(|why| unusable(format!("cannot create it: {why}")))?
+            }
+        }
+        Ok(FilesDir { flag, given, resolved })
+    }
+
+    /// The path as the user gave it.
+    pub fn path(&self) -> &Path {
+        &self.given
+    }
+
+    /// Whether `file` is this directory itself (then it cannot be both).
+    pub fn check_apart(&self, file: &NewFile) -> Result<(), ReportError> {
+        if same_file(&self.resolved, &file.resolved) {
+            return Err(ReportError::Unusable {
+                path: file.given.clone(),
+                why: format!("{} and {} name the same path: give each its own", self.flag, file.flag),
+            });
+        }
+        Ok(())
+    }
+
+    /// Makes the directory and its missing parents (the last with `mode`
+    /// when given, as the XDG rule asks of a state directory). The [`Made`]
+    /// removes what was made, as long as it is empty, when dropped unless kept.
+    pub fn create(&self, mode: Option<u32>) -> Result<Made, ReportError> {
+        let made = Made::dirs(missing_ancestors(&self.resolved));
+        let mut builder = fs::DirBuilder::new();
+        builder.recursive(true);
+        #[cfg(unix)]
+        if let Some(mode) = mode {
+            std::os::unix::fs::DirBuilderExt::mode(&mut builder, mode);
+        }
+        #[cfg(not(unix))]
+        let _ = mode;
+        builder
+            .create(&self.resolved)
+            .map_err(|e| ReportError::io("create the directory", &self.given, e))?;
+        if !self.resolved.is_dir() {
+            return Err(ReportError::NotADirectory { path: self.given.clone() });
+        }
+        Ok(made)
+    }
+}
+
+/// `dir` and those of its ancestors that do not exist, deepest first.
+fn missing_ancestors(dir: &Path) -> Vec<PathBuf> {
+    dir.ancestors().take_while(|p| p.symlink_metadata().is_err()).map(Path::to_path_buf).collect()
+}
+
+/// What was made for outputs before the work started ([`NewFile::create`],
+/// [`FilesDir::create`]): when dropped, the file is removed and then the
+/// directories made (deepest first, as long as they are empty), unless
+/// [`Made::keep`] was called once the work had begun. A start that fails
+/// then leaves nothing behind.
+#[derive(Debug, Default)]
+#[must_use = "dropping it removes what was made"]
+pub struct Made {
+    file: Option<PathBuf>,
+    dirs: Vec<PathBuf>,
+    keep: bool,
+}
+
+impl Made {
+    fn dirs(dirs: Vec<PathBuf>) -> Self {
+        Self { file: None, dirs, keep: false }
+    }
+
+    /// The work has begun: keep everything.
+    pub fn keep(&mut self) {
+        self.keep = true;
+    }
+
+    /// One value for both (the file's removed first, then all the directories).
+    pub fn and(mut self, mut other: Made) -> Made {
+        let mut out = Made { file: self.file.take().or(other.file.take()), dirs: Vec::new(), keep: false };
+        out.dirs.append(&mut self.dirs);
+        out.dirs.append(&mut other.dirs);
+        // Deepest first, whichever made them.
+        out.dirs.sort_by_key(|d| std::cmp::Reverse(d.components().count()));
+        out
+    }
+}
+
+impl Drop for Made {
+    fn drop(&mut self) {
+        if self.keep {
+            return;
+        }
+        if let Some(f) = &self.file {
+            let _ = fs::remove_file(f);
+        }
+        for d in &self.dirs {
+            let _ = fs::remove_dir(d);
+        }
+    }
+}
+
 /// `e` with the flag in front of its reason, for a refusal of `check`.
 fn with_flag(flag: &str, e: ReportError) -> ReportError {
     match e {
@@ -1054,8 +1256,40 @@ fn sync_dir(dir: &Path) {
 
 #[cfg(test)]
 mod tests {
-    use super::{process_alive, process_token, resolve};
+    use super::{process_alive, process_token, resolve, FilesDir, NewFile};
     use std::path::Path;
+
+    #[test]
+    fn what_a_start_made_is_removed_unless_kept_and_nothing_else() {
+        let tmp = tempfile::tempdir().expect("tempdir");
+        let d = tmp.path();
+        let theirs = d.join("theirs");
+        std::fs::create_dir(&theirs).expect("mkdir");
+        std::fs::write(theirs.join("keep.txt"), "a user's file").expect("write");
+        for keep in [false, true] {
+            let log = NewFile::check("--log", d.join("x/y/log")).expect("a new path");
+            let dir = FilesDir::check("--dir", theirs.join("a/b")).expect("a new directory");
+            let (file, made_log) = log.create().expect("created");
+            drop(file);
+            let mut made = dir.create(Some(0o700)).expect("made").and(made_log);
+            assert!(d.join("x/y/log").is_file() && theirs.join("a/b").is_dir());
+            if keep {
+                made.keep();
+            }
+            drop(made);
+            assert_eq!(d.join("x/y/log").exists(), keep);
+            assert_eq!(d.join("x").exists(), keep, "the parents made for the log");
+            assert_eq!(theirs.join("a").exists(), keep, "the directories made");
+            // What was there before is never touched.
+            assert_eq!(std::fs::read_to_string(theirs.join("keep.txt")).expect("kept"), "a user's file");
+        }
+        // Once there, the log is never created over: checked and at creation.
+        assert!(NewFile::check("--log", d.join("x/y/log")).is_err());
+        let later = NewFile::check("--log", d.join("later")).expect("new");
+        std::fs::write(d.join("later"), "appeared").expect("write");
+        assert!(later.create().is_err());
+        assert_eq!(std::fs::read_to_string(d.join("later")).expect("left"), "appeared");
+    }
 
     #[test]
     fn a_writer_is_alive_only_while_its_process_runs() {

@@ -39,8 +39,8 @@ use std::io;
 use std::path::PathBuf;
 
 pub use atomic::{
-    check_distinct, check_not_input, sync_soon, write_atomic, write_own_file, OutputDir, OutputFile, OwnMark,
-    MARKER_FILE, PREVIOUS_SUFFIX, SIGNATURE,
+    check_distinct, check_not_input, sync_soon, write_atomic, write_own_file, FilesDir, Made, NewFile,
+    OutputDir, OutputFile, OwnMark, MARKER_FILE, PREVIOUS_SUFFIX, SIGNATURE,
 };
 pub use csv::{Column, CsvWriter};
 pub use decimate::{decimate_sorted, Decimator};

@@ -24,9 +24,15 @@ impl<B: Bench> LoggedBench<B> {
     /// Log to a new file at `path`; an existing file is never overwritten.
     pub fn create(inner: B, path: &Path) -> std::io::Result<Self> {
         let log = OpenOptions::new().write(true).create_new(true).open(path)?;
+        Ok(Self::to_file(inner, log))
+    }
+
+    /// Log to `log`, a file just created new (the binary checks and creates
+    /// it with [`crate::report::NewFile`]).
+    pub fn to_file(inner: B, log: File) -> Self {
         let mut b = Self { inner, log, last: ActuatorCommand::SAFE, driving: false };
         b.line(&format!("start: {}", b.inner.describe()));
-        Ok(b)
+        b
     }
 
     fn line(&mut self, text: &str) {
