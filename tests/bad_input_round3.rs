@@ -104,12 +104,21 @@ fn fit_refuses_a_fifo_for_every_file_it_reads_before_opening_it() {
 }
 
 #[test]
-fn fit_refuses_a_device_and_a_file_above_the_input_cap() {
+fn fit_refuses_a_device_before_reading_it() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("fitted.toml");
+    // `/dev/zero` was read until memory ran out.
     let o = fit_recording("/dev/zero@0", &out);
     refused_with(&o, "is a device");
-    // A sparse file above the 64 MB cap: refused by its size, not read.
+    assert!(!out.exists());
+}
+
+#[test]
+fn fit_refuses_a_recording_above_the_input_cap_by_its_size() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("fitted.toml");
+    // A sparse file above the 64 MB cap: refused by its size, not read (a
+    // 250 MB recording was read whole, 528 MB peak).
     let big = dir.path().join("big_kp0.csv");
     std::fs::File::create(&big).unwrap().set_len((64 << 20) + 1).unwrap();
     let o = fit_recording(s(&big), &out);
@@ -118,14 +127,21 @@ fn fit_refuses_a_device_and_a_file_above_the_input_cap() {
 }
 
 #[test]
-fn a_recording_with_a_bom_is_read_and_invalid_utf8_is_located() {
+fn a_recording_with_a_bom_is_read() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("fitted.toml");
     let bom = dir.path().join("bom_kp0.csv");
     std::fs::write(&bom, format!("\u{feff}{}", recording_text(40))).unwrap();
     let o = fit_recording(s(&bom), &out);
     // Read (the header is found); refused later only because 40 ms is not the sweep.
+    assert!(!stderr(&o).is_empty(), "refused for its length");
     assert!(!stderr(&o).contains("missing column"), "{}", stderr(&o));
+}
+
+#[test]
+fn invalid_utf8_in_a_recording_is_located_by_line_and_column() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("fitted.toml");
     let mut bytes = recording_text(20).into_bytes();
     let third_line = bytes.iter().enumerate().filter(|(_, &b)| b == b'\n').nth(1).unwrap().0 + 1;
     bytes.insert(third_line + 2, 0xff);
@@ -136,7 +152,7 @@ fn a_recording_with_a_bom_is_read_and_invalid_utf8_is_located() {
 }
 
 #[test]
-fn chirp_band_takes_the_readme_form_and_chirp_bins_a_range_without_a_chirp() {
+fn chirp_band_takes_the_readme_comma_form_and_has_a_range() {
     let dir = tempfile::tempdir().unwrap();
     let fifo = dir.path().join("chirp.csv");
     if !mkfifo(&fifo) {
@@ -157,6 +173,10 @@ fn chirp_band_takes_the_readme_form_and_chirp_bins_a_range_without_a_chirp() {
     refused_with(&fit(&["--chirp-band", "4.4,3.2"]), "must be 0 < FROM < TO <");
     // bench_sweep's loop runs at 1500 Hz: nothing above 750 Hz is in a recording.
     refused_with(&fit(&["--chirp-band", "2,900"]), "< 750 Hz");
+}
+
+#[test]
+fn chirp_bins_without_a_chirp_is_refused() {
     let o = avc(&[
         "fit",
         "--profile",
@@ -198,13 +218,16 @@ fn sh(script: &str) -> Output {
 }
 
 #[test]
-fn a_full_stderr_is_no_panic_and_a_closed_or_full_stdout_is_exit_1() {
-    let dir = tempfile::tempdir().unwrap();
-    // `fit --no-fit` warns on stderr about nothing here, so write its error
-    // there: a bad --start is a usage error printed to a full stderr.
+fn fit_with_a_full_stderr_is_no_panic() {
+    // `fit … 2>/dev/full` exited 101 ("failed printing to stderr"). A bad
+    // --start is a usage error printed to that full stderr.
     let o = sh("\"$AVC\" fit --figures profiles/data/paper_figures.toml --profile bench_shaker --start zeta1=x 2>/dev/full");
     assert_eq!(o.status.code(), Some(2), "never a panic's 101");
-    // A closed stdout: nothing runs, exit 1, stderr says why.
+}
+
+#[test]
+fn a_closed_stdout_or_stderr_is_exit_1_not_lost_output() {
+    // With stdout closed every command exited 0 and its output was lost.
     let o = sh("\"$AVC\" model --profile bench_shaker >&-");
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("stdout closed"), "{}", stderr(&o));
@@ -218,8 +241,13 @@ fn a_full_stderr_is_no_panic_and_a_closed_or_full_stdout_is_exit_1() {
     // A reader that stops (`| head`) is fine: exit 0.
     let o = sh("\"$AVC\" model --profile bench_shaker | head -c 10 >/dev/null; exit 0");
     assert!(o.status.success());
-    // Headless with a full stdout once the result is committed: exit 1, the
-    // result in DIR (the README's table says so), and the message says it is there.
+}
+
+#[test]
+fn headless_with_a_full_stdout_after_the_commit_is_exit_1_and_says_the_result_is_there() {
+    // The README's table said exit 1 leaves DIR as it was: here the result
+    // is committed, so the message says where it is.
+    let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
     let profile = small_plan(dir.path(), "");
     let o = sh(&format!("\"$AVC\" --headless --profile '{}' --out '{}' >/dev/full", s(&profile), s(&out)));
@@ -229,7 +257,20 @@ fn a_full_stderr_is_no_panic_and_a_closed_or_full_stdout_is_exit_1() {
 }
 
 #[test]
-fn paths_are_shown_cut_and_escaped() {
+fn headless_shows_its_out_path_escaped_on_its_last_line() {
+    // An escape sequence in --out reached the terminal raw.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run\u{1b}[31mred");
+    let profile = small_plan(dir.path(), "");
+    let o = avc_within(&["--headless", "--profile", s(&profile), "--out", s(&out)], Duration::from_secs(60));
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(!stdout.contains('\u{1b}'), "no raw escape: {stdout:?}");
+    assert!(stdout.contains("run\\u{1b}[31mred"), "shown escaped: {stdout}");
+}
+
+#[test]
+fn a_5000_character_profile_path_is_cut_in_the_message() {
     let long = format!("{}.toml", "p".repeat(5000));
     let o = avc(&["model", "--profile", &long]);
     assert_eq!(o.status.code(), Some(2));
@@ -271,33 +312,48 @@ fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
 
 const FIGURES: &str = "profiles/data/paper_figures.toml";
 
+/// `fit … --out OUT [--svg SVG]`: refused with `says` before the fit
+/// (nothing printed, nothing written in `d`).
+fn fit_out_refused(d: &Path, out: &str, svg: Option<&str>, says: &str) {
+    let before = snapshot(d);
+    let mut args = vec!["fit", "--figures", FIGURES, "--profile", "bench_shaker", "--out", out];
+    if let Some(svg) = svg {
+        args.extend(["--svg", svg]);
+    }
+    let o = avc_within(&args, Duration::from_secs(20));
+    refused_with(&o, says);
+    assert!(o.stdout.is_empty(), "{args:?} ran: {}", String::from_utf8_lossy(&o.stdout));
+    assert!(snapshot(d) == before, "{args:?} wrote something");
+}
+
 #[test]
-fn fit_outputs_are_checked_before_the_work_one_file_each_and_never_an_input() {
+fn fit_out_and_svg_naming_one_file_are_refused_before_the_work() {
+    // `--out X.toml --svg X.toml` exited 0 with the SVG in X.toml.
+    let dir = tempfile::tempdir().unwrap();
+    let x = dir.path().join("x.toml");
+    fit_out_refused(dir.path(), s(&x), Some(s(&x)), "--out and --svg name the same file");
+}
+
+#[test]
+fn fit_out_that_cannot_be_used_is_exit_2_before_the_work() {
+    // A 5000-character path, a 300-character component, an unwritable
+    // directory: exit 1 after the fit, where headless gave 2.
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let x = d.join("x.toml");
     let long_name = d.join(format!("{}.toml", "n".repeat(300)));
     let long_path = d.join(format!("{}x.toml", "deep/".repeat(1000)));
-    let before = snapshot(d);
-    for (out, svg, says) in [
-        (s(&x), Some(s(&x)), "--out and --svg name the same file"),
-        (s(&long_name), None, "more than the 255 a file system takes"),
-        (s(&long_path), None, "more than the 4095 the system takes"),
-        ("/proc/self/avc/x.toml", None, "no file can be created in `/proc/"),
-        (FIGURES, None, "--out is the --figures file itself"),
-    ] {
-        let mut args = vec!["fit", "--figures", FIGURES, "--profile", "bench_shaker", "--out", out];
-        if let Some(svg) = svg {
-            args.extend(["--svg", svg]);
-        }
-        let o = avc_within(&args, Duration::from_secs(20));
-        refused_with(&o, says);
-        // Refused before the fit: nothing of it printed.
-        assert!(o.stdout.is_empty(), "{args:?} ran: {}", String::from_utf8_lossy(&o.stdout));
-        assert!(snapshot(d) == before, "{args:?} wrote something");
-    }
+    fit_out_refused(d, s(&long_name), None, "more than the 255 a file system takes");
+    fit_out_refused(d, s(&long_path), None, "more than the 4095 the system takes");
+    fit_out_refused(d, "/proc/self/avc/x.toml", None, "no file can be created in `/proc/");
+}
+
+#[test]
+fn fit_outputs_that_are_inputs_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    fit_out_refused(d, FIGURES, None, "--out is the --figures file itself");
     // The recordings fit: --svg onto a recording it reads.
-    let rec = d.join("r_kp0.csv");
+    let (x, rec) = (d.join("x.toml"), d.join("r_kp0.csv"));
     std::fs::write(&rec, recording_text(20)).unwrap();
     let before = snapshot(d);
     let o = avc_within(
@@ -349,7 +405,7 @@ fn a_fit_onto_its_own_profile_keeps_the_earlier_one_as_previous() {
 }
 
 #[test]
-fn kinematics_and_headless_outputs_get_the_same_checks() {
+fn kinematics_out_that_cannot_be_used_is_exit_2_as_for_headless() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let long = d.join("n".repeat(300));
@@ -365,8 +421,13 @@ fn kinematics_and_headless_outputs_get_the_same_checks() {
         Duration::from_secs(20),
     );
     refused_with(&o, "no file can be created");
-    // A missing intermediate directory is made, as for `--out DIR`.
-    let nested = d.join("a/b/helix.csv");
+}
+
+#[test]
+fn kinematics_out_in_a_missing_directory_makes_it() {
+    // A missing intermediate directory was exit 1; it is made, as for `--out DIR`.
+    let dir = tempfile::tempdir().unwrap();
+    let nested = dir.path().join("a/b/helix.csv");
     let o =
         avc_within(&["kinematics", "helix", "--duration", "3", "--out", s(&nested)], Duration::from_secs(20));
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
@@ -403,27 +464,49 @@ fn figures_error(text: &str) -> String {
     FigureSet::parse(text, Path::new("f.toml")).expect_err("refused").to_string()
 }
 
-#[test]
-fn figures_values_have_ranges_with_reasons_and_point_at_their_line() {
+/// A figures file of one good figure and `bad`: refused with `needle`, in a short message.
+fn figure_refused(bad: String, needle: &str) {
     let ok = settling_figure("a", "22.7", "0.0", "0.00035");
-    let check = |bad: String, needle: &str| {
-        let e = figures_error(&format!("{ok}{bad}"));
-        assert!(e.contains(needle), "expected {needle:?} in {e}");
-        assert!(e.len() < 400, "short: {e}");
-    };
-    // band_m = 1e308: the file, the line and the field (it was exit 1
-    // naming a made-up experiment with 300 digits).
-    check(
+    let e = figures_error(&format!("{ok}{bad}"));
+    assert!(e.contains(needle), "expected {needle:?} in {e}");
+    assert!(e.len() < 400, "short: {e}");
+}
+
+#[test]
+fn a_figure_band_of_1e308_is_refused_at_its_line_and_field() {
+    // It was exit 1 naming a made-up experiment with 300 digits.
+    figure_refused(
         settling_figure("b", "2.3", "760.0", "1e308"),
         "f.toml:18: figure \"b\".band_m: 1e308 is out of range",
     );
-    check(settling_figure("b", "1e308", "760.0", "0.00035"), "figure \"b\".value: 1e308 is out of range");
-    check(settling_figure("b", "5e-324", "760.0", "0.00035"), "figure \"b\".value: 5e-324 is out of range");
-    check(settling_figure("b", "2.3", "1e9", "0.00035"), "figure \"b\".kp: 1e9 is out of range");
+}
+
+#[test]
+fn a_figure_settling_time_of_1e308_or_5e_324_is_refused() {
+    figure_refused(
+        settling_figure("b", "1e308", "760.0", "0.00035"),
+        "figure \"b\".value: 1e308 is out of range",
+    );
+    figure_refused(
+        settling_figure("b", "5e-324", "760.0", "0.00035"),
+        "figure \"b\".value: 5e-324 is out of range",
+    );
+}
+
+#[test]
+fn a_figure_gain_of_1e9_is_refused() {
+    figure_refused(settling_figure("b", "2.3", "1e9", "0.00035"), "figure \"b\".kp: 1e9 is out of range");
+}
+
+#[test]
+fn a_figure_natural_frequency_of_3_59e6_hz_is_refused() {
     let freq = "[[figure]]\nid = \"f\"\nquantity = \"natural_frequency\"\nvalue = 3.59e6\nunit = \"Hz\"\n\
                 bench = \"shaker\"\nkp = 0.0\nsource = \"t\"\n";
-    check(freq.to_string(), "figure \"f\".value: 3590000 is out of range (0.1 to 1000 Hz");
-    // A 1 MB id is cut in the message.
+    figure_refused(freq.to_string(), "figure \"f\".value: 3590000 is out of range (0.1 to 1000 Hz");
+}
+
+#[test]
+fn a_1_mb_figure_id_is_cut_in_the_message() {
     let e = figures_error(&settling_figure(&"x".repeat(1 << 20), "2.3", "0.0", "0.00035"));
     assert!(e.contains("(1048576 characters)") && e.len() < 400, "{}", &e[..e.len().min(400)]);
 }
@@ -460,24 +543,37 @@ fn recording_values_have_ranges() {
     assert!(e.contains("`time_s` = 1e9 is out of range"), "{e}");
 }
 
+/// `fit --figures … --profile bench_shaker --out DIR/x.toml EXTRA`.
+fn fit_figures(dir: &Path, extra: &[&str]) -> Output {
+    let out = dir.join("x.toml");
+    let mut args = vec!["fit", "--figures", FIGURES, "--profile", "bench_shaker", "--out", s(&out)];
+    args.extend_from_slice(extra);
+    avc_within(&args, Duration::from_secs(30))
+}
+
 #[test]
-fn fit_flags_have_ranges_found_before_the_work() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("x.toml");
-    let fit = |extra: &[&str]| {
-        let mut args = vec!["fit", "--figures", FIGURES, "--profile", "bench_shaker", "--out", s(&out)];
-        args.extend_from_slice(extra);
-        avc_within(&args, Duration::from_secs(30))
-    };
+fn fit_start_zeta1_of_1e23_or_5_is_exit_2_before_the_work() {
     // ζ₁ = 10²³ and ζ₁ = 5 (written `zeta1= 5`) are no damping ratio: exit 2
-    // from the profile's own range, before any simulation.
+    // from the profile's own range, before any simulation (it was exit 1).
+    let dir = tempfile::tempdir().unwrap();
     for start in ["zeta1=1e23", "zeta1= 5"] {
-        let o = fit(&["--free", "zeta1", "--start", start]);
+        let o = fit_figures(dir.path(), &["--free", "zeta1", "--start", start]);
         refused_with(&o, "link.damping_ratios[0]");
         assert!(o.stdout.is_empty());
     }
-    refused_with(&fit(&["--free", "none,zeta1"]), "`none` fits nothing and stands alone");
-    // A recording's gain of 1e308 is refused as a gain, not as "no case left".
+}
+
+#[test]
+fn fit_free_none_with_a_parameter_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    refused_with(&fit_figures(dir.path(), &["--free", "none,zeta1"]), "`none` fits nothing and stands alone");
+}
+
+#[test]
+fn fit_recording_at_a_gain_of_1e308_is_refused_as_a_gain() {
+    // It was exit 1 "no case left".
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("x.toml");
     let rec = dir.path().join("r.csv");
     std::fs::write(&rec, recording_text(20)).unwrap();
     let spec = format!("{}@1e308", s(&rec));
@@ -490,9 +586,18 @@ fn fit_flags_have_ranges_found_before_the_work() {
 }
 
 #[test]
-fn model_and_kinematics_flags_have_ranges() {
+fn model_from_hz_of_minus_5_is_refused() {
+    // It printed rows at −5 Hz.
     refused_with(&avc(&["model", "--profile", "bench_shaker", "--from-hz", "-5"]), "not negative");
+}
+
+#[test]
+fn model_lambda_re_of_1e23_is_refused() {
     refused_with(&avc(&["model", "--profile", "bench_shaker", "--lambda-re", "1e23"]), "from 0.1 to 10");
+}
+
+#[test]
+fn kinematics_circle_of_10_m_is_exit_2_before_any_table() {
     // A 10 m circle at the reference frequency: bad input (exit 2) before
     // any table, not REFUSED rows then exit 1.
     let o = avc(&["kinematics", "circle", "--radius-at-ref", "10"]);
@@ -512,29 +617,92 @@ fn edited_profile(dir: &Path, edits: &[(&str, &str)], extra: &str) -> PathBuf {
     path
 }
 
+fn model_of(p: &Path) -> Output {
+    avc(&["model", "--profile", s(p)])
+}
+
 #[test]
-fn profiles_are_checked_for_geometry_nyquist_and_a_settle_s_the_run_needs() {
+fn a_link_wider_than_half_its_length_or_thicker_than_wide_is_refused() {
     let dir = tempfile::tempdir().unwrap();
-    let model = |p: &Path| avc(&["model", "--profile", s(p)]);
     // A link 0.5 m wide and 0.272 m long is a plate, not the beam the model bends.
     let p = edited_profile(dir.path(), &[("width_m = 0.0397", "width_m = 0.5")], "");
-    refused_with(&model(&p), "link.width_m = 0.5: must be at most half of link.length_m = 0.272 m");
+    refused_with(&model_of(&p), "link.width_m = 0.5: must be at most half of link.length_m = 0.272 m");
     let p = edited_profile(dir.path(), &[("thickness_m = 0.0004", "thickness_m = 0.04")], "");
-    refused_with(&model(&p), "link.thickness_m = 0.04: must be at most link.width_m");
-    // A sine at 600 Hz on a 1000 Hz loop is above the Nyquist frequency.
+    refused_with(&model_of(&p), "link.thickness_m = 0.04: must be at most link.width_m");
+}
+
+#[test]
+fn a_sine_above_the_loops_nyquist_frequency_is_refused() {
+    // A 900 Hz sine ran on a 1500 Hz loop; here 600 Hz on the fixture's 1000 Hz loop.
+    let dir = tempfile::tempdir().unwrap();
     let p = edited_profile(dir.path(), &[("frequency_hz = 3.59", "frequency_hz = 600.0")], "");
-    refused_with(&model(&p), "experiment[0].excitation.frequency_hz = 600: must be < 500 Hz");
+    refused_with(&model_of(&p), "experiment[0].excitation.frequency_hz = 600: must be < 500 Hz");
+}
+
+#[test]
+fn a_sweep_settle_s_of_0_is_refused_when_the_profile_is_read() {
     // settle_s = 0 on an adaptive sweep stopped the run at its first inserted
     // step (exit 1): refused when the profile is read.
+    let dir = tempfile::tempdir().unwrap();
     let sweep = "\n[[experiment]]\nname = \"s\"\nkind = \"sweep\"\nkp = [0.0]\n\
                  excitation = { kind = \"stepped_sine\", start_hz = 3.0, stop_hz = 4.0, steps = 5, dwell_s = 2.0, \
                  settle_s = 0.0, amplitude_m = 3.0e-5 }\n";
     let p = edited_profile(dir.path(), &[], sweep);
     refused_with(
-        &model(&p),
+        &model_of(&p),
         "experiment[1].excitation.settle_s = 0: must be > 0 while the sweep may insert steps",
     );
     // Without insertions (max_points = steps) it is a valid sweep.
     let p = edited_profile(dir.path(), &[], &sweep.replace("kp = [0.0]\n", "kp = [0.0]\nmax_points = 5\n"));
-    assert_eq!(model(&p).status.code(), Some(0), "{}", stderr(&model(&p)));
+    assert_eq!(model_of(&p).status.code(), Some(0), "{}", stderr(&model_of(&p)));
+}
+
+/// kuka_helix with its recording replaced by two rows `span_s` apart (or
+/// from `-span_s` to 0), in `dir`.
+fn far_apart_recording(dir: &Path, first_s: &str, last_s: &str) -> PathBuf {
+    let shipped =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("profiles/kuka_helix.toml"))
+            .unwrap();
+    let profile = dir.join("far.toml");
+    std::fs::write(&profile, shipped.replace("data/helix_joints.csv", "far.csv")).unwrap();
+    let row = "90,45,0,-90,0,-45,-90";
+    std::fs::write(
+        dir.join("far.csv"),
+        format!("time_s,a1_deg,a2_deg,a3_deg,a4_deg,a5_deg,a6_deg,a7_deg\n{first_s},{row}\n{last_s},{row}\n"),
+    )
+    .unwrap();
+    profile
+}
+
+#[test]
+fn joint_recording_rows_far_apart_are_refused_by_the_cost_check_before_any_motion() {
+    // Two rows 1e5 s, 1e9 s or 1e308 s apart (or from −1e6 s to 0) spun in
+    // the motion's generation before the cost check could refuse them, and
+    // the first SIGINT did nothing (that SIGINT: tests/headless_signals.rs).
+    // Now the span is bounded from the file's own numbers first: exit 2 at
+    // once, nothing written, and the motion never started.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    for (first, last) in [("0", "1e5"), ("0", "1e9"), ("0", "1e308"), ("-1e6", "0")] {
+        let p = far_apart_recording(dir.path(), first, last);
+        let o = avc_within(&["--headless", "--profile", s(&p), "--out", s(&out)], Duration::from_secs(60));
+        refused_with(&o, "robot motion samples: estimated");
+        assert!(!stderr(&o).contains("checking the spline"), "no generation started: {}", stderr(&o));
+        assert!(!out.exists());
+    }
+}
+
+#[test]
+fn fit_out_in_a_missing_directory_makes_it() {
+    // `fit --figures … --out target/fitted/x.toml` ran the whole fit, then
+    // failed because the directory was missing: its parents are made, as
+    // for `--out DIR`.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("fitted/deeper/x.toml");
+    let o = avc_within(
+        &["fit", "--figures", FIGURES, "--profile", "bench_dspace", "--free", "none", "--out", s(&out)],
+        Duration::from_secs(300),
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(std::fs::read_to_string(&out).unwrap().starts_with("# written by avc-tui"));
 }
