@@ -18,6 +18,7 @@ fn frame(tick: u64, sensor0: f64) -> Frame {
         truth: None,
         kp: 120.0,
         armed: false,
+        law: Default::default(),
     }
 }
 

@@ -284,7 +284,10 @@ impl RpiConversion {
         let safe_count = if curve.inverted { table_hi } else { table_lo };
         let codes = f64::from(MCP3008_CODES);
         let mut conv = Self {
-            diode_drop_v: c.diode_drop_v,
+            diode_drop_v: match c.rectifier {
+                profile::Rectifier::Diode => c.diode_drop_v,
+                profile::Rectifier::Precision => 0.0,
+            },
             divider_ratio: c.divider_ratio,
             adc_vref_v: c.adc_vref_v,
             spi_clock_hz: c.spi_clock_hz,
@@ -357,6 +360,11 @@ impl RpiConversion {
     /// (`drop + Vref/1024/ratio` without a deadband).
     pub fn smallest_reading_v(&self) -> f64 {
         self.reconstruct(self.deadband + 1)
+    }
+
+    /// Sensor volts per ADC code, `Vref/1024/ratio`.
+    pub fn volts_per_code(&self) -> f64 {
+        self.volts_per_code
     }
 
     /// Codes at or below this read as 0 V.

@@ -388,7 +388,7 @@ fn start<B: Bench + 'static>(
     let rate = profile.controller.sample_rate_hz;
     let backend = bench.describe();
     let motions = profile_motions(profile, &path_dir);
-    let controller = Controller::from_profile(&profile.controller)?;
+    let controller = Controller::for_profile(model, profile)?;
     let lp = ControlLoop::new(bench, WallClock::with_spin(spin), controller, rate)?;
     let options = SpawnOptions {
         telemetry_capacity: 4096,

@@ -5,9 +5,15 @@
 //! only pushes on its own half-cycle. Whatever the input — NaN, ±∞, a huge
 //! gain times a huge reading — the output is inside `[0, limit]` (NaN → 0).
 //! A bad gain or limit is an error, never a quiet default.
+//!
+//! With `[controller] law = "observer"` the same outputs are driven by a
+//! Kalman estimate of the sensor voltage instead of the reading
+//! ([`super::observer`]); the clamps are the same.
 
-use crate::bench::chain::DRIVER_MAX_V;
+use super::observer::{LawStatus, Observer};
+use crate::bench::chain::{SignalChain, DRIVER_MAX_V};
 use crate::bench::{ActuatorCommand, SensorReading};
+use crate::model::ModalModel;
 use crate::profile;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -20,6 +26,8 @@ pub enum ControlError {
     InvalidLimit(f64),
     #[error("sample rate {0} Hz: must be a finite number > 0")]
     InvalidRate(f64),
+    #[error(transparent)]
+    Observer(#[from] super::observer::ObserverError),
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -27,6 +35,8 @@ pub struct Controller {
     kp: f64,
     limit_v: f64,
     armed: bool,
+    /// The observer law's state (`None`: P on the reading).
+    observer: Option<Box<Observer>>,
 }
 
 fn check_gain(kp: f64) -> Result<(), ControlError> {
@@ -50,12 +60,43 @@ impl Controller {
     pub fn new(kp: f64, limit_v: f64) -> Result<Self, ControlError> {
         check_gain(kp)?;
         check_limit(limit_v)?;
-        Ok(Self { kp, limit_v, armed: false })
+        Ok(Self { kp, limit_v, armed: false, observer: None })
     }
 
-    /// The profile's gain and limit, disarmed.
+    /// The profile's gain and limit, disarmed, with the P law whatever the
+    /// profile's `law` (callers that do not have the model at hand).
     pub fn from_profile(c: &profile::Controller) -> Result<Self, ControlError> {
         Self::new(c.kp, c.actuator_limit_v)
+    }
+
+    /// The profile's controller with its law: the observer built from
+    /// `model` (the profile's), `[controller.observer]` and the profile's chain.
+    pub fn for_profile(model: &ModalModel, p: &profile::Profile) -> Result<Self, ControlError> {
+        let mut c = Self::from_profile(&p.controller)?;
+        if p.controller.law == profile::ControlLaw::Observer {
+            let chain = SignalChain::for_profile(&p.chain, &p.controller)
+                .map_err(|e| super::observer::ObserverError(e.to_string()))?;
+            let noise = match &p.chain {
+                profile::Chain::Rpi(r) => r.noise.as_ref(),
+                profile::Chain::Dspace(d) => d.noise.as_ref(),
+                profile::Chain::Ideal(i) => i.noise.as_ref(),
+            }
+            .map_or(0.0, |n| n.rms_v);
+            let rate = p.controller.sample_rate_hz;
+            c.observer = Some(Box::new(Observer::new(model, &p.controller.observer, &chain, noise, rate)?));
+        }
+        Ok(c)
+    }
+
+    /// What the law is doing: P, the observer with its authority, or the
+    /// observer fallen back to P.
+    pub fn law_status(&self) -> LawStatus {
+        self.observer.as_ref().map_or(LawStatus::P, |o| o.status())
+    }
+
+    /// The observer, when the law is the observer's.
+    pub fn observer(&self) -> Option<&Observer> {
+        self.observer.as_deref()
     }
 
     pub fn kp(&self) -> f64 {
@@ -85,16 +126,29 @@ impl Controller {
     }
 
     pub fn arm(&mut self) {
+        if !self.armed {
+            if let Some(o) = &mut self.observer {
+                o.on_arm();
+            }
+        }
         self.armed = true;
     }
 
     pub fn disarm(&mut self) {
         self.armed = false;
+        if let Some(o) = &mut self.observer {
+            o.on_disarm();
+        }
     }
 
-    /// The actuator command for a reading: 0 V when disarmed.
+    /// The actuator command for a reading: 0 V when disarmed. The observer
+    /// law also advances its estimate (armed or not), so this is called
+    /// once per sample.
     #[inline]
-    pub fn command(&self, reading: &SensorReading) -> ActuatorCommand {
+    pub fn command(&mut self, reading: &SensorReading) -> ActuatorCommand {
+        if let Some(o) = &mut self.observer {
+            return o.command(reading, self.kp, self.limit_v, self.armed);
+        }
         if !self.armed {
             return ActuatorCommand::SAFE;
         }
@@ -103,7 +157,7 @@ impl Controller {
 }
 
 #[inline]
-fn clamp_output(v: f64, limit_v: f64) -> f64 {
+pub(crate) fn clamp_output(v: f64, limit_v: f64) -> f64 {
     // `max`/`min` return the other operand for NaN, so a NaN limit (impossible
     // through the setters) would still give 0.
     if v.is_nan() {

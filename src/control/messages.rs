@@ -3,6 +3,7 @@
 
 use serde::Serialize;
 
+use super::observer::LawStatus;
 use super::procedure::Procedure;
 use super::stats::LoopStatsSnapshot;
 use crate::bench::{BaseMotion, PlantTruth};
@@ -29,6 +30,9 @@ pub struct Frame {
     pub truth: Option<PlantTruth>,
     pub kp: f64,
     pub armed: bool,
+    /// What the control law did at this tick (P, the observer, or the
+    /// observer fallen back to P).
+    pub law: LawStatus,
 }
 
 /// Why a procedure ended without its result on an `AbortProcedure`.

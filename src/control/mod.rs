@@ -43,6 +43,7 @@ pub mod clock;
 pub mod controller;
 pub mod free_decay;
 pub mod messages;
+pub mod observer;
 pub mod procedure;
 pub mod runner;
 pub mod stats;
@@ -54,6 +55,7 @@ pub use free_decay::{DecaySignal, FreeDecay, FreeDecayResult};
 pub use messages::{
     Command, Frame, StopReason, Telemetry, ABORTED_BY_DISARM, ABORTED_BY_OPERATOR, ABORTED_BY_STOP_EXCITATION,
 };
+pub use observer::{LawStatus, Observer, ObserverError};
 pub use procedure::{LoopContext, Procedure, ProcedureStatus};
 pub use runner::{ControlLoop, LoopError, RunPart};
 pub use stats::{LoopStats, LoopStatsSnapshot};

@@ -251,6 +251,7 @@ impl<B: Bench, C: Clock> ControlLoop<B, C> {
             truth: if self.record_truth { io.bench.truth() } else { None },
             kp: self.controller.kp(),
             armed: self.controller.is_armed(),
+            law: self.controller.law_status(),
         };
         Ok(())
     }
@@ -504,7 +505,7 @@ impl ControlLoop<SimBench, SimClock> {
     /// simulated time.
     pub fn simulated(model: &ModalModel, profile: &Profile) -> Result<Self, LoopError> {
         let bench = SimBench::from_profile(model, profile)?;
-        let controller = Controller::from_profile(&profile.controller)?;
+        let controller = Controller::for_profile(model, profile)?;
         Self::new(bench, SimClock::new(), controller, profile.controller.sample_rate_hz)
     }
 }

@@ -60,6 +60,10 @@ pub struct SettlingResult {
     /// profile's ζ₁).
     pub free_decay_damping_ratio: Option<f64>,
     pub actuators: ActuatorUse,
+    /// The observer law: when it fell back to P (its readings disagreed
+    /// with its model), s after the stop; absent when it did not (or the law is P).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fell_back_s: Option<f64>,
 }
 
 enum Stage {
@@ -82,6 +86,8 @@ pub struct Settling {
     /// The window of `before_stop`, s.
     before_stop_window_s: f64,
     actuators: ActuatorUse,
+    /// Loop time at which the law was first seen fallen back to P.
+    fell_back_at_s: Option<f64>,
     name: String,
 }
 
@@ -97,6 +103,7 @@ impl Settling {
             before_stop_window_s: window,
             stage: None,
             actuators: ActuatorUse::default(),
+            fell_back_at_s: None,
             spec,
         })
     }
@@ -372,6 +379,9 @@ impl Procedure for Settling {
         };
         if frame.armed {
             self.actuators.push(frame, self.spec.limit_v);
+            if self.fell_back_at_s.is_none() && frame.law.fell_back() {
+                self.fell_back_at_s = Some(frame.time_s);
+            }
         }
         match &mut self.stage {
             None => ProcedureStatus::Failed("settling procedure was not started".into()),
@@ -420,6 +430,7 @@ impl Procedure for Settling {
                         .and_then(|d| d.1.result().ok())
                         .map(|r| r.damping_ratio_from_spacing()),
                     actuators: self.actuators.summary(),
+                    fell_back_s: self.fell_back_at_s.map(|t| t - *stop_at_s),
                 };
                 match serde_json::to_value(result) {
                     Ok(v) => ProcedureStatus::Done(v),

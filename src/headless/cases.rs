@@ -559,7 +559,7 @@ fn run_case(
                 _ => procedure(profile, case, base_dir, robot_motions)?,
             };
             let bench = SimBench::from_profile(model, profile).map_err(|e| e.to_string())?;
-            let controller = Controller::from_profile(&profile.controller).map_err(|e| e.to_string())?;
+            let controller = Controller::for_profile(model, profile).map_err(|e| e.to_string())?;
             let lp = ControlLoop::new(bench, SimClock::new(), controller, rate).map_err(|e| e.to_string())?;
             let csv = match case.csv_rate_hz {
                 Some(r) => {

@@ -58,6 +58,9 @@ pub struct ResultRow {
     /// Stop phases that had not settled when the record ended.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub unsettled_phases: Option<usize>,
+    /// The observer law: stop phases in which it fell back to P.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fell_back_phases: Option<usize>,
     /// Settling: the band; sustained: the measured peak amplitude.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub band: Option<f64>,
@@ -157,6 +160,7 @@ impl Summary {
                     settling_spread_s: None,
                     stop_phases: None,
                     unsettled_phases: None,
+                    fell_back_phases: None,
                     band: None,
                     amplitude: None,
                     unit: None,
@@ -207,6 +211,20 @@ impl Summary {
                         }
                         row.stop_phases = Some(at.len());
                         row.unsettled_phases = Some(at.len() - times.len());
+                        let fell_back = at
+                            .iter()
+                            .filter(
+                                |r| matches!(&r.outcome, CaseOutcome::Settling(s) if s.fell_back_s.is_some()),
+                            )
+                            .count();
+                        if fell_back > 0 {
+                            row.fell_back_phases = Some(fell_back);
+                            row.notes.push(format!(
+                                "the observer fell back to P (its readings disagreed with its model) in \
+                                 {fell_back} of {} stop phases",
+                                at.len()
+                            ));
+                        }
                         if !times.is_empty() {
                             let spread =
                                 SpreadStats::from_values(&times).map_err(|err| HeadlessError::Case {

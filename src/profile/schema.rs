@@ -164,6 +164,69 @@ pub struct Controller {
     pub actuator_limit_v: f64,
     /// Control loop rate, Hz.
     pub sample_rate_hz: f64,
+    /// The control law (`"p"`, the default and the paper's, or `"observer"`;
+    /// docs/control-laws.md).
+    #[serde(default, skip_serializing_if = "ControlLaw::is_p")]
+    pub law: ControlLaw,
+    /// The observer's model relative to the profile's (`[controller.observer]`):
+    /// read by the observer law only.
+    #[serde(default, skip_serializing_if = "ObserverModel::is_nominal")]
+    pub observer: ObserverModel,
+}
+
+/// How the controller turns readings into commands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ControlLaw {
+    /// `u = Kp·v̂` on the reading (Eq 17).
+    #[default]
+    P,
+    /// `u = Kp·v̂` on a Kalman estimate of the sensor voltage from the modal
+    /// model, which goes on inside the rectifier's dead zone
+    /// (`control::observer`), falling back to P when the readings disagree.
+    Observer,
+}
+
+impl ControlLaw {
+    pub fn is_p(&self) -> bool {
+        *self == ControlLaw::P
+    }
+
+    /// `"p"` or `"observer"`, as written in a profile.
+    pub fn name(&self) -> &'static str {
+        match self {
+            ControlLaw::P => "p",
+            ControlLaw::Observer => "observer",
+        }
+    }
+}
+
+/// The observer's model as factors on the profile's own (the twin's plant):
+/// 1 is the profile's value. Different from 1 they simulate an observer built
+/// on a calibration that is off the bench.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ObserverModel {
+    /// On the first natural frequency.
+    pub f1_scale: f64,
+    /// On the first mode's damping ratio.
+    pub zeta1_scale: f64,
+    /// On the sensor's volts per unit of modal motion (the sensitivity).
+    pub sensor_gain_scale: f64,
+    /// On the sensor circuit's corner ω_c.
+    pub corner_scale: f64,
+}
+
+impl Default for ObserverModel {
+    fn default() -> Self {
+        Self { f1_scale: 1.0, zeta1_scale: 1.0, sensor_gain_scale: 1.0, corner_scale: 1.0 }
+    }
+}
+
+impl ObserverModel {
+    pub fn is_nominal(&self) -> bool {
+        *self == Self::default()
+    }
 }
 
 /// The signal chain between the PZT patches and the controller.
@@ -199,6 +262,11 @@ impl Chain {
 pub struct RpiChain {
     /// 1N4148 forward drop, V: nothing passes below it.
     pub diode_drop_v: f64,
+    /// The half-wave rectifier in front of each ADC input: `"diode"` (the
+    /// paper's 1N4148, `diode_drop_v` lost) or `"precision"` (an op-amp
+    /// precision rectifier: no drop, `diode_drop_v` ignored).
+    #[serde(default, skip_serializing_if = "Rectifier::is_diode")]
+    pub rectifier: Rectifier,
     /// Divider output/input, 0.5 for two equal resistors.
     pub divider_ratio: f64,
     /// MCP3008 reference, V (full scale of the 10-bit code).
@@ -238,6 +306,7 @@ impl RpiChain {
     pub fn paper() -> Self {
         Self {
             diode_drop_v: 0.6,
+            rectifier: Rectifier::Diode,
             divider_ratio: 0.5,
             adc_vref_v: 5.0,
             spi_clock_hz: 1.35e6,
@@ -249,6 +318,23 @@ impl RpiChain {
             hardware: RpiHardware::default(),
             faults: RpiFaults::default(),
         }
+    }
+}
+
+/// The rectifier of the Raspberry Pi chain.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Rectifier {
+    /// A diode: nothing passes below its forward drop (the paper's circuit).
+    #[default]
+    Diode,
+    /// An op-amp precision rectifier (a "superdiode"): no drop.
+    Precision,
+}
+
+impl Rectifier {
+    pub fn is_diode(&self) -> bool {
+        *self == Rectifier::Diode
     }
 }
 

@@ -449,6 +449,7 @@ impl Procedure for ManualStop {
             amplitude_at_stop: None,
             free_decay_damping_ratio: None,
             actuators: self.actuators.summary(),
+            fell_back_s: None,
         };
         match serde_json::to_value(result) {
             Ok(v) => ProcedureStatus::Done(v),

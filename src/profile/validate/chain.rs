@@ -15,7 +15,9 @@
 //!   not a shortfall; the shipped profiles round the gain up to 106.07).
 
 use super::{approx, num, Checker, End, Interval};
-use crate::profile::schema::{Chain, Controller, DspaceChain, Noise, RpiChain, RpiFaults, RpiHardware};
+use crate::profile::schema::{
+    Chain, Controller, DspaceChain, Noise, ObserverModel, RpiChain, RpiFaults, RpiHardware,
+};
 
 /// The DRV2700 stage of this bench, V.
 pub const ACTUATOR_LIMIT_MAX_V: f64 = 350.0;
@@ -59,6 +61,7 @@ pub(super) fn controller_and_chain(c: &mut Checker, ctl: &Controller, chain: &Ch
             ),
         );
     }
+    observer(c, &ctl.observer);
     match chain {
         Chain::Rpi(r) => rpi(c, ctl, r),
         Chain::Dspace(d) => dspace(c, ctl, d),
@@ -436,4 +439,21 @@ fn rpi_deadband_and_liveness(c: &mut Checker, r: &RpiChain) {
         "the divider's code, with code ± tolerance_codes clear of 0 (an open MISO) and of 1023 (DOUT stuck \
          high); two equal resistors from VREF give 512",
     );
+}
+
+/// The observer's model factors (`[controller.observer]`): wide enough for
+/// any mismatch worth simulating, narrow enough that the observer is still
+/// an observer of this link (docs/control-laws.md).
+pub const OBSERVER_SCALES: [(&str, f64, f64, &str); 4] = [
+    ("f1_scale", 0.8, 1.25, "a factor on the first natural frequency"),
+    ("zeta1_scale", 0.1, 10.0, "a factor on the first mode's damping ratio"),
+    ("sensor_gain_scale", 0.5, 2.0, "a factor on the sensor's sensitivity"),
+    ("corner_scale", 0.25, 4.0, "a factor on the sensor circuit's corner"),
+];
+
+fn observer(c: &mut Checker, o: &ObserverModel) {
+    let values = [o.f1_scale, o.zeta1_scale, o.sensor_gain_scale, o.corner_scale];
+    for ((field, lo, hi, what), v) in OBSERVER_SCALES.iter().zip(values) {
+        c.between(format!("controller.observer.{field}"), v, (*lo, *hi), "", what);
+    }
 }
