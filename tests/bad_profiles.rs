@@ -180,6 +180,11 @@ fn corpus_covers_every_required_class() {
         "invalid_utf8",
         "csv_path_to_secret",
         "shaker_csv_with_bom",
+        // Issue 25: the control law, its observer model and the rectifier.
+        "unknown_control_law",
+        "observer_scale_out_of_range",
+        "unknown_observer_key",
+        "unknown_rectifier",
     ];
     let missing: Vec<&str> = required.iter().copied().filter(|r| !names.iter().any(|n| n == r)).collect();
     assert!(missing.is_empty(), "tests/bad_profiles lacks {missing:?}");

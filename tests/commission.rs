@@ -383,6 +383,38 @@ fn hardware_record(p: &Profile, path: &Path, steps: Steps) -> Record {
     Record::new(p, path, BackendKind::Rpi, "mock Pi bench".into(), SystemTime::now(), 35.0, steps)
 }
 
+/// The observer law acts on a model of the bench: on the hardware it needs
+/// a passed commissioning of this very profile even at the low limit that
+/// lets P through uncommissioned, and a record of the P profile does not
+/// count for it (the law is part of `[controller]`).
+#[test]
+fn the_observer_law_needs_a_commissioning_record_whatever_the_limit() {
+    let dir = tempfile::tempdir().unwrap();
+    let observer = |t: String| {
+        t.replace("sample_rate_hz = 1500.0", "sample_rate_hz = 1500.0\nlaw = \"observer\"")
+            .replace("actuator_limit_v = 350.0", "actuator_limit_v = 35.0")
+    };
+    let path = profile_copy(dir.path(), observer);
+    let p = load_profile(path.to_str().unwrap()).unwrap();
+    assert_eq!(p.controller.law, avc_tui::profile::ControlLaw::Observer);
+    let e = gate(&p, &path, None, "bench_shaker").unwrap_err().0;
+    assert!(e.contains("arming refused") && e.contains("law = \"observer\""), "{e}");
+    assert!(e.contains("no commissioning record at"), "{e}");
+    assert!(e.contains("use law = \"p\""), "{e}");
+    // The same profile with P at 35 V: no record needed.
+    let mut p_law = p.clone();
+    p_law.controller.law = avc_tui::profile::ControlLaw::P;
+    assert!(matches!(gate(&p_law, &path, None, "x").unwrap(), GateOk::LowLimit { .. }));
+    // A passed record of the P profile: the observer's [controller] differs.
+    let (steps, _, _) = walk_mock_pi(|d| d * FULL);
+    hardware_record(&p_law, &path, steps.clone()).write(&default_path(&path)).unwrap();
+    let e = gate(&p, &path, None, "bench_shaker").unwrap_err().0;
+    assert!(e.contains("does not match the profile: [controller] changed"), "{e}");
+    // A passed record of the observer profile itself lets it through.
+    hardware_record(&p, &path, steps).write(&default_path(&path)).unwrap();
+    assert!(matches!(gate(&p, &path, None, "bench_shaker").unwrap(), GateOk::Commissioned { .. }));
+}
+
 #[test]
 fn the_gate_needs_a_passed_hardware_record_of_this_very_profile() {
     let dir = tempfile::tempdir().unwrap();

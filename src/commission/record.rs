@@ -208,13 +208,31 @@ pub fn gate(
 ) -> Result<GateOk, GateRefusal> {
     let path = record.map_or_else(|| default_path(profile_path), Path::to_path_buf);
     let limit = profile.controller.actuator_limit_v;
-    if limit <= LOW_LIMIT_V {
+    // The observer law acts on a model of the bench, not only on its
+    // readings: it needs a passed commissioning of this very profile at any limit.
+    let observer = profile.controller.law == crate::profile::ControlLaw::Observer;
+    if limit <= LOW_LIMIT_V && !observer {
         return Ok(GateOk::LowLimit { record: path });
     }
+    let needs = if observer {
+        "[controller] law = \"observer\" drives the hardware from a model of the bench, which needs a passed \
+         commissioning of this profile whatever the actuator limit"
+            .to_string()
+    } else {
+        format!(
+            "[controller] actuator_limit_v = {limit} V is above the {LOW_LIMIT_V} V the hardware bench allows \
+             without commissioning"
+        )
+    };
+    let otherwise = if observer {
+        "use law = \"p\" (with actuator_limit_v at most {LOW_LIMIT_V} V) to look at the bench uncommissioned"
+            .replace("{LOW_LIMIT_V}", &LOW_LIMIT_V.to_string())
+    } else {
+        format!("lower actuator_limit_v to {LOW_LIMIT_V} V or less to look at the bench uncommissioned")
+    };
     if record.is_none() && crate::profile::builtin::is_builtin(profile_path) {
         return Err(GateRefusal(format!(
-            "--backend rpi: arming refused: [controller] actuator_limit_v = {limit} V is above the {LOW_LIMIT_V} V \
-             the hardware bench allows without commissioning, and profile {command_profile} is the copy built \
+            "--backend rpi: arming refused: {needs}, and profile {command_profile} is the copy built \
              into the binary, which has no directory to keep a record beside. A hardware bench needs a profile \
              of its own (its GPIOs, its measured driver table): copy it to a file, commission that with \
              `avc-tui commission --profile FILE --backend rpi`, or give --commissioning RECORD"
@@ -223,10 +241,9 @@ pub fn gate(
     let flag = record.map_or(String::new(), |r| format!(" --commissioning {}", r.display()));
     let refuse = |why: String| {
         GateRefusal(format!(
-            "--backend rpi: arming refused: [controller] actuator_limit_v = {limit} V is above the {LOW_LIMIT_V} V \
-             the hardware bench allows without commissioning, and {why}. Commission the bench first: \
-             `avc-tui commission --profile {command_profile} --backend rpi{flag}` (it writes {}); or lower \
-             actuator_limit_v to {LOW_LIMIT_V} V or less to look at the bench uncommissioned",
+            "--backend rpi: arming refused: {needs}, and {why}. Commission the bench first: \
+             `avc-tui commission --profile {command_profile} --backend rpi{flag}` (it writes {}); or \
+             {otherwise}",
             path.display()
         ))
     };

@@ -337,7 +337,12 @@ fn refine(doc: &DeTable<'_>, table: &str, message: &str) -> Option<std::ops::Ran
             return locate::entry_described_as(doc, table, unexpected);
         }
     }
-    if named("unknown variant `").is_some() {
+    if let Some(variant) = named("unknown variant `") {
+        // The entry holding that value (the tag itself, or another enum of
+        // the table: `chain.rectifier`), when only one does.
+        if let Some(span) = locate::entry_described_as(doc, table, &format!("string {variant:?}")) {
+            return Some(span);
+        }
         for tag in ["kind", "on"] {
             if let Some(span) = locate::value_span(doc, &format!("{table}.{tag}")) {
                 if locate::key_span(doc, table, tag).is_some() {
