@@ -51,7 +51,7 @@ pub const NIS_CONFIDENT: f64 = 5.0;
 pub const NIS_TRIP: f64 = 20.0;
 /// Base acceleration, m/s² rms per sample, that the observer's process noise
 /// stands for: the unmodelled base motion and the model's own errors.
-const PROCESS_ACCEL_M_S2: f64 = 0.5;
+const PROCESS_ACCEL_M_S2: f64 = 0.1;
 /// Smallest measurement noise, V rms (an ideal chain has none).
 const MIN_MEASUREMENT_NOISE_V: f64 = 1e-4;
 
