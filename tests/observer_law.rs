@@ -203,3 +203,20 @@ fn acceptance_mismatched_models_within_tolerance() {
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+/// P is the default law and the defaults are not written back: a profile
+/// written out again (`profile.toml` of a run, the commissioning
+/// fingerprint) is what it was before the law existed.
+#[test]
+fn p_is_the_default_and_defaults_are_not_written() {
+    let p = load_profile("bench_shaker").expect("shipped profile");
+    assert_eq!(p.controller.law, ControlLaw::P);
+    assert!(p.controller.observer.is_nominal());
+    let text = toml::to_string(&p.controller).expect("serialises");
+    assert!(!text.contains("law") && !text.contains("observer"), "{text}");
+    let mut o = p.controller.clone();
+    o.law = ControlLaw::Observer;
+    o.observer.f1_scale = 1.02;
+    let text = toml::to_string(&o).expect("serialises");
+    assert!(text.contains("law = \"observer\"") && text.contains("f1_scale = 1.02"), "{text}");
+}

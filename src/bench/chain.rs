@@ -889,6 +889,27 @@ mod tests {
         }
     }
 
+    /// `rectifier = "precision"`: no drop, whatever `diode_drop_v` says.
+    #[test]
+    fn a_precision_rectifier_has_no_drop() {
+        let c = RpiConversion::new(&profile::RpiChain {
+            rectifier: profile::Rectifier::Precision,
+            ..bench_rpi()
+        })
+        .unwrap();
+        // 3.0 V → divided 1.5 → floor(1.5·1024/5) = floor(307.2) = 307.
+        assert_eq!(c.code_for(3.0), 307);
+        // 307·5/1024/0.5 = 2.998046875 V, nothing added back.
+        assert!((c.reconstruct(307) - 2.998046875).abs() < 1e-12);
+        // 0.05 V → 0.025 at the ADC → floor(5.12) = 5 (the diode would give 0).
+        assert_eq!(c.code_for(0.05), 5);
+        assert_eq!(RpiConversion::new(&bench_rpi()).unwrap().code_for(0.05), 0);
+        // The smallest reading is one step, 5/1024/0.5 = 9.765625 mV.
+        assert!((c.smallest_reading_v() - 0.009765625).abs() < 1e-15);
+        // The negative half still reads 0 (it is still a half-wave rectifier).
+        assert_eq!(c.code_for(-3.0), 0);
+    }
+
     #[test]
     fn rpi_input_hand_numbers() {
         let c = RpiConversion::new(&bench_rpi()).unwrap();

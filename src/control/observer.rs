@@ -43,9 +43,10 @@ use crate::model::ModalModel;
 use crate::profile::ObserverModel;
 
 /// At or below this average normalised innovation the observer has full authority.
-/// (On bench_shaker's settling plan the average stays below 1.2 with the
-/// model exact and with every mismatch of docs/control-laws.md's tables, and
-/// goes above 40 where the observer no longer settles the link.)
+/// (On bench_shaker's settling plan the average stays below 0.7 with the
+/// model exact and below 2.7 with every mismatch of docs/control-laws.md's
+/// tables; it reaches tens to hundreds where the model is so far off that
+/// the observer no longer settles the link.)
 pub const NIS_CONFIDENT: f64 = 5.0;
 /// Above this average the law falls back to P (latched until the next arming).
 pub const NIS_TRIP: f64 = 20.0;
