@@ -108,7 +108,8 @@ fn fit_recovers_known_constants_from_noisy_simulated_recordings() {
     let start_text = profile_text(3.3, 0.012, 1.8, 1000.0, "[chain]\nkind = \"ideal\"\n");
     let start_profile = parse_profile(&start_text, Path::new("start.toml")).expect("start profile");
     let base = build_model(&start_profile).expect("model");
-    let options = FitOptions { delay_s: 1.5 / SAMPLE_RATE_HZ, initial: Params::of_model(&base) };
+    let options =
+        FitOptions { delay_s: 1.5 / SAMPLE_RATE_HZ, initial: Params::of_model(&base), dead_zone_v: None };
     let report = fit(&base, &frfs, &options).expect("fit");
     let p = report.params;
     let rel = |a: f64, b: f64| (a / b - 1.0).abs();
@@ -153,7 +154,7 @@ fn fit_command_writes_a_profile_that_rebuilds_to_the_fit_and_refuses_foreign_fil
     let run = cmd.output().expect("run avc-tui fit");
     let stdout = String::from_utf8_lossy(&run.stdout);
     assert!(run.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&run.stderr));
-    assert!(stdout.contains("Residuals per case"), "{stdout}");
+    assert!(stdout.contains("FRF residuals per case"), "{stdout}");
     let text = std::fs::read_to_string(&out).expect("fitted profile written");
     assert!(text.starts_with("# written by avc-tui"), "{text}");
     assert!(text.contains("frf_kp20.csv (Kp 20"), "provenance lists the recordings: {text}");

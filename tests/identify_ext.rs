@@ -206,9 +206,12 @@ fn a_simulated_chirp_gives_the_natural_frequency_and_damping_with_coherence() {
     )
     .expect("start");
     let base = build_model(&start).expect("model");
-    let report =
-        fit(&base, &frfs, &FitOptions { delay_s: 1.5 / SAMPLE_RATE_HZ, initial: Params::of_model(&base) })
-            .expect("fit");
+    let report = fit(
+        &base,
+        &frfs,
+        &FitOptions { delay_s: 1.5 / SAMPLE_RATE_HZ, initial: Params::of_model(&base), dead_zone_v: None },
+    )
+    .expect("fit");
     let p = report.params;
     assert!(rel(p.first_mode_hz, TRUE_F1_HZ) < 0.005, "{report:#?}");
     assert!(rel(p.zeta1, TRUE_ZETA1) < 0.10, "{report:#?}");

@@ -18,7 +18,7 @@ use avc_tui::identify::{
     chirp_frf, fit_eq25_with_circuit, fit_lambda, schedule_run, ChirpOptions, InsertedSource, LambdaFit,
 };
 use avc_tui::identify::{
-    fit, free_decay, gamma_v, line_fit, model_tip_over_base, stepped_frf, FitOptions, FitReport,
+    fit, free_decay, gamma_v, line_fit, model_tip_over_base, stepped_frf, Figure, FitOptions, FitReport,
     IdentifyError, MeasuredFrf, Params, Recording, SensorSignal, StepSchedule,
 };
 use avc_tui::model::build::build_model;
@@ -144,8 +144,16 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
         decays.push((path.clone(), free_decay(&rec, 0.1).map_err(bad)?));
     }
     let base = build_model(&profile)?;
-    let options =
-        FitOptions { delay_s: 1.5 / profile.controller.sample_rate_hz, initial: Params::of_model(&base) };
+    let dead_zone_v = match (&profile.chain, sensor) {
+        (_, SensorSignal::True) => None,
+        (avc_tui::profile::Chain::Rpi(c), _) => Some(c.diode_drop_v),
+        _ => None,
+    };
+    let options = FitOptions {
+        delay_s: 1.5 / profile.controller.sample_rate_hz,
+        initial: Params::of_model(&base),
+        dead_zone_v,
+    };
     let report = fit(&base, &frfs, &options)?;
     let (report, lambda) =
         if args.lambda { lambda_stage(&base, report, &frfs, options.delay_s)? } else { (report, None) };
@@ -531,16 +539,49 @@ fn recording_spec(spec: &str) -> anyhow::Result<(PathBuf, f64)> {
 
 fn print_report(r: &FitReport, frfs: &[MeasuredFrf]) -> anyhow::Result<()> {
     let p = &r.params;
-    outln!("Identified (paper section 3.2; Eq 25 with Λ1 = 0.9, Λ2 = 0.1 over {} case(s))", r.cases.len());
+    let f = &r.frf;
+    let flags = |figure: &Figure| -> anyhow::Result<()> {
+        for flag in r.flags.iter().filter(|g| &g.figure == figure) {
+            outln!("      warning: {}", flag.text);
+        }
+        Ok(())
+    };
+    outln!(
+        "Identified (weighted least squares on the complex tip/base FRF over {} case(s), {} residuals; \
+         Levenberg–Marquardt, {} evaluations, {})",
+        f.cases.len(),
+        f.residuals,
+        f.evaluations,
+        if f.converged { "converged" } else { "NOT converged" }
+    );
     let pm = |sigma: f64, digits: usize| {
         if sigma.is_finite() {
             format!("± {sigma:.digits$}")
         } else {
-            "(no uncertainty: Eq 25 needs more cases than parameters)".to_string()
+            "(no standard error: the Jacobian is singular)".to_string()
         }
     };
-    outln!("  first mode        {:.4} Hz {}", p.first_mode_hz, pm(r.first_mode_sigma_hz, 4));
-    outln!("  ζ1                {:.5} {}", p.zeta1, pm(r.zeta1_sigma, 5));
+    outln!(
+        "  first mode        {:.4} Hz {}   (half-power, Eq 25: {:.4} Hz)",
+        p.first_mode_hz,
+        pm(r.first_mode_sigma_hz, 4),
+        r.eq25_first_mode_hz
+    );
+    flags(&Figure::FirstMode)?;
+    outln!(
+        "  ζ1                {:.5} {}   (half-power, Eq 25: {:.5}; correlation with f1 {:+.2})",
+        p.zeta1,
+        pm(r.zeta1_sigma, 5),
+        r.eq25_zeta1,
+        f.correlation_f1_zeta1
+    );
+    flags(&Figure::Zeta1)?;
+    outln!("  participation Γ1  {:.4} {} × the model's", f.participation, pm(f.participation_sigma, 4));
+    outln!(
+        "  residual          {:.2}× the points' standard errors (√ of SSR/(m − n) = {:.3})",
+        f.chi2_reduced.sqrt(),
+        f.chi2_reduced
+    );
     outln!("  sensor corner     {:.4} Hz ± {:.4}", p.corner_hz, r.circuit.corner_sigma_hz);
     outln!(
         "  sensitivity       {:.1} V/m ± {:.1} (sign {:+}, corr. with corner {:+.2}, {} points, rms residual {:.2} %)",
@@ -551,8 +592,25 @@ fn print_report(r: &FitReport, frfs: &[MeasuredFrf]) -> anyhow::Result<()> {
         r.circuit.points,
         100.0 * r.circuit.rms_relative_residual
     );
-    outln!("  Eq 25 objective   {:.3e}", r.objective);
-    outln!("Residuals per case:");
+    flags(&Figure::Sensitivity)?;
+    outln!("FRF residuals per case (√χ²: residual over the points' standard errors, 1 when they agree):");
+    outln!("  {:>8}  {:>6} {:>8} {:>10} {:>9}  source", "Kp", "points", "√χ²", "rms |Δ| %", "> 4σ");
+    for c in &f.cases {
+        outln!(
+            "  {:>8}  {:>6} {:>8.2} {:>10.2} {:>9}  {}",
+            c.kp,
+            c.points,
+            c.chi2_reduced.sqrt(),
+            100.0 * c.rms_relative_residual,
+            c.outliers,
+            c.source
+        );
+        flags(&Figure::Case { kp: c.kp, source: c.source.clone() })?;
+    }
+    outln!(
+        "Half-power cross-check (Eq 25, Λ1 = 0.9, Λ2 = 0.1; objective {:.3e} at its own optimum):",
+        r.objective
+    );
     outln!(
         "  {:>8}  {:>11} {:>11} {:>8}  {:>9} {:>9} {:>8}",
         "Kp",
@@ -713,7 +771,16 @@ fn fitted_profile(
     for f in frfs {
         head.push_str(&format!("#   {} (Kp {}, {} steps)\n", f.source.display(), f.kp, f.points.len()));
     }
-    head.push_str("# Eq 25 residuals (ω_ana/ω_exp − 1, ζ_ana/ζ_exp − 1) per case:\n");
+    head.push_str("# FRF fit residuals per case (√χ²: over the points' standard errors; rms |ΔH|/|H|):\n");
+    for c in &r.frf.cases {
+        head.push_str(&format!(
+            "#   Kp {:>6}: {:.2}, {:.2} %\n",
+            c.kp,
+            c.chi2_reduced.sqrt(),
+            100.0 * c.rms_relative_residual
+        ));
+    }
+    head.push_str("# half-power cross-check, Eq 25 residuals (ω_ana/ω_exp − 1, ζ_ana/ζ_exp − 1) per case:\n");
     for c in &r.cases {
         head.push_str(&format!(
             "#   Kp {:>6}: {:+.3} %, {:+.2} %\n",
@@ -735,9 +802,9 @@ fn fitted_tables(r: &FitReport) -> String {
         "# Sensor circuit fitted to v/w_rel = S·jω/(jω + ω_c) over the recordings' points ({} with a usable sensor fit)\n\
          # (corner {:.4} ± {:.4} Hz, S {:.1} ± {:.1} V/m, rms residual {:.2} %).\n\
          [sensor_circuit]\nkind = \"identified\"\ncorner_hz = {}\nvolts_per_tip_metre = {}\n\n\
-         # First mode and ζ1 (link.damping_ratios[0]) by Eq 25 over Kp = {} \
+         # First mode and ζ1 (link.damping_ratios[0]) by least squares on the complex tip/base FRF over Kp = {} \
          (f1 {:.4} ± {:.4} Hz, ζ1 {:.5} ± {:.5}).\n\
-         [calibration]\nfirst_mode_hz = {}\nsource = \"avc-tui fit (Eq 25 over Kp {})\"\n\n",
+         [calibration]\nfirst_mode_hz = {}\nsource = \"avc-tui fit (FRF least squares over Kp {})\"\n\n",
         r.circuit.points,
         p.corner_hz,
         r.circuit.corner_sigma_hz,

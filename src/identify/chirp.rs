@@ -174,6 +174,7 @@ pub fn chirp_frf(
             sensor_over_relative,
             sensor_rel_sigma,
             sensor_goodness,
+            sensor_amplitude_v: None,
             goodness: sensor_goodness.map_or(g_tip, |g| g.min(g_tip)),
             samples: m,
         });
@@ -184,7 +185,15 @@ pub fn chirp_frf(
         Err(e) => (None, Some(e.to_string())),
     };
     let natural_hz = half_power.map(|h| h.natural_hz(ResponseKind::AbsoluteTransmissibility));
-    Ok(MeasuredFrf { source: rec.path.clone(), kp, points, half_power, half_power_problem, natural_hz })
+    Ok(MeasuredFrf {
+        source: rec.path.clone(),
+        kp,
+        points,
+        half_power,
+        half_power_problem,
+        natural_hz,
+        settle_s: None,
+    })
 }
 
 #[cfg(test)]

@@ -23,7 +23,7 @@ use serde::Serialize;
 use super::recording::{Recording, SensorSignal};
 use super::IdentifyError;
 use crate::measure::{
-    half_power, log_decrement, DecayFit, FrfFit, HalfPower, PeakTracker, ResponseKind, SineFit,
+    half_power, log_decrement, DecayFit, FrfFit, HalfPower, PeakTracker, ResponseKind, SineEstimate, SineFit,
 };
 
 /// The stepped-sine schedule of a recording: step `k` holds
@@ -240,6 +240,9 @@ pub struct MeasuredPoint {
     /// Goodness of the sensor-voltage fit alone (a reading stuck in a dead
     /// zone, as the Pi chain's below its diode drop, gives 0).
     pub sensor_goodness: Option<f64>,
+    /// Amplitude of the sensor voltage's fitted sine, V (None without a
+    /// sensor column): a reading near the rectifier's dead zone is flagged.
+    pub sensor_amplitude_v: Option<f64>,
     /// The lowest goodness of the channels fitted.
     pub goodness: f64,
     pub samples: usize,
@@ -264,12 +267,20 @@ pub struct MeasuredFrf {
     pub half_power_problem: Option<String>,
     /// f_n from the half-power peak of the absolute transmissibility, Hz.
     pub natural_hz: Option<f64>,
+    /// The settling time discarded at the start of each step, s (None for
+    /// a chirp): checked against the fitted decay time.
+    pub settle_s: Option<f64>,
 }
 
-/// Relative amplitude standard error of a sine fit (module docs).
-fn rel_sigma(goodness: f64, samples: usize) -> f64 {
-    let g = goodness.clamp(1e-12, 1.0);
-    ((1.0 - g) / (g * samples.max(1) as f64)).sqrt()
+/// Relative standard error of a fitted sine's phasor (each part): from the
+/// fit's residual ([`SineEstimate::phasor_sigma`]), or from its goodness
+/// (module docs) where that is not defined.
+pub(crate) fn rel_sigma(e: &SineEstimate) -> f64 {
+    if e.phasor_sigma.is_finite() && e.amplitude > 0.0 {
+        return e.phasor_sigma / e.amplitude;
+    }
+    let g = e.goodness.clamp(1e-12, 1.0);
+    ((1.0 - g) / (g * e.samples.max(1) as f64)).sqrt()
 }
 
 /// The stepped-sine FRF of `rec`. Steps with fewer than 8 samples after the
@@ -330,20 +341,22 @@ pub fn stepped_frf(
         let step_err = |e: crate::measure::MeasureError| analysis(format!("step {k} at {f} Hz: {e}"));
         let p = tip.point().map_err(step_err)?;
         let (bi, to_) = (tip.input().map_err(step_err)?, tip.output().map_err(step_err)?);
-        let tip_rel_sigma = rel_sigma(bi.goodness, bi.samples).hypot(rel_sigma(to_.goodness, to_.samples));
+        let tip_rel_sigma = rel_sigma(&bi).hypot(rel_sigma(&to_));
         let mut goodness = p.goodness;
-        let (sensor_over_relative, sensor_rel_sigma, sensor_goodness) = if sensor_v.is_some() {
-            let sp = sen.point().map_err(step_err)?;
-            let (si, so) = (sen.input().map_err(step_err)?, sen.output().map_err(step_err)?);
-            goodness = goodness.min(sp.goodness);
-            (
-                Some(sp.ratio),
-                Some(rel_sigma(si.goodness, si.samples).hypot(rel_sigma(so.goodness, so.samples))),
-                Some(so.goodness),
-            )
-        } else {
-            (None, None, None)
-        };
+        let (sensor_over_relative, sensor_rel_sigma, sensor_goodness, sensor_amplitude_v) =
+            if sensor_v.is_some() {
+                let sp = sen.point().map_err(step_err)?;
+                let (si, so) = (sen.input().map_err(step_err)?, sen.output().map_err(step_err)?);
+                goodness = goodness.min(sp.goodness);
+                (
+                    Some(sp.ratio),
+                    Some(rel_sigma(&si).hypot(rel_sigma(&so))),
+                    Some(so.goodness),
+                    Some(so.amplitude),
+                )
+            } else {
+                (None, None, None, None)
+            };
         points.push(MeasuredPoint {
             frequency_hz: f,
             tip_over_base: p.ratio,
@@ -351,6 +364,7 @@ pub fn stepped_frf(
             sensor_over_relative,
             sensor_rel_sigma,
             sensor_goodness,
+            sensor_amplitude_v,
             goodness,
             samples: tip.samples(),
         });
@@ -368,7 +382,15 @@ pub fn stepped_frf(
         Err(e) => (None, Some(e.to_string())),
     };
     let natural_hz = half_power.map(|h| h.natural_hz(ResponseKind::AbsoluteTransmissibility));
-    Ok(MeasuredFrf { source: rec.path.clone(), kp, points, half_power, half_power_problem, natural_hz })
+    Ok(MeasuredFrf {
+        source: rec.path.clone(),
+        kp,
+        points,
+        half_power,
+        half_power_problem,
+        natural_hz,
+        settle_s: Some(schedule.settle_s),
+    })
 }
 
 /// Damping from a free decay of the relative tip displacement.

@@ -39,6 +39,7 @@ use num_complex::Complex64;
 use serde::Serialize;
 
 use super::estimate::{MeasuredFrf, MIN_SENSOR_GOODNESS};
+use super::frf_fit::{case_chi2, fit_frf, least_squares, FrfFitReport};
 use super::IdentifyError;
 use crate::measure::half_power;
 use crate::model::frf::ContinuousLoop;
@@ -113,6 +114,11 @@ pub struct CircuitFit {
     /// RMS of |H_meas − H_fit|/|H_meas| over the points.
     pub rms_relative_residual: f64,
     pub points: usize,
+    /// Points read within [`DEAD_ZONE_MARGIN`] dead zones: left out of the
+    /// fit when enough others remain, else fitted (and flagged).
+    pub near_dead_zone: usize,
+    /// Whether those points are in the fit.
+    pub near_dead_zone_used: bool,
 }
 
 /// One case's residual of Eq 25.
@@ -143,7 +149,50 @@ pub struct FitReport {
     pub zeta1_sigma: f64,
     pub warnings: Vec<String>,
     pub iterations: u64,
+    /// The FRF fit that gives f₁ and ζ₁ (and their standard errors above).
+    pub frf: FrfFitReport,
+    /// f₁ and ζ₁ at Eq 25's own optimum (half-power, the paper's method),
+    /// kept as a cross-check.
+    pub eq25_first_mode_hz: f64,
+    pub eq25_zeta1: f64,
+    /// Warnings that concern one figure of the report, to print on its line
+    /// (each is in `warnings` too).
+    pub flags: Vec<Flag>,
 }
+
+/// The figure of the report a [`Flag`] concerns.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub enum Figure {
+    FirstMode,
+    Zeta1,
+    Sensitivity,
+    /// One case of the FRF fit.
+    Case {
+        kp: f64,
+        source: String,
+    },
+}
+
+/// A warning on one figure.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Flag {
+    pub figure: Figure,
+    pub text: String,
+}
+
+/// A fitted window shorter than this many decay times `1/(ζ₁ω₁)` after a
+/// step starts is flagged: `e^{−5}` = 0.7 % of the transient is left.
+pub const MIN_SETTLE_DECAY_TIMES: f64 = 5.0;
+
+/// A sensor reading whose amplitude is below this many diode drops loses
+/// more than 0.7 % of its fundamental to the dead zone (a reading is `v` above
+/// the drop, 0 below: fundamental `1 − (2/π)(asin x − x√(1 − x²))`, `x` =
+/// drop/amplitude; 0.7 % at `x` = 1/4, 23 % at `x` = 0.86).
+pub const DEAD_ZONE_MARGIN: f64 = 4.0;
+
+/// A case whose reduced χ² exceeds this (alone), or this many times that of
+/// the other cases under the model fitted to them, is named.
+pub const CHI2_FLAG: f64 = 4.0;
 
 /// How to fit.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -153,6 +202,10 @@ pub struct FitOptions {
     /// Starting values (from the profile); f₁ and ζ₁ are replaced by the
     /// half-power values of the Kp = 0 case when there is one.
     pub initial: Params,
+    /// The rectifier's dead zone of the chain's reading, V (the Pi chain's
+    /// diode drop; None for bipolar chains): sensor points whose amplitude
+    /// is within [`DEAD_ZONE_MARGIN`] of it are left out of the circuit fit.
+    pub dead_zone_v: Option<f64>,
 }
 
 pub(crate) fn nm_minimise<F: Fn(&[f64]) -> f64>(
@@ -193,9 +246,13 @@ fn high_pass(f_hz: f64, corner_hz: f64) -> Complex64 {
 }
 
 /// Stage 1: the sensor circuit from every case's `sensor_over_relative`.
-pub fn fit_circuit(frfs: &[MeasuredFrf], initial_corner_hz: f64) -> Result<CircuitFit, IdentifyError> {
-    // (f, H, weight = 1/(σ_rel |H|))
-    let pts: Vec<(f64, Complex64, f64)> = frfs
+pub fn fit_circuit(
+    frfs: &[MeasuredFrf],
+    initial_corner_hz: f64,
+    dead_zone_v: Option<f64>,
+) -> Result<CircuitFit, IdentifyError> {
+    // (f, H, weight = 1/(σ_rel |H|), near the dead zone)
+    let all: Vec<(f64, Complex64, f64, bool)> = frfs
         .iter()
         .flat_map(|c| c.points.iter())
         .filter_map(|p| {
@@ -204,9 +261,17 @@ pub fn fit_circuit(frfs: &[MeasuredFrf], initial_corner_hz: f64) -> Result<Circu
                 return None;
             }
             let s = p.sensor_rel_sigma.unwrap_or(0.01).max(1e-4);
-            (h.norm() > 0.0 && h.norm().is_finite()).then(|| (p.frequency_hz, h, 1.0 / (s * h.norm())))
+            let near = match (dead_zone_v, p.sensor_amplitude_v) {
+                (Some(d), Some(a)) => d > 0.0 && a < DEAD_ZONE_MARGIN * d,
+                _ => false,
+            };
+            (h.norm() > 0.0 && h.norm().is_finite()).then(|| (p.frequency_hz, h, 1.0 / (s * h.norm()), near))
         })
         .collect();
+    let near_dead_zone = all.iter().filter(|p| p.3).count();
+    let near_dead_zone_used = all.len() - near_dead_zone < 3;
+    let pts: Vec<(f64, Complex64, f64)> =
+        all.iter().filter(|p| near_dead_zone_used || !p.3).map(|p| (p.0, p.1, p.2)).collect();
     if pts.len() < 3 {
         return Err(IdentifyError::Fit(format!(
             "the sensor circuit needs at least 3 FRF points with a sensor voltage fitted with goodness ≥ \
@@ -233,9 +298,12 @@ pub fn fit_circuit(frfs: &[MeasuredFrf], initial_corner_hz: f64) -> Result<Circu
             .collect()
     };
     let sign = if scale_for(initial_corner_hz) < 0.0 { -1.0 } else { 1.0 };
-    let ssr = |x: &[f64]| residuals(x[0].exp(), sign * x[1].exp()).iter().map(|r| r * r).sum::<f64>();
     let s0 = scale_for(initial_corner_hz).abs().max(1e-12);
-    let (x, _, _) = nm_minimise(ssr, &[initial_corner_hz.ln(), s0.ln()], 0.2, 2000)?;
+    let ls = least_squares(
+        |x: &[f64]| Some(residuals(x[0].exp(), sign * x[1].exp())),
+        &[initial_corner_hz.ln(), s0.ln()],
+    )?;
+    let x = ls.x;
     let (fc, s) = (x[0].exp(), x[1].exp());
     let sigma = identifiability(
         &["corner_hz", "volts_per_tip_metre"],
@@ -257,6 +325,8 @@ pub fn fit_circuit(frfs: &[MeasuredFrf], initial_corner_hz: f64) -> Result<Circu
         correlation: sigma.correlation(0, 1),
         rms_relative_residual: rms,
         points: pts.len(),
+        near_dead_zone,
+        near_dead_zone_used,
     })
 }
 
@@ -311,7 +381,7 @@ pub fn fit(
     options: &FitOptions,
 ) -> Result<FitReport, IdentifyError> {
     let mut warnings = Vec::new();
-    let circuit = fit_circuit(frfs, options.initial.corner_hz)?;
+    let circuit = fit_circuit(frfs, options.initial.corner_hz, options.dead_zone_v)?;
     let mut cases = Vec::new();
     for frf in frfs {
         match &frf.half_power {
@@ -368,30 +438,35 @@ pub fn fit(
     // Two passes: the second restarts the simplex at the first's optimum.
     let (x1, _, it1) = nm_minimise(objective, &x0, 0.05, 400)?;
     let (x, o, it2) = nm_minimise(objective, &x1, 0.01, 400)?;
-    let params = with(&x);
-
+    let eq25 = with(&x);
     let ident = identifiability(
         &["first_mode_hz", "zeta1"],
         |p| eq25_residuals(base, &cases, &with(p), options.delay_s),
         &x,
     );
-    warnings.extend(ident.warnings.iter().map(|w| format!("Eq 25 fit: {w}")));
-    // Could Eq 25 alone (the paper's use) have found the circuit too?
-    let all = |p: &[f64]| Params {
-        first_mode_hz: p[0].exp(),
-        zeta1: p[1].exp(),
-        corner_hz: p[2].exp(),
-        volts_per_tip_metre: p[3].exp(),
-    };
-    let x4 = [x[0], x[1], params.corner_hz.ln(), params.volts_per_tip_metre.ln()];
-    let ident4 = identifiability(
-        &["first_mode_hz", "zeta1", "corner_hz", "volts_per_tip_metre"],
-        |p| eq25_residuals(base, &cases, &all(p), options.delay_s),
-        &x4,
-    );
-    warnings.extend(ident4.warnings.iter().map(|w| {
-        format!("Eq 25 with the circuit free (the paper's use; not how these values were fitted): {w}")
-    }));
+    // Eq 25's own flatness with one case (two residuals, two parameters) is
+    // not a property of the estimate: only its warnings with more cases.
+    if cases.len() > 1 {
+        warnings.extend(ident.warnings.iter().map(|w| format!("Eq 25 cross-check: {w}")));
+    }
+
+    // The estimate: the complex tip/base FRF by weighted least squares.
+    let case_frfs: Vec<&MeasuredFrf> = cases.iter().map(|c| c.0).collect();
+    let frf = fit_frf(base, &case_frfs, &eq25, options.delay_s)?;
+    let params = Params { first_mode_hz: frf.first_mode_hz, zeta1: frf.zeta1, ..eq25 };
+    warnings.extend(frf.warnings.iter().map(|w| format!("FRF fit: {w}")));
+    let mut flags = Vec::new();
+    if !frf.converged {
+        flags.push(Flag {
+            figure: Figure::FirstMode,
+            text: format!(
+                "the FRF fit did not converge ({} after {} evaluations): f1 and ζ1 are where it stopped",
+                frf.termination, frf.evaluations
+            ),
+        });
+    }
+    flags.extend(checks(base, &case_frfs, &frf, &circuit, &params, options));
+    warnings.extend(flags.iter().map(|f| f.text.clone()));
 
     let model = params.apply(base);
     let case_rows = cases
@@ -417,11 +492,125 @@ pub fn fit(
         circuit,
         objective: o,
         cases: case_rows,
-        first_mode_sigma_hz: params.first_mode_hz * ident.sigmas[0],
-        zeta1_sigma: params.zeta1 * ident.sigmas[1],
+        first_mode_sigma_hz: frf.first_mode_sigma_hz,
+        zeta1_sigma: frf.zeta1_sigma,
         warnings,
         iterations: it1 + it2,
+        eq25_first_mode_hz: eq25.first_mode_hz,
+        eq25_zeta1: eq25.zeta1,
+        frf,
+        flags,
     })
+}
+
+/// The checks of a fit, each a warning on the figure it concerns: the
+/// settling time against the fitted decay time, each case's residual
+/// against its errors (a Kp > 0 case that disagrees is refitted without),
+/// a sign-flipped tip, sensor readings near the dead zone.
+fn checks(
+    base: &ModalModel,
+    frfs: &[&MeasuredFrf],
+    frf: &FrfFitReport,
+    circuit: &CircuitFit,
+    params: &Params,
+    options: &FitOptions,
+) -> Vec<Flag> {
+    let mut flags = Vec::new();
+    let tau = 1.0 / (params.zeta1 * TAU * params.first_mode_hz);
+    let settle = frfs.iter().filter_map(|f| f.settle_s).fold(f64::INFINITY, f64::min);
+    if settle.is_finite() && settle < MIN_SETTLE_DECAY_TIMES * tau {
+        let n = settle / tau;
+        flags.push(Flag {
+            figure: Figure::Zeta1,
+            text: format!(
+                "transient left: the settle time {settle} s is {n:.1} decay times 1/(ζ1·ω1) = {tau:.2} s, so                  e^(−{n:.1}) = {:.1} % of each step's transient is still in the fitted window (ζ1 biased);                  settle at least {MIN_SETTLE_DECAY_TIMES}·1/(ζ1·ω1) = {:.1} s",
+                100.0 * (-n).exp(),
+                MIN_SETTLE_DECAY_TIMES * tau
+            ),
+        });
+    }
+    for c in &frf.cases {
+        if c.sign_flipped {
+            flags.push(Flag {
+                figure: Figure::Case { kp: c.kp, source: c.source.clone() },
+                text: format!(
+                    "{} (Kp {}): the tip looks sign-flipped: −tip/base matches the model far better than tip/base \
+                     (tip/base must tend to +1 below the resonance); check the tip channel's sign",
+                    c.source, c.kp
+                ),
+            });
+        }
+    }
+    if let [c] = frf.cases.as_slice() {
+        if c.chi2_reduced > CHI2_FLAG {
+            flags.push(Flag {
+                figure: Figure::Case { kp: c.kp, source: c.source.clone() },
+                text: format!(
+                    "{} (Kp {}): residuals {:.1}× the points' standard errors ({} of {} points beyond 4σ): the \
+                     model does not fit within the errors (a transient, a nonlinear chain, another mode); the \
+                     standard errors of f1 and ζ1 are scaled by it",
+                    c.source,
+                    c.kp,
+                    c.chi2_reduced.sqrt(),
+                    c.outliers,
+                    c.points
+                ),
+            });
+        }
+    }
+    // Several cases: each against the fit of the others (leave one out).
+    for (i, c) in frf.cases.iter().enumerate().filter(|_| frf.cases.len() > 1) {
+        let others: Vec<&MeasuredFrf> =
+            frfs.iter().enumerate().filter(|(k, _)| *k != i).map(|(_, f)| *f).collect();
+        let Ok(without) = fit_frf(base, &others, params, options.delay_s) else { continue };
+        let p_without = Params { first_mode_hz: without.first_mode_hz, zeta1: without.zeta1, ..*params };
+        let chi = case_chi2(base, frfs[i], &p_without, without.participation, options.delay_s);
+        let reference = without.chi2_reduced.max(1.0);
+        if chi.is_nan() || chi <= CHI2_FLAG * reference {
+            continue;
+        }
+        let mut text = format!(
+            "{} (Kp {}) disagrees with the other case(s): the model fitted to them leaves it residuals {:.1}× its \
+             points' standard errors (theirs {:.1}×; in the joint fit {:.1}×, {} of {} points beyond 4σ); without \
+             it f1 {:.4} Hz, ζ1 {:.5} (with it {:.4} Hz, {:.5})",
+            c.source,
+            c.kp,
+            chi.sqrt(),
+            without.chi2_reduced.sqrt(),
+            c.chi2_reduced.sqrt(),
+            c.outliers,
+            c.points,
+            without.first_mode_hz,
+            without.zeta1,
+            params.first_mode_hz,
+            params.zeta1
+        );
+        if c.kp > 0.0 {
+            text.push_str(
+                "; at Kp > 0 the model's loop gain is in play: the actuator coupling χ (the patch's \
+                 constants) or the chain's gain is likely off",
+            );
+        }
+        flags.push(Flag { figure: Figure::Case { kp: c.kp, source: c.source.clone() }, text });
+    }
+    if circuit.near_dead_zone > 0 {
+        let d = options.dead_zone_v.unwrap_or(f64::NAN);
+        flags.push(Flag {
+            figure: Figure::Sensitivity,
+            text: if circuit.near_dead_zone_used {
+                format!(
+                    "{} sensor point(s) read below {DEAD_ZONE_MARGIN}× the rectifier's dead zone ({d} V) and too few                      others remain: they are in the circuit fit, and the dead zone removes part of the fundamental                      there, so S is biased low (up to 23 % at a peak near the drop)",
+                    circuit.near_dead_zone
+                )
+            } else {
+                format!(
+                    "{} sensor point(s) read below {DEAD_ZONE_MARGIN}× the rectifier's dead zone ({d} V): left out                      of the circuit fit (the dead zone would bias S low there)",
+                    circuit.near_dead_zone
+                )
+            },
+        });
+    }
+    flags
 }
 
 /// Eq 25 with the sensor circuit free as well: f₁, ζ₁, the corner and `S`
@@ -686,6 +875,7 @@ mod tests {
                         sensor_over_relative: Some(-1234.0 * jf / (jf + 2.2)),
                         sensor_rel_sigma: Some(0.01 * (1.0 + i as f64 / 10.0)),
                         sensor_goodness: Some(0.99),
+                        sensor_amplitude_v: Some(5.0),
                         goodness: 0.99,
                         samples: 100,
                     }
@@ -694,8 +884,9 @@ mod tests {
             half_power: None,
             half_power_problem: None,
             natural_hz: None,
+            settle_s: None,
         };
-        let c = fit_circuit(&[case(0.0), case(100.0), case(200.0)], 5.0).expect("fit");
+        let c = fit_circuit(&[case(0.0), case(100.0), case(200.0)], 5.0, None).expect("fit");
         assert!((c.corner_hz - 2.2).abs() < 1e-6, "{c:?}");
         assert!((c.volts_per_tip_metre - 1234.0).abs() < 1e-3, "{c:?}");
         assert_eq!(c.sign, -1.0);

@@ -23,6 +23,7 @@ pub mod chirp;
 pub mod estimate;
 pub mod figures;
 pub mod fit;
+pub mod frf_fit;
 pub mod lambda;
 pub mod recording;
 pub mod summary;
@@ -36,8 +37,9 @@ pub use estimate::{
 };
 pub use fit::{
     fit, fit_circuit, fit_eq25_with_circuit, identifiability, model_tip_over_base, CaseResidual, CircuitFit,
-    Eq25CircuitFit, FitOptions, FitReport, Params,
+    Eq25CircuitFit, Figure, FitOptions, FitReport, Flag, Params,
 };
+pub use frf_fit::{fit_frf, least_squares, FrfCaseResidual, FrfFitReport, LeastSquares};
 pub use lambda::{fit_lambda, LambdaCase, LambdaFit};
 pub use recording::{Recording, SensorSignal, KNOWN_COLUMNS, MIN_ROWS};
 pub use summary::{schedule_run, InsertedSource, SweepRun};

@@ -50,6 +50,11 @@ pub struct SineEstimate {
     /// Fraction of the variance about the mean explained by the sine, 0..1.
     pub goodness: f64,
     pub samples: usize,
+    /// Standard error of each of the phasor's parts `p`, `q` (the root mean
+    /// of their two variances) from the residual: `s² = SSR/(n − 3)` times
+    /// the diagonal of `(XᵀX)⁻¹` (≈ `2s²/n` over whole cycles). It assumes
+    /// white residuals; NaN with 3 samples.
+    pub phasor_sigma: f64,
 }
 
 impl SineEstimate {
@@ -163,6 +168,13 @@ fn solve(frequency_hz: f64, basis: &Basis, ch: &Channel) -> Result<SineEstimate,
     // For the least-squares β, SSR = xᵀx − βᵀ Xᵀx.
     let ssr = xx - beta.dot(&rhs);
     let goodness = if sst > 0.0 { (1.0 - ssr / sst).clamp(0.0, 1.0) } else { 0.0 };
+    let phasor_sigma = match m.try_inverse() {
+        Some(inv) if basis.n > 3 => {
+            let s2 = ssr.max(0.0) / (n - 3.0);
+            (s2 * 0.5 * (inv[(0, 0)] + inv[(1, 1)])).sqrt()
+        }
+        _ => f64::NAN,
+    };
     Ok(SineEstimate {
         frequency_hz,
         amplitude: p.hypot(q),
@@ -170,6 +182,7 @@ fn solve(frequency_hz: f64, basis: &Basis, ch: &Channel) -> Result<SineEstimate,
         offset,
         goodness,
         samples: basis.n,
+        phasor_sigma,
     })
 }
 
@@ -317,7 +330,7 @@ pub fn frf_point(output: &SineEstimate, input: &SineEstimate) -> Result<FrfPoint
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::f64::consts::PI;
+    use std::f64::consts::{PI, TAU};
 
     #[test]
     fn offset_and_phase_on_uneven_samples() {
@@ -351,6 +364,37 @@ mod tests {
     }
 
     #[test]
+    fn phasor_sigma_is_the_scatter_of_repeated_fits() {
+        // 400 fits of 1 + 0.3 sin(ωt + 0.4) with white noise of σ = 0.05 over
+        // 1000 samples (5.3 cycles): the spread of p about its mean must be
+        // the reported σ ≈ σ√(2/n) = 2.236e-3 within the sampling error of
+        // 400 draws (±3.5 %; 10 % allowed).
+        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+        let mut uniform = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut ps, mut reported) = (Vec::new(), 0.0);
+        for _ in 0..400 {
+            let mut fit = SineFit::new(2.1).expect("valid");
+            for k in 0..1000 {
+                let t = f64::from(k) * 2.5e-3;
+                let g = (-2.0 * uniform().max(1e-300).ln()).sqrt() * (TAU * uniform()).cos();
+                fit.push(t, 1.0 + 0.3 * (TAU * 2.1 * t + 0.4).sin() + 0.05 * g);
+            }
+            let e = fit.estimate().expect("fit");
+            ps.push(e.phasor().re);
+            reported += e.phasor_sigma / 400.0;
+        }
+        let mean = ps.iter().sum::<f64>() / 400.0;
+        let sd = (ps.iter().map(|p| (p - mean).powi(2)).sum::<f64>() / 399.0).sqrt();
+        assert!((reported / (0.05 * (2.0f64 / 1000.0).sqrt()) - 1.0).abs() < 0.05, "{reported}");
+        assert!((sd / reported - 1.0).abs() < 0.10, "scatter {sd} vs reported {reported}");
+    }
+
+    #[test]
     fn constant_channel_has_zero_goodness() {
         let mut fit = SineFit::new(2.0).expect("valid");
         for k in 0..1000 {
@@ -370,6 +414,7 @@ mod tests {
             offset: 0.0,
             goodness: 1.0,
             samples: 10,
+            phasor_sigma: 0.0,
         };
         let b = SineEstimate { amplitude: 1.0, ..a };
         let c = SineEstimate { frequency_hz: 3.1, ..b };

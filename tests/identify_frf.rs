@@ -1,0 +1,340 @@
+//! The FRF estimator of `avc-tui fit` (issue 24) on recordings made by a
+//! simulator written here, independent of the program's model and bench:
+//! one mode under base excitation, integrated by RK4 at 1 kHz,
+//!
+//! ```text
+//! q̈ = −ω₁² q − 2ζ₁ω₁ q̇ − (φΓ) a_b        q: relative tip displacement
+//! v̇ = −ω_c v + S q̇                       v/q = S·jω/(jω + ω_c)
+//! ```
+//!
+//! stepped sine `b = Y sin ω_k(t − t_k)` per step, written at 250 Hz in the
+//! CSV format headless writes, with seeded Gaussian noise on the recorded
+//! base, tip and sensor. The model the fit starts from is bench_sweep's link
+//! (one mode) with f₁, ζ₁ off; its `φΓ` sets the simulator's scale, times
+//! 1.04 (the participation must come out free).
+
+#[path = "support/bench_sweep.rs"]
+mod bench_sweep;
+
+use std::f64::consts::TAU;
+use std::path::Path;
+
+use avc_tui::identify::{
+    fit, stepped_frf, Figure, FitOptions, FitReport, MeasuredFrf, Params, Recording, SensorSignal,
+    StepSchedule,
+};
+use avc_tui::model::build::build_model;
+use avc_tui::model::ModalModel;
+use avc_tui::profile::load::parse_profile;
+
+const F1_HZ: f64 = 3.59;
+const ZETA1: f64 = 0.01;
+const CORNER_HZ: f64 = 2.763;
+const S_V_PER_M: f64 = 1508.0;
+const PARTICIPATION: f64 = 1.04;
+const BASE_M: f64 = 7.0e-5;
+const RATE_HZ: f64 = 250.0;
+const SAMPLE_RATE_HZ: f64 = 1500.0;
+
+/// The simulated sweep.
+#[derive(Clone, Copy)]
+struct Sweep {
+    start_hz: f64,
+    stop_hz: f64,
+    steps: usize,
+    dwell_s: f64,
+    settle_s: f64,
+}
+
+/// τ = 1/(ζω) = 4.43 s: the settle 23 s is 5.2 τ.
+const SWEEP: Sweep = Sweep { start_hz: 3.3, stop_hz: 3.9, steps: 41, dwell_s: 28.0, settle_s: 23.0 };
+
+/// What the simulated bench is and how it is recorded.
+#[derive(Clone, Copy)]
+struct Bench {
+    zeta1: f64,
+    sensor_v_per_m: f64,
+    /// RMS noise on the recorded base, tip (m) and sensor (V).
+    noise: (f64, f64, f64),
+    seed: u64,
+    /// Rest before the sweep and after it, s; the time of the first row.
+    pre_roll_s: f64,
+    rest_after_s: f64,
+    time_offset_s: f64,
+    /// The Pi chain's reading: a channel reads 0 below the diode drop.
+    diode_drop_v: Option<f64>,
+    tip_sign: f64,
+}
+
+const BENCH: Bench = Bench {
+    zeta1: ZETA1,
+    sensor_v_per_m: S_V_PER_M,
+    noise: (6.0e-6, 2.0e-5, 0.01),
+    seed: 1,
+    pre_roll_s: 0.0,
+    rest_after_s: 0.0,
+    time_offset_s: 0.0,
+    diode_drop_v: None,
+    tip_sign: 1.0,
+};
+
+struct Gauss(u64);
+
+impl Gauss {
+    fn uniform(&mut self) -> f64 {
+        // SplitMix64.
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^= z >> 31;
+        ((z >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+    fn next(&mut self) -> f64 {
+        let (u1, u2) = (self.uniform(), self.uniform());
+        (-2.0 * u1.ln()).sqrt() * (TAU * u2).cos()
+    }
+}
+
+/// The model the fit starts from (and φΓ of the simulator).
+fn start_model() -> (String, ModalModel) {
+    let head = bench_sweep::link_with_zeta1(0.013);
+    let text = format!(
+        "{head}\n[sensor_circuit]\nkind = \"identified\"\ncorner_hz = 2.2\nvolts_per_tip_metre = 1200.0\n\n\
+         [calibration]\nfirst_mode_hz = 3.5\n\n\
+         [controller]\nkp = 0.0\nactuator_limit_v = 350.0\nsample_rate_hz = {SAMPLE_RATE_HZ}\n\n\
+         [chain]\nkind = \"ideal\"\n"
+    );
+    let profile = parse_profile(&text, Path::new("start.toml")).expect("start profile");
+    let model = build_model(&profile).expect("model");
+    (text, model)
+}
+
+/// The recording as headless writes it (same header and columns).
+fn simulate(sweep: Sweep, bench: Bench, phi_gamma: f64) -> String {
+    let (w1, wc) = (TAU * F1_HZ, TAU * CORNER_HZ);
+    let dt = 1e-3;
+    let per_row = (1.0 / (RATE_HZ * dt)).round() as usize;
+    let grid_s = sweep.dwell_s * sweep.steps as f64;
+    let total = bench.pre_roll_s + grid_s + bench.rest_after_s;
+    let n = (total / dt).round() as usize;
+    let df = (sweep.stop_hz - sweep.start_hz) / (sweep.steps - 1) as f64;
+    // Base displacement and acceleration at time t from the sweep's start.
+    let base = |t: f64| -> (f64, f64) {
+        if t < 0.0 || t >= grid_s {
+            return (0.0, 0.0);
+        }
+        let k = ((t / sweep.dwell_s) as usize).min(sweep.steps - 1);
+        let w = TAU * (sweep.start_hz + df * k as f64);
+        let b = BASE_M * (w * (t - k as f64 * sweep.dwell_s)).sin();
+        (b, -w * w * b)
+    };
+    let deriv = |t: f64, x: [f64; 3]| -> [f64; 3] {
+        let a_b = base(t).1;
+        let qdd = -w1 * w1 * x[0] - 2.0 * bench.zeta1 * w1 * x[1] - phi_gamma * a_b;
+        [x[1], qdd, -wc * x[2] + bench.sensor_v_per_m * x[1]]
+    };
+    let mut noise = Gauss(bench.seed);
+    let read = |v: f64| match bench.diode_drop_v {
+        Some(d) if v <= d => 0.0,
+        _ => v,
+    };
+    let mut out = String::with_capacity(n / per_row * 120);
+    out.push_str("time_s,base_m,tip_m,relative_tip_m,sensor_true_V,sensor0_read_V,sensor1_read_V,actuator0_cmd_V,actuator1_cmd_V\n");
+    let mut x = [0.0; 3];
+    for i in 0..=n {
+        let t = i as f64 * dt - bench.pre_roll_s;
+        if i % per_row == 0 {
+            let b = base(t).0;
+            let (nb, nt, nv0, nv1) = (noise.next(), noise.next(), noise.next(), noise.next());
+            let b_rec = b + bench.noise.0 * nb;
+            let tip_rec = bench.tip_sign * (b + x[0]) + bench.noise.1 * nt;
+            let v = x[2];
+            out.push_str(&format!(
+                "{},{b_rec:e},{tip_rec:e},{:e},{v:e},{:e},{:e},0,0\n",
+                i as f64 * dt + bench.time_offset_s,
+                tip_rec - b_rec,
+                read(v + bench.noise.2 * nv0),
+                read(-v + bench.noise.2 * nv1),
+            ));
+        }
+        // RK4.
+        let k1 = deriv(t, x);
+        let mid = |k: [f64; 3], h: f64| [x[0] + h * k[0], x[1] + h * k[1], x[2] + h * k[2]];
+        let k2 = deriv(t + 0.5 * dt, mid(k1, 0.5 * dt));
+        let k3 = deriv(t + 0.5 * dt, mid(k2, 0.5 * dt));
+        let k4 = deriv(t + dt, mid(k3, dt));
+        for j in 0..3 {
+            x[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+        }
+    }
+    out
+}
+
+fn phi_gamma(model: &ModalModel) -> f64 {
+    PARTICIPATION * model.modes[0].tip_shape * model.modes[0].participation
+}
+
+fn schedule(sweep: Sweep) -> StepSchedule {
+    StepSchedule::linear(sweep.start_hz, sweep.stop_hz, sweep.steps, sweep.dwell_s, sweep.settle_s)
+        .expect("schedule")
+}
+
+fn frf_of(name: &str, text: &str, sweep: Sweep, kp: f64, sensor: SensorSignal) -> MeasuredFrf {
+    let rec = Recording::parse(text, Path::new(name)).expect("the simulated CSV reads");
+    stepped_frf(&rec, &schedule(sweep), kp, Some(sensor)).expect("FRF")
+}
+
+fn fit_of(model: &ModalModel, frfs: &[MeasuredFrf], dead_zone_v: Option<f64>) -> FitReport {
+    let options = FitOptions { delay_s: 1.5 / SAMPLE_RATE_HZ, initial: Params::of_model(model), dead_zone_v };
+    fit(model, frfs, &options).expect("fit")
+}
+
+fn flags_on(r: &FitReport, figure: &Figure) -> Vec<String> {
+    r.flags.iter().filter(|f| &f.figure == figure).map(|f| f.text.clone()).collect()
+}
+
+#[test]
+fn damping_within_1_5_percent_on_every_seed_with_honest_errors() {
+    let (_, model) = start_model();
+    let pg = phi_gamma(&model);
+    let mut rows = Vec::new();
+    for seed in [1u64, 2, 3, 4, 5] {
+        // Three times the other tests' noise: 26 % of the base amplitude per
+        // sample on the base, 60 µm on the tip (1.3 % on the base phasor).
+        let text = simulate(SWEEP, Bench { seed, noise: (1.8e-5, 6.0e-5, 0.03), ..BENCH }, pg);
+        let frf = frf_of("sim_kp0.csv", &text, SWEEP, 0.0, SensorSignal::ReadHalfDifference);
+        let r = fit_of(&model, &[frf], None);
+        let p = r.params;
+        let (ez, ef) = (p.zeta1 / ZETA1 - 1.0, p.first_mode_hz / F1_HZ - 1.0);
+        rows.push(format!(
+            "seed {seed}: ζ1 {:.6} ± {:.6} ({:+.2} %, {:+.1} σ), f1 {:.5} ± {:.5} ({:+.4} %), Γ {:.4} ± {:.4}, \
+             √χ² {:.2}, half-power ζ1 {:.6}",
+            p.zeta1,
+            r.zeta1_sigma,
+            100.0 * ez,
+            (p.zeta1 - ZETA1) / r.zeta1_sigma,
+            p.first_mode_hz,
+            r.first_mode_sigma_hz,
+            100.0 * ef,
+            r.frf.participation,
+            r.frf.participation_sigma,
+            r.frf.chi2_reduced.sqrt(),
+            r.eq25_zeta1
+        ));
+        eprintln!("{}", rows.last().expect("row"));
+        assert!(ez.abs() < 0.015, "{rows:#?}");
+        assert!(ef.abs() < 0.001, "{rows:#?}");
+        // Honest errors: finite, not so wide that the check is empty, and
+        // the truth within 3 σ.
+        assert!(r.zeta1_sigma > 0.0 && r.zeta1_sigma < 0.01 * ZETA1, "{rows:#?}");
+        assert!((p.zeta1 - ZETA1).abs() < 3.0 * r.zeta1_sigma, "{rows:#?}");
+        assert!((p.first_mode_hz - F1_HZ).abs() < 3.0 * r.first_mode_sigma_hz, "{rows:#?}");
+        assert!((r.frf.participation - PARTICIPATION).abs() < 3.0 * r.frf.participation_sigma, "{rows:#?}");
+        // The point errors are the residual's: χ² about 1 (a little more:
+        // 0.55 % of each step's transient is left after 5.2 decay times).
+        assert!((0.7..2.0).contains(&r.frf.chi2_reduced), "{rows:#?}");
+        assert!(r.frf.converged && r.flags.is_empty(), "{:?}", r.flags);
+        let c = r.circuit;
+        assert!((c.corner_hz / CORNER_HZ - 1.0).abs() < 0.01, "{c:?}");
+        assert!((c.volts_per_tip_metre / S_V_PER_M - 1.0).abs() < 0.01, "{c:?}");
+    }
+}
+
+#[test]
+fn a_settle_too_short_for_the_fitted_decay_time_is_flagged_on_zeta1() {
+    let (_, model) = start_model();
+    // 10 s is 2.3 decay times.
+    let short = Sweep { settle_s: 10.0, dwell_s: 15.0, ..SWEEP };
+    let text = simulate(short, BENCH, phi_gamma(&model));
+    let r =
+        fit_of(&model, &[frf_of("short_kp0.csv", &text, short, 0.0, SensorSignal::ReadHalfDifference)], None);
+    let on_zeta = flags_on(&r, &Figure::Zeta1);
+    assert!(
+        on_zeta.iter().any(|w| w.contains("transient left") && w.contains("settle time 10 s")),
+        "{:?}",
+        r.flags
+    );
+    // And the long settle of the other tests is not flagged.
+    let text = simulate(SWEEP, BENCH, phi_gamma(&model));
+    let r =
+        fit_of(&model, &[frf_of("ok_kp0.csv", &text, SWEEP, 0.0, SensorSignal::ReadHalfDifference)], None);
+    assert!(flags_on(&r, &Figure::Zeta1).is_empty(), "{:?}", r.flags);
+}
+
+#[test]
+fn a_case_that_disagrees_with_its_errors_is_named() {
+    let (_, model) = start_model();
+    let pg = phi_gamma(&model);
+    let good1 =
+        frf_of("a_kp0.csv", &simulate(SWEEP, BENCH, pg), SWEEP, 0.0, SensorSignal::ReadHalfDifference);
+    let good2 = frf_of(
+        "b_kp0.csv",
+        &simulate(SWEEP, Bench { seed: 9, ..BENCH }, pg),
+        SWEEP,
+        0.0,
+        SensorSignal::ReadHalfDifference,
+    );
+    // The third bench's damping is 30 % higher: one model cannot fit all three.
+    let odd = frf_of(
+        "odd_kp0.csv",
+        &simulate(SWEEP, Bench { zeta1: 1.3 * ZETA1, seed: 5, ..BENCH }, pg),
+        SWEEP,
+        0.0,
+        SensorSignal::ReadHalfDifference,
+    );
+    let r = fit_of(&model, &[good1, good2, odd], None);
+    let figure = Figure::Case { kp: 0.0, source: "odd_kp0.csv".into() };
+    let on_odd = flags_on(&r, &figure);
+    eprintln!("{:#?}", r.frf.cases);
+    assert!(on_odd.iter().any(|w| w.contains("odd_kp0.csv") && w.contains("disagrees")), "{:?}", r.flags);
+    for good in ["a_kp0.csv", "b_kp0.csv"] {
+        assert!(flags_on(&r, &Figure::Case { kp: 0.0, source: good.into() }).is_empty(), "{:?}", r.flags);
+    }
+}
+
+#[test]
+fn a_sign_flipped_tip_is_flagged_on_its_case() {
+    let (_, model) = start_model();
+    let text = simulate(SWEEP, Bench { tip_sign: -1.0, ..BENCH }, phi_gamma(&model));
+    let r =
+        fit_of(&model, &[frf_of("flip_kp0.csv", &text, SWEEP, 0.0, SensorSignal::ReadHalfDifference)], None);
+    let on_case = flags_on(&r, &Figure::Case { kp: 0.0, source: "flip_kp0.csv".into() });
+    assert!(on_case.iter().any(|w| w.contains("sign-flipped")), "{:?}", r.flags);
+    // The unflipped recording is not.
+    let text = simulate(SWEEP, BENCH, phi_gamma(&model));
+    let r =
+        fit_of(&model, &[frf_of("ok_kp0.csv", &text, SWEEP, 0.0, SensorSignal::ReadHalfDifference)], None);
+    assert!(r.flags.iter().all(|f| !f.text.contains("sign-flipped")), "{:?}", r.flags);
+}
+
+#[test]
+fn readings_near_the_rectifier_dead_zone_are_left_out_or_flagged() {
+    let (_, model) = start_model();
+    let pg = phi_gamma(&model);
+    // Pi chain reading (0 below 0.6 V). S = 1508 V/m gives 0.1–7 V over the
+    // sweep: the steps below 2.4 V are left out and S stays within 2 %.
+    let pi = Bench { diode_drop_v: Some(0.6), ..BENCH };
+    let frf = frf_of("pi_kp0.csv", &simulate(SWEEP, pi, pg), SWEEP, 0.0, SensorSignal::ReadDifference);
+    let r = fit_of(&model, std::slice::from_ref(&frf), Some(0.6));
+    let c = r.circuit;
+    assert!(c.near_dead_zone > 0 && !c.near_dead_zone_used, "{c:?}");
+    assert!((c.volts_per_tip_metre / S_V_PER_M - 1.0).abs() < 0.02, "{c:?}");
+    assert!(flags_on(&r, &Figure::Sensitivity)
+        .iter()
+        .any(|w| w.contains("dead zone") && w.contains("left out")));
+    // A sensor 3× less sensitive: every reading near the drop (peak 1.6 V).
+    // S is biased low (so the check is needed), and the flag names the dead zone.
+    let weak = Bench { sensor_v_per_m: S_V_PER_M / 3.0, ..pi };
+    let frf = frf_of("weak_kp0.csv", &simulate(SWEEP, weak, pg), SWEEP, 0.0, SensorSignal::ReadDifference);
+    let r = fit_of(&model, &[frf], Some(0.6));
+    assert!(r.circuit.near_dead_zone_used, "{:?}", r.circuit);
+    assert!(r.circuit.volts_per_tip_metre < 0.98 * S_V_PER_M / 3.0, "{:?}", r.circuit);
+    assert!(
+        flags_on(&r, &Figure::Sensitivity)
+            .iter()
+            .any(|w| w.contains("dead zone") && w.contains("biased low")),
+        "{:?}",
+        r.flags
+    );
+}
