@@ -338,3 +338,81 @@ fn readings_near_the_rectifier_dead_zone_are_left_out_or_flagged() {
         r.flags
     );
 }
+
+#[test]
+fn a_pre_roll_an_offset_time_axis_and_trailing_rest_are_aligned_from_the_base() {
+    use avc_tui::identify::sweep_alignment;
+    let (_, model) = start_model();
+    let pg = phi_gamma(&model);
+    let cases = [
+        ("pre_roll_kp0.csv", Bench { pre_roll_s: 12.0, ..BENCH }, 12.0, 0.0),
+        ("offset_kp0.csv", Bench { time_offset_s: 1000.0, ..BENCH }, 1000.0, 0.0),
+        ("rest_kp0.csv", Bench { rest_after_s: 30.0, ..BENCH }, 0.0, 30.0),
+        ("plain_kp0.csv", BENCH, 0.0, 0.0),
+    ];
+    for (name, bench, start, rest) in cases {
+        let rec = Recording::parse(&simulate(SWEEP, bench, pg), Path::new(name)).expect("reads");
+        let a = sweep_alignment(&rec, SWEEP.start_hz);
+        // Within a fraction of the 0.3 s period, and the start never late
+        // (it is taken a quarter period early: 0.076 s).
+        assert!(a.start_s <= start + 0.01 && a.start_s > start - 0.15, "{name}: {a:?}");
+        assert!((a.trailing_rest_s - rest).abs() < 0.1, "{name}: {a:?}");
+        assert_eq!(a.trim_at_s.is_some(), rest > 0.0, "{name}: {a:?}");
+        let rec = match a.trim_at_s {
+            Some(t) => rec.trimmed(t),
+            None => rec,
+        };
+        let mut s = schedule(SWEEP);
+        s.t0_s = a.start_s;
+        let s = s.with_inserted_steps(&rec, None, 1.0 / SAMPLE_RATE_HZ).expect("no step after the grid");
+        assert!(s.inserted.is_empty(), "{name}: {:?}", s.inserted);
+        let frf = stepped_frf(&rec, &s, 0.0, Some(SensorSignal::ReadHalfDifference)).expect("FRF");
+        let r = fit_of(&model, &[frf], None);
+        assert!((r.params.first_mode_hz / F1_HZ - 1.0).abs() < 0.001, "{name}: {:?}", r.params);
+        assert!((r.params.zeta1 / ZETA1 - 1.0).abs() < 0.015, "{name}: {:?}", r.params);
+    }
+}
+
+#[test]
+fn the_command_aligns_trims_and_warns_on_the_line_of_the_figure() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let (text, model) = start_model();
+    // Settle 10 s (2.3 decay times) in 15 s dwells, 12 s of rest before and 30 s after.
+    let short = Sweep { settle_s: 10.0, dwell_s: 15.0, ..SWEEP };
+    let profile = format!(
+        "{text}\n[[experiment]]\nname = \"frf\"\nkind = \"sweep\"\nkp = [0.0]\n\
+         excitation = {{ kind = \"stepped_sine\", start_hz = {}, stop_hz = {}, steps = {}, dwell_s = {}, \
+         settle_s = {}, amplitude_m = {BASE_M:e} }}\ncsv_rate_hz = {RATE_HZ}\n",
+        short.start_hz, short.stop_hz, short.steps, short.dwell_s, short.settle_s
+    );
+    let profile_path = dir.path().join("bench.toml");
+    std::fs::write(&profile_path, profile).expect("write profile");
+    let rec = dir.path().join("frf_kp0.csv");
+    let bench = Bench { pre_roll_s: 12.0, rest_after_s: 30.0, ..BENCH };
+    std::fs::write(&rec, simulate(short, bench, phi_gamma(&model))).expect("write recording");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_avc-tui"))
+        .arg("fit")
+        .arg("--profile")
+        .arg(&profile_path)
+        .arg("--recording")
+        .arg(&rec)
+        .arg("--out")
+        .arg(dir.path().join("fitted.toml"))
+        .output()
+        .expect("runs");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.contains("the sweep starts at 11.9"), "{stdout}");
+    assert!(stdout.contains("of rest after the sweep (from the base signal) cut at"), "{stdout}");
+    let lines: Vec<&str> = stdout.lines().collect();
+    let zeta = lines.iter().position(|l| l.trim_start().starts_with("ζ1 ")).expect("a ζ1 line");
+    assert!(lines[zeta + 1].contains("warning: transient left"), "{stdout}");
+    assert!(lines[zeta].contains('±') && !stdout.contains("no uncertainty"), "{stdout}");
+    let f1: f64 = lines
+        .iter()
+        .find_map(|l| l.trim_start().strip_prefix("first mode"))
+        .and_then(|l| l.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+        .expect("first mode value");
+    assert!((f1 / F1_HZ - 1.0).abs() < 0.001, "{stdout}");
+}

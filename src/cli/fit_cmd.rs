@@ -15,7 +15,8 @@ use anyhow::Context;
 use clap::{Args, ValueEnum};
 
 use avc_tui::identify::{
-    chirp_frf, fit_eq25_with_circuit, fit_lambda, schedule_run, ChirpOptions, InsertedSource, LambdaFit,
+    chirp_frf, fit_eq25_with_circuit, fit_lambda, schedule_run, sweep_alignment, ChirpOptions,
+    InsertedSource, LambdaFit,
 };
 use avc_tui::identify::{
     fit, free_decay, gamma_v, line_fit, model_tip_over_base, stepped_frf, Figure, FitOptions, FitReport,
@@ -134,7 +135,8 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
     for spec in &args.recordings {
         let (path, kp) = recording_spec(spec)?;
         let rec = Recording::from_file(&path).map_err(bad)?;
-        let ran = ran_schedule(&profile, args, &schedule, &rec, kp)?;
+        let (rec, grid) = aligned(rec, &schedule)?;
+        let ran = ran_schedule(&profile, args, &grid, &rec, kp)?;
         frfs.push(stepped_frf(&rec, &ran, kp, Some(sensor)).map_err(bad)?);
     }
     frfs.extend(chirp_frfs(&profile, args, sensor)?);
@@ -316,6 +318,41 @@ fn schedule(profile: &Profile, name: Option<&str>) -> anyhow::Result<StepSchedul
         ))
         .into()),
     }
+}
+
+/// `rec` with its rest after the sweep cut, and the grid started where the
+/// base signal says the sweep starts ([`sweep_alignment`]), both said.
+fn aligned(rec: Recording, grid: &StepSchedule) -> anyhow::Result<(Recording, StepSchedule)> {
+    let lowest = grid.frequencies_hz.iter().copied().fold(f64::INFINITY, f64::min);
+    let a = sweep_alignment(&rec, lowest);
+    let mut grid = grid.clone();
+    grid.t0_s = a.start_s;
+    let first = rec.time_s.first().copied().unwrap_or(0.0);
+    if a.pre_roll_s > 0.0 {
+        outln!(
+            "{}: the sweep starts at {:.3} s (from the base signal: {:.3} s of rest before it); the steps are read from there",
+            rec.path.display(),
+            a.start_s,
+            a.pre_roll_s
+        );
+    } else if first != 0.0 {
+        outln!(
+            "{}: its time axis starts at {first} s, with the sweep (no rest before it in the base signal): the steps are read from there",
+            rec.path.display()
+        );
+    }
+    let rec = match a.trim_at_s {
+        Some(t) => {
+            outln!(
+                "{}: {:.3} s of rest after the sweep (from the base signal) cut at {t:.3} s",
+                rec.path.display(),
+                a.trailing_rest_s
+            );
+            rec.trimmed(t)
+        }
+        None => rec,
+    };
+    Ok((rec, grid))
 }
 
 /// The schedule the sweep that wrote `rec` ran: the profile's grid and the

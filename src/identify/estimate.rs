@@ -123,7 +123,9 @@ impl StepSchedule {
         if let Some(c) = candidates {
             if c.len() != count {
                 return Err(analysis(format!(
-                    "the recording holds {count} inserted step(s) of {} s after the grid (which ends at {grid_end} s;                      the recording ends at {last} s), but the summary lists {} refined point(s): the recording                      and the summary are not of the same run",
+                    "the recording holds {count} inserted step(s) of {} s after the grid (which ends at {grid_end} s; \
+                     the recording ends at {last} s), but the summary lists {} refined point(s): the recording \
+                     and the summary are not of the same run",
                     self.dwell_s,
                     c.len()
                 )));
@@ -143,8 +145,18 @@ impl StepSchedule {
                 .map(|(&t, &b)| (t, b))
                 .collect();
             if window.len() < 8 {
+                let why = if window.is_empty() {
+                    format!(
+                        "the recording has no samples there (it runs from {} s to {last} s): is its time axis the \
+                         sweep's, starting at {} s?",
+                        rec.time_s.first().copied().unwrap_or(f64::NAN),
+                        self.t0_s
+                    )
+                } else {
+                    format!("one every {dt:.4} s: record faster or dwell longer")
+                };
                 return Err(analysis(format!(
-                    "inserted step {k} ({from:.3}–{to:.3} s) has {} samples after settling: record faster",
+                    "inserted step {k} ({from:.3}–{to:.3} s) has {} samples after settling: {why}",
                     window.len()
                 )));
             }
@@ -163,13 +175,119 @@ impl StepSchedule {
             };
             if g.is_nan() || g < MIN_INSERTED_GOODNESS {
                 return Err(analysis(format!(
-                    "inserted step {k} ({from:.3}–{to:.3} s): the base fits a sine at {f} Hz with goodness {g:.3} only                      (below {MIN_INSERTED_GOODNESS}): this is not a step an adaptive sweep inserted (trim the recording \
+                    "inserted step {k} ({from:.3}–{to:.3} s): the base fits a sine at {f} Hz with goodness {g:.3} only \
+                     (below {MIN_INSERTED_GOODNESS}): this is not a step an adaptive sweep inserted (trim the recording \
                      to the sweep, or give the run's summary.json)"
                 )));
             }
             self.inserted.push(InsertedStep { frequency_hz: f, from_s: from, to_s: to });
         }
         Ok(self)
+    }
+}
+
+/// Where a stepped sine lies in a recording, found from its base signal
+/// ([`sweep_alignment`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SweepAlignment {
+    /// The sweep's start: the schedule's `t0`, s.
+    pub start_s: f64,
+    /// Rest before it (a pre-roll), s: 0 when the recording starts with it.
+    pub pre_roll_s: f64,
+    /// Where the recording is cut after the sweep (None: nothing to cut).
+    pub trim_at_s: Option<f64>,
+    /// Rest after the sweep that is cut, s.
+    pub trailing_rest_s: f64,
+}
+
+/// Finds the sweep in `rec` from its base signal: the variance of the base
+/// over a sliding window of one period of `lowest_hz` rises from the rest's
+/// to the sweep's where the sweep starts and falls where it ends; each is
+/// placed where the window is half in (variance halfway between the two
+/// levels; the start a quarter period earlier). A recording without rest (the
+/// window variance never falls below a quarter of the median) starts with its sweep, whatever its first time
+/// (a time axis from 1000 s is aligned to its first sample). Rest at the end is
+/// cut half a period after the sweep ends, so that it is not read as a step.
+/// A pre-roll shorter than two windows is taken as none.
+pub fn sweep_alignment(rec: &Recording, lowest_hz: f64) -> SweepAlignment {
+    let first = rec.time_s.first().copied().unwrap_or(0.0);
+    let last = rec.time_s.last().copied().unwrap_or(0.0);
+    let none = SweepAlignment { start_s: first, pre_roll_s: 0.0, trim_at_s: None, trailing_rest_s: 0.0 };
+    let n = rec.len();
+    if n < 16 || lowest_hz.is_nan() || lowest_hz <= 0.0 {
+        return none;
+    }
+    let dt = rec.duration_s() / (n - 1) as f64;
+    let w = ((1.0 / (lowest_hz * dt)).round() as usize).clamp(4, n / 4);
+    // Trailing-window variance ending at each sample i ≥ w − 1 (about the
+    // window's own mean: the base may rest anywhere after the sweep). The
+    // values are taken about the first sample to keep the sums well scaled.
+    let b0 = rec.base_m[0];
+    let mut e = Vec::with_capacity(n - w + 1);
+    let (mut s1, mut s2) = (0.0, 0.0);
+    for (i, b) in rec.base_m.iter().enumerate() {
+        let x = b - b0;
+        s1 += x;
+        s2 += x * x;
+        if i >= w {
+            let y = rec.base_m[i - w] - b0;
+            s1 -= y;
+            s2 -= y * y;
+        }
+        if i + 1 >= w {
+            let m = s1 / w as f64;
+            e.push((s2 / w as f64 - m * m).max(0.0));
+        }
+    }
+    let mut es = e.clone();
+    es.sort_by(f64::total_cmp);
+    let (lo, hi) = (es[0], es[es.len() / 2]);
+    if hi.is_nan() || hi <= 0.0 || lo > 0.25 * hi {
+        return none;
+    }
+    let threshold = 0.5 * (lo + hi);
+    let half = 0.5 * w as f64 * dt;
+    let (Some(a), Some(b)) =
+        (e.iter().position(|&x| x >= threshold), e.iter().rposition(|&x| x >= threshold))
+    else {
+        return none;
+    };
+    // Window k ends at sample k + w − 1. The start is taken a quarter
+    // period early: a step's fitted window then ends a little before the
+    // step does, never in the next one.
+    let onset = rec.time_s[a + w - 1] - 1.5 * half;
+    let end = rec.time_s[b + w - 1] - half;
+    let mut out = none;
+    if onset - first > 2.0 * w as f64 * dt {
+        out.start_s = onset;
+        out.pre_roll_s = onset - first;
+    }
+    let cut = end + half;
+    if last - cut > 2.0 * dt {
+        out.trim_at_s = Some(cut);
+        out.trailing_rest_s = last - end;
+    }
+    out
+}
+
+impl Recording {
+    /// This recording without its samples after `t_s`.
+    pub fn trimmed(mut self, t_s: f64) -> Recording {
+        let keep = self.time_s.partition_point(|&t| t <= t_s);
+        for v in [
+            &mut self.time_s,
+            &mut self.base_m,
+            &mut self.tip_m,
+            &mut self.relative_tip_m,
+            &mut self.sensor_true_v,
+            &mut self.sensor0_read_v,
+            &mut self.sensor1_read_v,
+            &mut self.actuator0_cmd_v,
+            &mut self.actuator1_cmd_v,
+        ] {
+            v.truncate(keep);
+        }
+        self
     }
 }
 
@@ -300,9 +418,10 @@ pub fn stepped_frf(
     let dt = rec.duration_s() / (rec.len().max(2) - 1) as f64;
     if last + 1.5 * dt < needed {
         return Err(analysis(format!(
-            "too short for the stepped sine: it ends at {last} s but the schedule ({} steps of {} s) needs {needed} s",
+            "too short for the stepped sine: it ends at {last} s but the schedule ({} steps of {} s from {} s) needs {needed} s",
             schedule.frequencies_hz.len(),
-            schedule.dwell_s
+            schedule.dwell_s,
+            schedule.t0_s
         )));
     }
     // The grid's windows, then the inserted steps' (in time order).

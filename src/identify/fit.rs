@@ -523,7 +523,9 @@ fn checks(
         flags.push(Flag {
             figure: Figure::Zeta1,
             text: format!(
-                "transient left: the settle time {settle} s is {n:.1} decay times 1/(ζ1·ω1) = {tau:.2} s, so                  e^(−{n:.1}) = {:.1} % of each step's transient is still in the fitted window (ζ1 biased);                  settle at least {MIN_SETTLE_DECAY_TIMES}·1/(ζ1·ω1) = {:.1} s",
+                "transient left: the settle time {settle} s is {n:.1} decay times 1/(ζ1·ω1) = {tau:.2} s, so \
+                 e^(−{n:.1}) = {:.1} % of each step's transient is still in the fitted window (ζ1 biased); \
+                 settle at least {MIN_SETTLE_DECAY_TIMES}·1/(ζ1·ω1) = {:.1} s",
                 100.0 * (-n).exp(),
                 MIN_SETTLE_DECAY_TIMES * tau
             ),
@@ -599,12 +601,15 @@ fn checks(
             figure: Figure::Sensitivity,
             text: if circuit.near_dead_zone_used {
                 format!(
-                    "{} sensor point(s) read below {DEAD_ZONE_MARGIN}× the rectifier's dead zone ({d} V) and too few                      others remain: they are in the circuit fit, and the dead zone removes part of the fundamental                      there, so S is biased low (up to 23 % at a peak near the drop)",
+                    "{} sensor point(s) read below {DEAD_ZONE_MARGIN}× the rectifier's dead zone ({d} V) and too few \
+                     others remain: they are in the circuit fit, and the dead zone removes part of the fundamental \
+                     there, so S is biased low (up to 23 % at a peak near the drop)",
                     circuit.near_dead_zone
                 )
             } else {
                 format!(
-                    "{} sensor point(s) read below {DEAD_ZONE_MARGIN}× the rectifier's dead zone ({d} V): left out                      of the circuit fit (the dead zone would bias S low there)",
+                    "{} sensor point(s) read below {DEAD_ZONE_MARGIN}× the rectifier's dead zone ({d} V): left out \
+                     of the circuit fit (the dead zone would bias S low there)",
                     circuit.near_dead_zone
                 )
             },

@@ -32,8 +32,8 @@ use std::path::PathBuf;
 
 pub use chirp::{chirp_frf, ChirpOptions};
 pub use estimate::{
-    free_decay, gamma_v, line_fit, stepped_frf, DecayEstimate, InsertedStep, LineFit, MeasuredFrf,
-    MeasuredPoint, StepSchedule,
+    free_decay, gamma_v, line_fit, stepped_frf, sweep_alignment, DecayEstimate, InsertedStep, LineFit,
+    MeasuredFrf, MeasuredPoint, StepSchedule, SweepAlignment,
 };
 pub use fit::{
     fit, fit_circuit, fit_eq25_with_circuit, identifiability, model_tip_over_base, CaseResidual, CircuitFit,
