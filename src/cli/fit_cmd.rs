@@ -327,7 +327,6 @@ fn aligned(rec: Recording, grid: &StepSchedule) -> anyhow::Result<(Recording, St
     let a = sweep_alignment(&rec, lowest);
     let mut grid = grid.clone();
     grid.t0_s = a.start_s;
-    let first = rec.time_s.first().copied().unwrap_or(0.0);
     if a.pre_roll_s > 0.0 {
         outln!(
             "{}: the sweep starts at {:.3} s (from the base signal: {:.3} s of rest before it); the steps are read from there",
@@ -335,10 +334,11 @@ fn aligned(rec: Recording, grid: &StepSchedule) -> anyhow::Result<(Recording, St
             a.start_s,
             a.pre_roll_s
         );
-    } else if first != 0.0 {
+    } else if a.start_s != 0.0 {
         outln!(
-            "{}: its time axis starts at {first} s, with the sweep (no rest before it in the base signal): the steps are read from there",
-            rec.path.display()
+            "{}: its time axis starts at {} s, with the sweep (no rest before it in the base signal): the steps are read from there",
+            rec.path.display(),
+            a.start_s
         );
     }
     let rec = match a.trim_at_s {
@@ -591,29 +591,29 @@ fn print_report(r: &FitReport, frfs: &[MeasuredFrf]) -> anyhow::Result<()> {
         f.evaluations,
         if f.converged { "converged" } else { "NOT converged" }
     );
-    let pm = |sigma: f64, digits: usize| {
-        if sigma.is_finite() {
-            format!("± {sigma:.digits$}")
+    // A value with its standard error, to the error's second significant digit.
+    let pm = |value: f64, sigma: f64, digits: usize| {
+        if sigma.is_finite() && sigma > 0.0 {
+            let d = ((1.0 - sigma.log10().floor()) as usize).clamp(digits, 9);
+            format!("{value:.d$} ± {sigma:.d$}")
         } else {
-            "(no standard error: the Jacobian is singular)".to_string()
+            format!("{value:.digits$} (no standard error: the Jacobian is singular)")
         }
     };
     outln!(
-        "  first mode        {:.4} Hz {}   (half-power, Eq 25: {:.4} Hz)",
-        p.first_mode_hz,
-        pm(r.first_mode_sigma_hz, 4),
+        "  first mode        {} Hz   (half-power, Eq 25: {:.4} Hz)",
+        pm(p.first_mode_hz, r.first_mode_sigma_hz, 4),
         r.eq25_first_mode_hz
     );
     flags(&Figure::FirstMode)?;
     outln!(
-        "  ζ1                {:.5} {}   (half-power, Eq 25: {:.5}; correlation with f1 {:+.2})",
-        p.zeta1,
-        pm(r.zeta1_sigma, 5),
+        "  ζ1                {}   (half-power, Eq 25: {:.5}; correlation with f1 {:+.2})",
+        pm(p.zeta1, r.zeta1_sigma, 5),
         r.eq25_zeta1,
         f.correlation_f1_zeta1
     );
     flags(&Figure::Zeta1)?;
-    outln!("  participation Γ1  {:.4} {} × the model's", f.participation, pm(f.participation_sigma, 4));
+    outln!("  participation Γ1  {} × the model's", pm(f.participation, f.participation_sigma, 4));
     outln!(
         "  residual          {:.2}× the points' standard errors (√ of SSR/(m − n) = {:.3})",
         f.chi2_reduced.sqrt(),

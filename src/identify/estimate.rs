@@ -212,12 +212,15 @@ pub struct SweepAlignment {
 pub fn sweep_alignment(rec: &Recording, lowest_hz: f64) -> SweepAlignment {
     let first = rec.time_s.first().copied().unwrap_or(0.0);
     let last = rec.time_s.last().copied().unwrap_or(0.0);
-    let none = SweepAlignment { start_s: first, pre_roll_s: 0.0, trim_at_s: None, trailing_rest_s: 0.0 };
     let n = rec.len();
+    let dt = rec.duration_s() / (n.max(2) - 1) as f64;
+    // A first sample within two sample periods of 0 (headless writes its
+    // first row one control period in) is a sweep from 0.
+    let start = if first.abs() <= 2.0 * dt { 0.0 } else { first };
+    let none = SweepAlignment { start_s: start, pre_roll_s: 0.0, trim_at_s: None, trailing_rest_s: 0.0 };
     if n < 16 || lowest_hz.is_nan() || lowest_hz <= 0.0 {
         return none;
     }
-    let dt = rec.duration_s() / (n - 1) as f64;
     let w = ((1.0 / (lowest_hz * dt)).round() as usize).clamp(4, n / 4);
     // Trailing-window variance ending at each sample i ≥ w − 1 (about the
     // window's own mean: the base may rest anywhere after the sweep). The

@@ -4,11 +4,16 @@
 //! - [`recording`]: read and check a time series in the format this program
 //!   writes (documented header, SI units).
 //! - [`estimate`]: per recording — the stepped-sine FRF (amplitude, phase,
-//!   goodness and standard error per point), the half-power natural frequency
+//!   goodness and standard error per point), where the sweep lies in the
+//!   recording (from its base signal), the half-power natural frequency
 //!   and damping, the logarithmic decrement of a free decay, γ_v.
-//! - [`fit`]: the sensor circuit (corner, sensitivity) and the first mode and
-//!   ζ₁ by the paper's Eq 25 over several Kp cases, with residuals per case,
-//!   uncertainties and identifiability warnings.
+//! - [`fit`]: the sensor circuit (corner, sensitivity), the paper's Eq 25
+//!   (half-power, as the starting values and a cross-check), then the first
+//!   mode and ζ₁ from [`frf_fit`], with residuals per case, standard errors
+//!   and the checks that warn on the figure they concern.
+//! - [`frf_fit`]: the model's complex tip/base FRF fitted by weighted
+//!   nonlinear least squares (Levenberg–Marquardt) with f₁, ζ₁ and the
+//!   participation free; the covariance from the Jacobian and the residual.
 //! - [`lambda`]: the λ_RE, λ_IMG weights of Eq 24 from the measured sensor
 //!   voltages over several Kp cases.
 //! - [`chirp`]: the FRF and its coherence per bin from a chirp recording.
