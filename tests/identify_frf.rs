@@ -416,3 +416,64 @@ fn the_command_aligns_trims_and_warns_on_the_line_of_the_figure() {
         .expect("first mode value");
     assert!((f1 / F1_HZ - 1.0).abs() < 0.001, "{stdout}");
 }
+
+/// `profile` with a sweep experiment of `sweep`, written to `dir/bench.toml`.
+fn write_profile(dir: &Path, text: &str, sweep: Sweep) -> std::path::PathBuf {
+    let profile = format!(
+        "{text}\n[[experiment]]\nname = \"frf\"\nkind = \"sweep\"\nkp = [0.0]\n\
+         excitation = {{ kind = \"stepped_sine\", start_hz = {}, stop_hz = {}, steps = {}, dwell_s = {}, \
+         settle_s = {}, amplitude_m = {BASE_M:e} }}\ncsv_rate_hz = {RATE_HZ}\n",
+        sweep.start_hz, sweep.stop_hz, sweep.steps, sweep.dwell_s, sweep.settle_s
+    );
+    let path = dir.join("bench.toml");
+    std::fs::write(&path, profile).expect("write profile");
+    path
+}
+
+#[test]
+fn a_recording_of_time_base_and_tip_only_is_fitted_with_the_profiles_circuit() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let (text, model) = start_model();
+    let profile_path = write_profile(dir.path(), &text, SWEEP);
+    // Only the three required columns, as the README says suffice.
+    let full = simulate(SWEEP, BENCH, phi_gamma(&model));
+    let minimal: String = full
+        .lines()
+        .map(|l| l.split(',').take(3).collect::<Vec<_>>().join(",") + "\n")
+        .collect();
+    let rec = dir.path().join("laser_kp0.csv");
+    std::fs::write(&rec, minimal).expect("write recording");
+    let fitted = dir.path().join("fitted.toml");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_avc-tui"))
+        .args(["fit", "--profile"])
+        .arg(&profile_path)
+        .arg("--recording")
+        .arg(&rec)
+        .arg("--out")
+        .arg(&fitted)
+        .output()
+        .expect("runs");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.contains("no sensor voltage columns"), "{stdout}");
+    assert!(stdout.contains("sensor corner     2.2000 Hz (the profile's"), "{stdout}");
+    let written = std::fs::read_to_string(&fitted).expect("fitted profile");
+    assert!(written.contains("# Sensor circuit: the profile's"), "{written}");
+    let back = parse_profile(&written, &fitted).expect("the fitted profile loads");
+    let p = Params::of_model(&build_model(&back).expect("model"));
+    assert!((p.first_mode_hz / F1_HZ - 1.0).abs() < 0.001 && (p.zeta1 / ZETA1 - 1.0).abs() < 0.015, "{p:?}");
+    assert!((p.corner_hz - 2.2).abs() < 1e-9 && (p.volts_per_tip_metre - 1200.0).abs() < 1e-6, "{p:?}");
+}
+
+#[test]
+fn a_grid_too_coarse_for_the_half_power_start_is_refused_with_its_reason() {
+    let (_, model) = start_model();
+    // Six steps 0.12 Hz apart: no point inside the 0.07 Hz half-power band.
+    let coarse = Sweep { steps: 6, ..SWEEP };
+    let text = simulate(coarse, BENCH, phi_gamma(&model));
+    let frf = frf_of("coarse_kp0.csv", &text, coarse, 0.0, SensorSignal::ReadHalfDifference);
+    let problem = frf.half_power_problem.clone().expect("half-power fails on this grid");
+    let options = FitOptions { delay_s: 1.5 / SAMPLE_RATE_HZ, initial: Params::of_model(&model), dead_zone_v: None };
+    let e = fit(&model, &[frf], &options).expect_err("refused").to_string();
+    assert!(e.contains("coarse_kp0.csv (Kp 0)") && e.contains(&problem), "{e}");
+}

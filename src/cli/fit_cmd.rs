@@ -137,7 +137,19 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
         let rec = Recording::from_file(&path).map_err(bad)?;
         let (rec, grid) = aligned(rec, &schedule)?;
         let ran = ran_schedule(&profile, args, &grid, &rec, kp)?;
-        frfs.push(stepped_frf(&rec, &ran, kp, Some(sensor)).map_err(bad)?);
+        // A recording of time, base and tip only is read without its sensor.
+        let with_sensor = rec.sensor_v(sensor).is_ok().then_some(sensor);
+        if with_sensor.is_none() {
+            outln!(
+                "{}: no sensor voltage columns (for --sensor {}): its tip/base is fitted, the sensor circuit is not",
+                rec.path.display(),
+                match sensor {
+                    SensorSignal::True => "true: sensor_true_V",
+                    _ => "sensor0_read_V, sensor1_read_V",
+                }
+            );
+        }
+        frfs.push(stepped_frf(&rec, &ran, kp, with_sensor).map_err(bad)?);
     }
     frfs.extend(chirp_frfs(&profile, args, sensor)?);
     let mut decays = Vec::new();
@@ -619,8 +631,13 @@ fn print_report(r: &FitReport, frfs: &[MeasuredFrf]) -> anyhow::Result<()> {
         f.chi2_reduced.sqrt(),
         f.chi2_reduced
     );
-    outln!("  sensor corner     {:.4} Hz ± {:.4}", p.corner_hz, r.circuit.corner_sigma_hz);
-    outln!(
+    if r.circuit.points == 0 {
+        outln!("  sensor corner     {:.4} Hz (the profile's: no sensor voltage recorded)", p.corner_hz);
+        outln!("  sensitivity       {:.1} V/m (the profile's)", p.volts_per_tip_metre);
+        flags(&Figure::Sensitivity)?;
+    } else {
+        outln!("  sensor corner     {:.4} Hz ± {:.4}", p.corner_hz, r.circuit.corner_sigma_hz);
+        outln!(
         "  sensitivity       {:.1} V/m ± {:.1} (sign {:+}, corr. with corner {:+.2}, {} points, rms residual {:.2} %)",
         p.volts_per_tip_metre,
         r.circuit.volts_per_tip_metre_sigma,
@@ -629,7 +646,8 @@ fn print_report(r: &FitReport, frfs: &[MeasuredFrf]) -> anyhow::Result<()> {
         r.circuit.points,
         100.0 * r.circuit.rms_relative_residual
     );
-    flags(&Figure::Sensitivity)?;
+        flags(&Figure::Sensitivity)?;
+    }
     outln!("FRF residuals per case (√χ²: residual over the points' standard errors, 1 when they agree):");
     outln!("  {:>8}  {:>6} {:>8} {:>10} {:>9}  source", "Kp", "points", "√χ²", "rms |Δ| %", "> 4σ");
     for c in &f.cases {
@@ -835,6 +853,21 @@ fn fitted_profile(
 fn fitted_tables(r: &FitReport) -> String {
     let p = &r.params;
     let kps: Vec<String> = r.cases.iter().map(|c| format!("{}", c.kp)).collect();
+    let text = fitted_tables_text(r, &kps);
+    if r.circuit.points > 0 {
+        return text;
+    }
+    // No sensor voltage: the circuit is the profile's, and says so.
+    let (_, rest) = text.split_once("[sensor_circuit]").unwrap_or(("", &text));
+    format!(
+        "# Sensor circuit: the profile's (the recordings have no sensor voltage; corner {} Hz, S {} V/m).\n\
+         [sensor_circuit]{rest}",
+        p.corner_hz, p.volts_per_tip_metre
+    )
+}
+
+fn fitted_tables_text(r: &FitReport, kps: &[String]) -> String {
+    let p = &r.params;
     format!(
         "# Sensor circuit fitted to v/w_rel = S·jω/(jω + ω_c) over the recordings' points ({} with a usable sensor fit)\n\
          # (corner {:.4} ± {:.4} Hz, S {:.1} ± {:.1} V/m, rms residual {:.2} %).\n\

@@ -381,7 +381,25 @@ pub fn fit(
     options: &FitOptions,
 ) -> Result<FitReport, IdentifyError> {
     let mut warnings = Vec::new();
-    let circuit = fit_circuit(frfs, options.initial.corner_hz, options.dead_zone_v)?;
+    // Without any sensor voltage (recordings of time, base and tip only) the
+    // circuit is the profile's: Kp = 0 cases do not depend on it.
+    let has_sensor = frfs.iter().flat_map(|f| &f.points).any(|p| p.sensor_over_relative.is_some());
+    let circuit = if has_sensor {
+        fit_circuit(frfs, options.initial.corner_hz, options.dead_zone_v)?
+    } else {
+        CircuitFit {
+            corner_hz: options.initial.corner_hz,
+            corner_sigma_hz: f64::NAN,
+            volts_per_tip_metre: options.initial.volts_per_tip_metre,
+            volts_per_tip_metre_sigma: f64::NAN,
+            sign: 1.0,
+            correlation: f64::NAN,
+            rms_relative_residual: f64::NAN,
+            points: 0,
+            near_dead_zone: 0,
+            near_dead_zone_used: false,
+        }
+    };
     let mut cases = Vec::new();
     for frf in frfs {
         match &frf.half_power {
@@ -395,9 +413,21 @@ pub fn fit(
         }
     }
     if cases.is_empty() {
-        return Err(IdentifyError::Fit(
-            "no recording has a half-power peak: Eq 25 has nothing to fit".into(),
-        ));
+        let reasons: Vec<String> = frfs
+            .iter()
+            .map(|f| {
+                format!(
+                    "{} (Kp {}): {}",
+                    f.source.display(),
+                    f.kp,
+                    f.half_power_problem.as_deref().unwrap_or("no half-power result")
+                )
+            })
+            .collect();
+        return Err(IdentifyError::Fit(format!(
+            "no recording has a half-power peak, which gives the fit its starting values: {}",
+            reasons.join("; ")
+        )));
     }
     let mut start = Params {
         corner_hz: circuit.corner_hz,
@@ -466,6 +496,22 @@ pub fn fit(
         });
     }
     flags.extend(checks(base, &case_frfs, &frf, &circuit, &params, options));
+    if !has_sensor {
+        flags.push(Flag {
+            figure: Figure::Sensitivity,
+            text: "no sensor voltage in the recordings: the sensor circuit is the profile's, not fitted"
+                .into(),
+        });
+        if case_frfs.iter().any(|f| f.kp != 0.0) {
+            flags.push(Flag {
+                figure: Figure::FirstMode,
+                text:
+                    "the Kp > 0 cases depend on the sensor circuit, which is the profile's here (no sensor \
+                       voltage recorded)"
+                        .into(),
+            });
+        }
+    }
     warnings.extend(flags.iter().map(|f| f.text.clone()));
 
     let model = params.apply(base);
