@@ -131,6 +131,27 @@ fn a_figure_that_fixes_only_a_combination_is_warned_about() {
     );
 }
 
+/// A search stopped by its iteration cap says it has not converged; one
+/// that reaches its tolerance says it has.
+#[test]
+fn the_figures_fit_says_whether_it_converged() {
+    let profile = cheap_shaker();
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("profiles");
+    let text =
+        figures_text(&[("gamma", "gamma_v", "mm/V", "rpi", 0.0)]).replace("value = 1.0", "value = 0.9");
+    let set = FigureSet::parse(&text, Path::new("g.toml")).expect("parse");
+    let (figs, _) = applicable(&profile, &set);
+    let start = current_values(&profile).expect("values");
+    let options =
+        |max_iters| FiguresOptions { free: vec![Unknown::Sensitivity], start: start.clone(), max_iters };
+    let capped = fit_figures(&profile, &dir, &figs, &options(3)).expect("fit");
+    assert!(!capped.converged && capped.iterations == 3, "{capped:?}");
+    assert!(capped.warnings.iter().any(|w| w.contains("did not converge") && w.contains("cap of 3")));
+    let done = fit_figures(&profile, &dir, &figs, &options(500)).expect("fit");
+    assert!(done.converged && done.iterations < 500, "{done:?}");
+    assert!(done.warnings.iter().all(|w| !w.contains("converge")), "{:?}", done.warnings);
+}
+
 /// A figure for another bench or chain is not used, and says why.
 #[test]
 fn figures_for_another_bench_or_chain_do_not_apply() {

@@ -437,10 +437,8 @@ fn a_recording_of_time_base_and_tip_only_is_fitted_with_the_profiles_circuit() {
     let profile_path = write_profile(dir.path(), &text, SWEEP);
     // Only the three required columns, as the README says suffice.
     let full = simulate(SWEEP, BENCH, phi_gamma(&model));
-    let minimal: String = full
-        .lines()
-        .map(|l| l.split(',').take(3).collect::<Vec<_>>().join(",") + "\n")
-        .collect();
+    let minimal: String =
+        full.lines().map(|l| l.split(',').take(3).collect::<Vec<_>>().join(",") + "\n").collect();
     let rec = dir.path().join("laser_kp0.csv");
     std::fs::write(&rec, minimal).expect("write recording");
     let fitted = dir.path().join("fitted.toml");
@@ -473,7 +471,8 @@ fn a_grid_too_coarse_for_the_half_power_start_is_refused_with_its_reason() {
     let text = simulate(coarse, BENCH, phi_gamma(&model));
     let frf = frf_of("coarse_kp0.csv", &text, coarse, 0.0, SensorSignal::ReadHalfDifference);
     let problem = frf.half_power_problem.clone().expect("half-power fails on this grid");
-    let options = FitOptions { delay_s: 1.5 / SAMPLE_RATE_HZ, initial: Params::of_model(&model), dead_zone_v: None };
+    let options =
+        FitOptions { delay_s: 1.5 / SAMPLE_RATE_HZ, initial: Params::of_model(&model), dead_zone_v: None };
     let e = fit(&model, &[frf], &options).expect_err("refused").to_string();
     assert!(e.contains("coarse_kp0.csv (Kp 0)") && e.contains(&problem), "{e}");
 }

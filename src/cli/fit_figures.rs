@@ -161,6 +161,7 @@ pub fn run(args: &FitArgs, figures_path: &Path) -> anyhow::Result<()> {
                 relative_sigmas: Vec::new(),
                 warnings: Vec::new(),
                 iterations: 0,
+                converged: true,
                 evaluations: 1,
             };
             write_fitted(
@@ -189,12 +190,17 @@ pub fn run(args: &FitArgs, figures_path: &Path) -> anyhow::Result<()> {
     )?;
     let elapsed = started.elapsed().as_secs_f64();
     outln!(
-        "Fitted {} to {} figure(s) of {} on profile \"{}\": {} Nelder–Mead iterations, {} evaluations, {:.1} s",
+        "Fitted {} to {} figure(s) of {} on profile \"{}\": {} Nelder–Mead iterations ({}), {} evaluations, {:.1} s",
         names(&fit.free),
         figs.iter().filter(|f| f.weight > 0.0).count(),
         figures_path.display(),
         profile.name,
         fit.iterations,
+        if fit.converged {
+            "converged: the simplex's costs agree within 1e-12".to_string()
+        } else {
+            format!("NOT converged: stopped at the cap of {} (--max-iters)", f.max_iters)
+        },
         fit.evaluations,
         elapsed
     );
@@ -335,7 +341,7 @@ fn names(free: &[Unknown]) -> String {
 fn print_values(values: &Values, sigmas: &[(Unknown, f64)]) {
     for (u, v) in values {
         let s = match sigmas.iter().find(|(w, _)| w == u) {
-            Some((_, s)) if s.is_finite() => format!("  fitted, ± {:.1} %", 100.0 * s),
+            Some((_, s)) if s.is_finite() => format!("  fitted, ± {} %", significant(100.0 * s, 2)),
             Some(_) => "  fitted (no uncertainty: not more weighted figures than free unknowns)".into(),
             None if sigmas.is_empty() => String::new(),
             None => "  fixed".into(),

@@ -825,6 +825,9 @@ pub struct FiguresFit {
     pub relative_sigmas: Vec<f64>,
     pub warnings: Vec<String>,
     pub iterations: u64,
+    /// Whether Nelder–Mead stopped on its tolerance (the spread of the
+    /// simplex's costs below 10⁻¹²) rather than at the iteration cap.
+    pub converged: bool,
     pub evaluations: usize,
 }
 
@@ -895,6 +898,14 @@ pub fn fit_figures(
     let values = values_at(&best);
     let results = evaluate(profile, base_dir, figures, &values)?;
     let mut warnings = ident.warnings.clone();
+    let converged = iterations < options.max_iters;
+    if !converged {
+        warnings.push(format!(
+            "Nelder–Mead did not converge: it stopped at its cap of {} iterations (--max-iters) with the simplex \
+             still spread; the values are where it stopped, and their standard errors are local ones there",
+            options.max_iters
+        ));
+    }
     for (name, s) in names.iter().zip(&ident.sigmas) {
         let relative = STRETCH * s;
         if relative.is_finite() && relative > 1.0 {
@@ -919,6 +930,7 @@ pub fn fit_figures(
         results,
         warnings,
         iterations,
+        converged,
         evaluations: evaluations.load(Ordering::Relaxed),
     })
 }
