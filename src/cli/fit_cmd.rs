@@ -15,10 +15,11 @@ use anyhow::Context;
 use clap::{Args, ValueEnum};
 
 use avc_tui::identify::{
-    chirp_frf, fit_eq25_with_circuit, fit_lambda, schedule_run, ChirpOptions, InsertedSource, LambdaFit,
+    chirp_frf, fit_eq25_with_circuit, fit_lambda, schedule_run, sweep_alignment, ChirpOptions,
+    InsertedSource, LambdaFit,
 };
 use avc_tui::identify::{
-    fit, free_decay, gamma_v, line_fit, model_tip_over_base, stepped_frf, FitOptions, FitReport,
+    fit, free_decay, gamma_v, line_fit, model_tip_over_base, stepped_frf, Figure, FitOptions, FitReport,
     IdentifyError, MeasuredFrf, Params, Recording, SensorSignal, StepSchedule,
 };
 use avc_tui::model::build::build_model;
@@ -134,8 +135,21 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
     for spec in &args.recordings {
         let (path, kp) = recording_spec(spec)?;
         let rec = Recording::from_file(&path).map_err(bad)?;
-        let ran = ran_schedule(&profile, args, &schedule, &rec, kp)?;
-        frfs.push(stepped_frf(&rec, &ran, kp, Some(sensor)).map_err(bad)?);
+        let (rec, grid) = aligned(rec, &schedule)?;
+        let ran = ran_schedule(&profile, args, &grid, &rec, kp)?;
+        // A recording of time, base and tip only is read without its sensor.
+        let with_sensor = rec.sensor_v(sensor).is_ok().then_some(sensor);
+        if with_sensor.is_none() {
+            outln!(
+                "{}: no sensor voltage columns (for --sensor {}): its tip/base is fitted, the sensor circuit is not",
+                rec.path.display(),
+                match sensor {
+                    SensorSignal::True => "true: sensor_true_V",
+                    _ => "sensor0_read_V, sensor1_read_V",
+                }
+            );
+        }
+        frfs.push(stepped_frf(&rec, &ran, kp, with_sensor).map_err(bad)?);
     }
     frfs.extend(chirp_frfs(&profile, args, sensor)?);
     let mut decays = Vec::new();
@@ -144,8 +158,16 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
         decays.push((path.clone(), free_decay(&rec, 0.1).map_err(bad)?));
     }
     let base = build_model(&profile)?;
-    let options =
-        FitOptions { delay_s: 1.5 / profile.controller.sample_rate_hz, initial: Params::of_model(&base) };
+    let dead_zone_v = match (&profile.chain, sensor) {
+        (_, SensorSignal::True) => None,
+        (avc_tui::profile::Chain::Rpi(c), _) => Some(c.diode_drop_v),
+        _ => None,
+    };
+    let options = FitOptions {
+        delay_s: 1.5 / profile.controller.sample_rate_hz,
+        initial: Params::of_model(&base),
+        dead_zone_v,
+    };
     let report = fit(&base, &frfs, &options)?;
     let (report, lambda) =
         if args.lambda { lambda_stage(&base, report, &frfs, options.delay_s)? } else { (report, None) };
@@ -308,6 +330,41 @@ fn schedule(profile: &Profile, name: Option<&str>) -> anyhow::Result<StepSchedul
         ))
         .into()),
     }
+}
+
+/// `rec` with its rest after the sweep cut, and the grid started where the
+/// base signal says the sweep starts ([`sweep_alignment`]), both said.
+fn aligned(rec: Recording, grid: &StepSchedule) -> anyhow::Result<(Recording, StepSchedule)> {
+    let lowest = grid.frequencies_hz.iter().copied().fold(f64::INFINITY, f64::min);
+    let a = sweep_alignment(&rec, lowest);
+    let mut grid = grid.clone();
+    grid.t0_s = a.start_s;
+    if a.pre_roll_s > 0.0 {
+        outln!(
+            "{}: the sweep starts at {:.3} s (from the base signal: {:.3} s of rest before it); the steps are read from there",
+            rec.path.display(),
+            a.start_s,
+            a.pre_roll_s
+        );
+    } else if a.start_s != 0.0 {
+        outln!(
+            "{}: its time axis starts at {} s, with the sweep (no rest before it in the base signal): the steps are read from there",
+            rec.path.display(),
+            a.start_s
+        );
+    }
+    let rec = match a.trim_at_s {
+        Some(t) => {
+            outln!(
+                "{}: {:.3} s of rest after the sweep (from the base signal) cut at {t:.3} s",
+                rec.path.display(),
+                a.trailing_rest_s
+            );
+            rec.trimmed(t)
+        }
+        None => rec,
+    };
+    Ok((rec, grid))
 }
 
 /// The schedule the sweep that wrote `rec` ran: the profile's grid and the
@@ -531,18 +588,56 @@ fn recording_spec(spec: &str) -> anyhow::Result<(PathBuf, f64)> {
 
 fn print_report(r: &FitReport, frfs: &[MeasuredFrf]) -> anyhow::Result<()> {
     let p = &r.params;
-    outln!("Identified (paper section 3.2; Eq 25 with Λ1 = 0.9, Λ2 = 0.1 over {} case(s))", r.cases.len());
-    let pm = |sigma: f64, digits: usize| {
-        if sigma.is_finite() {
-            format!("± {sigma:.digits$}")
+    let f = &r.frf;
+    let flags = |figure: &Figure| -> anyhow::Result<()> {
+        for flag in r.flags.iter().filter(|g| &g.figure == figure) {
+            outln!("      warning: {}", flag.text);
+        }
+        Ok(())
+    };
+    outln!(
+        "Identified (weighted least squares on the complex tip/base FRF over {} case(s), {} residuals; \
+         Levenberg–Marquardt, {} evaluations, {})",
+        f.cases.len(),
+        f.residuals,
+        f.evaluations,
+        if f.converged { "converged" } else { "NOT converged" }
+    );
+    // A value with its standard error, to the error's second significant digit.
+    let pm = |value: f64, sigma: f64, digits: usize| {
+        if sigma.is_finite() && sigma > 0.0 {
+            let d = ((1.0 - sigma.log10().floor()) as usize).clamp(digits, 9);
+            format!("{value:.d$} ± {sigma:.d$}")
         } else {
-            "(no uncertainty: Eq 25 needs more cases than parameters)".to_string()
+            format!("{value:.digits$} (no standard error: the Jacobian is singular)")
         }
     };
-    outln!("  first mode        {:.4} Hz {}", p.first_mode_hz, pm(r.first_mode_sigma_hz, 4));
-    outln!("  ζ1                {:.5} {}", p.zeta1, pm(r.zeta1_sigma, 5));
-    outln!("  sensor corner     {:.4} Hz ± {:.4}", p.corner_hz, r.circuit.corner_sigma_hz);
     outln!(
+        "  first mode        {} Hz   (half-power, Eq 25: {:.4} Hz)",
+        pm(p.first_mode_hz, r.first_mode_sigma_hz, 4),
+        r.eq25_first_mode_hz
+    );
+    flags(&Figure::FirstMode)?;
+    outln!(
+        "  ζ1                {}   (half-power, Eq 25: {:.5}; correlation with f1 {:+.2})",
+        pm(p.zeta1, r.zeta1_sigma, 5),
+        r.eq25_zeta1,
+        f.correlation_f1_zeta1
+    );
+    flags(&Figure::Zeta1)?;
+    outln!("  participation Γ1  {} × the model's", pm(f.participation, f.participation_sigma, 4));
+    outln!(
+        "  residual          {:.2}× the points' standard errors (√ of SSR/(m − n) = {:.3})",
+        f.chi2_reduced.sqrt(),
+        f.chi2_reduced
+    );
+    if r.circuit.points == 0 {
+        outln!("  sensor corner     {:.4} Hz (the profile's: no sensor voltage recorded)", p.corner_hz);
+        outln!("  sensitivity       {:.1} V/m (the profile's)", p.volts_per_tip_metre);
+        flags(&Figure::Sensitivity)?;
+    } else {
+        outln!("  sensor corner     {:.4} Hz ± {:.4}", p.corner_hz, r.circuit.corner_sigma_hz);
+        outln!(
         "  sensitivity       {:.1} V/m ± {:.1} (sign {:+}, corr. with corner {:+.2}, {} points, rms residual {:.2} %)",
         p.volts_per_tip_metre,
         r.circuit.volts_per_tip_metre_sigma,
@@ -551,8 +646,26 @@ fn print_report(r: &FitReport, frfs: &[MeasuredFrf]) -> anyhow::Result<()> {
         r.circuit.points,
         100.0 * r.circuit.rms_relative_residual
     );
-    outln!("  Eq 25 objective   {:.3e}", r.objective);
-    outln!("Residuals per case:");
+        flags(&Figure::Sensitivity)?;
+    }
+    outln!("FRF residuals per case (√χ²: residual over the points' standard errors, 1 when they agree):");
+    outln!("  {:>8}  {:>6} {:>8} {:>10} {:>9}  source", "Kp", "points", "√χ²", "rms |Δ| %", "> 4σ");
+    for c in &f.cases {
+        outln!(
+            "  {:>8}  {:>6} {:>8.2} {:>10.2} {:>9}  {}",
+            c.kp,
+            c.points,
+            c.chi2_reduced.sqrt(),
+            100.0 * c.rms_relative_residual,
+            c.outliers,
+            c.source
+        );
+        flags(&Figure::Case { kp: c.kp, source: c.source.clone() })?;
+    }
+    outln!(
+        "Half-power cross-check (Eq 25, Λ1 = 0.9, Λ2 = 0.1; objective {:.3e} at its own optimum):",
+        r.objective
+    );
     outln!(
         "  {:>8}  {:>11} {:>11} {:>8}  {:>9} {:>9} {:>8}",
         "Kp",
@@ -713,7 +826,16 @@ fn fitted_profile(
     for f in frfs {
         head.push_str(&format!("#   {} (Kp {}, {} steps)\n", f.source.display(), f.kp, f.points.len()));
     }
-    head.push_str("# Eq 25 residuals (ω_ana/ω_exp − 1, ζ_ana/ζ_exp − 1) per case:\n");
+    head.push_str("# FRF fit residuals per case (√χ²: over the points' standard errors; rms |ΔH|/|H|):\n");
+    for c in &r.frf.cases {
+        head.push_str(&format!(
+            "#   Kp {:>6}: {:.2}, {:.2} %\n",
+            c.kp,
+            c.chi2_reduced.sqrt(),
+            100.0 * c.rms_relative_residual
+        ));
+    }
+    head.push_str("# half-power cross-check, Eq 25 residuals (ω_ana/ω_exp − 1, ζ_ana/ζ_exp − 1) per case:\n");
     for c in &r.cases {
         head.push_str(&format!(
             "#   Kp {:>6}: {:+.3} %, {:+.2} %\n",
@@ -731,13 +853,28 @@ fn fitted_profile(
 fn fitted_tables(r: &FitReport) -> String {
     let p = &r.params;
     let kps: Vec<String> = r.cases.iter().map(|c| format!("{}", c.kp)).collect();
+    let text = fitted_tables_text(r, &kps);
+    if r.circuit.points > 0 {
+        return text;
+    }
+    // No sensor voltage: the circuit is the profile's, and says so.
+    let (_, rest) = text.split_once("[sensor_circuit]").unwrap_or(("", &text));
+    format!(
+        "# Sensor circuit: the profile's (the recordings have no sensor voltage; corner {} Hz, S {} V/m).\n\
+         [sensor_circuit]{rest}",
+        p.corner_hz, p.volts_per_tip_metre
+    )
+}
+
+fn fitted_tables_text(r: &FitReport, kps: &[String]) -> String {
+    let p = &r.params;
     format!(
         "# Sensor circuit fitted to v/w_rel = S·jω/(jω + ω_c) over the recordings' points ({} with a usable sensor fit)\n\
          # (corner {:.4} ± {:.4} Hz, S {:.1} ± {:.1} V/m, rms residual {:.2} %).\n\
          [sensor_circuit]\nkind = \"identified\"\ncorner_hz = {}\nvolts_per_tip_metre = {}\n\n\
-         # First mode and ζ1 (link.damping_ratios[0]) by Eq 25 over Kp = {} \
+         # First mode and ζ1 (link.damping_ratios[0]) by least squares on the complex tip/base FRF over Kp = {} \
          (f1 {:.4} ± {:.4} Hz, ζ1 {:.5} ± {:.5}).\n\
-         [calibration]\nfirst_mode_hz = {}\nsource = \"avc-tui fit (Eq 25 over Kp {})\"\n\n",
+         [calibration]\nfirst_mode_hz = {}\nsource = \"avc-tui fit (FRF least squares over Kp {})\"\n\n",
         r.circuit.points,
         p.corner_hz,
         r.circuit.corner_sigma_hz,
