@@ -238,7 +238,10 @@ fn settle_to_a_result_on_screen_while_recording_into_the_record_dir() {
     let s = t.wait_for("the settling result", |s| shown_settling(s).is_some());
     let shown = shown_settling(&s).expect("result");
     t.send("R");
-    t.wait_text("recording stopped");
+    // The header's REC mark goes (state, not the notice "recording stopped":
+    // a notice set in the same frame, such as the measurement's own when its
+    // end is folded after the key, replaces it before it is drawn).
+    t.wait_for("the recording stopped (the header's REC mark gone)", |s| !s.contains(" REC "));
     // Disarmed at the end of the measurement: q quits without asking.
     t.send("q");
     let status = t.wait_exit(DEADLINE);
