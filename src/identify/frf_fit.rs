@@ -23,8 +23,8 @@
 //! reduced χ² is far from the others' (or from 1 when alone) is named.
 
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
-use nalgebra_lm::storage::Owned;
-use nalgebra_lm::{DMatrix as LmMatrix, DVector as LmVector, Dyn};
+use nalgebra::storage::Owned;
+use nalgebra::{DMatrix as LmMatrix, DVector as LmVector, Dyn};
 use num_complex::Complex64;
 use serde::Serialize;
 
