@@ -24,7 +24,7 @@
 
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
 use nalgebra::storage::Owned;
-use nalgebra::{DMatrix as LmMatrix, DVector as LmVector, Dyn};
+use nalgebra::{DMatrix, DVector, Dyn};
 use num_complex::Complex64;
 use serde::Serialize;
 
@@ -48,7 +48,7 @@ pub struct LeastSquares {
 
 struct Problem<'a, R: Fn(&[f64]) -> Option<Vec<f64>>> {
     residuals: &'a R,
-    x: LmVector<f64>,
+    x: DVector<f64>,
 }
 
 impl<R: Fn(&[f64]) -> Option<Vec<f64>>> LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_, R> {
@@ -56,20 +56,20 @@ impl<R: Fn(&[f64]) -> Option<Vec<f64>>> LeastSquaresProblem<f64, Dyn, Dyn> for P
     type JacobianStorage = Owned<f64, Dyn, Dyn>;
     type ParameterStorage = Owned<f64, Dyn>;
 
-    fn set_params(&mut self, x: &LmVector<f64>) {
+    fn set_params(&mut self, x: &DVector<f64>) {
         self.x.copy_from(x);
     }
 
-    fn params(&self) -> LmVector<f64> {
+    fn params(&self) -> DVector<f64> {
         self.x.clone()
     }
 
-    fn residuals(&self) -> Option<LmVector<f64>> {
+    fn residuals(&self) -> Option<DVector<f64>> {
         let r = (self.residuals)(self.x.as_slice())?;
-        r.iter().all(|v| v.is_finite()).then(|| LmVector::from_vec(r))
+        r.iter().all(|v| v.is_finite()).then(|| DVector::from_vec(r))
     }
 
-    fn jacobian(&self) -> Option<LmMatrix<f64>> {
+    fn jacobian(&self) -> Option<DMatrix<f64>> {
         let n = self.x.len();
         let h = 1e-6;
         let mut columns = Vec::with_capacity(n);
@@ -81,7 +81,7 @@ impl<R: Fn(&[f64]) -> Option<Vec<f64>>> LeastSquaresProblem<f64, Dyn, Dyn> for P
             columns.push(rp.iter().zip(&rm).map(|(a, b)| (a - b) / (2.0 * h)).collect::<Vec<f64>>());
         }
         let m = columns.first().map_or(0, Vec::len);
-        let j = LmMatrix::from_fn(m, n, |i, k| columns[k][i]);
+        let j = DMatrix::from_fn(m, n, |i, k| columns[k][i]);
         j.iter().all(|v| v.is_finite()).then_some(j)
     }
 }
@@ -104,7 +104,7 @@ pub fn least_squares<R: Fn(&[f64]) -> Option<Vec<f64>>>(
             x0.len()
         )));
     }
-    let problem = Problem { residuals: &residuals, x: LmVector::from_column_slice(x0) };
+    let problem = Problem { residuals: &residuals, x: DVector::from_column_slice(x0) };
     let (done, report) = LevenbergMarquardt::new().with_patience(200).minimize(problem);
     let x = done.x.as_slice().to_vec();
     let ssr = residuals(&x).map_or(f64::NAN, |r| r.iter().map(|v| v * v).sum());
