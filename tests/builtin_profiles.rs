@@ -7,26 +7,41 @@
 #![allow(clippy::unwrap_used)]
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::{Command, Output, Stdio};
 
 const MANIFEST_DIR: &str = env!("CARGO_MANIFEST_DIR");
+
+/// Held while a copy of the binary is written and while a child is
+/// started: a child forked while another test's copy is still open for
+/// writing inherits that descriptor until its own exec, and an exec of the
+/// copy in that window fails with ETXTBSY ("Text file busy"; seen once in
+/// five runs on a loaded machine). `spawn` returns once the child has
+/// exec'd, so no inherited descriptor outlives the lock.
+static FORK: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 /// The binary copied into `dir/bin`, run from `cwd` with HOME in `dir` and
 /// no `$AVC_PROFILES`: no clone of the crate is on any path it looks at.
 fn run_copy(dir: &Path, cwd: &Path, args: &[&str]) -> Output {
     let bin = dir.join("bin/avc-tui");
-    if !bin.exists() {
-        std::fs::create_dir_all(bin.parent().unwrap()).unwrap();
-        std::fs::copy(env!("CARGO_BIN_EXE_avc-tui"), &bin).unwrap();
-    }
-    Command::new(&bin)
-        .args(args)
-        .current_dir(cwd)
-        .env_remove("AVC_PROFILES")
-        .env_remove("XDG_STATE_HOME")
-        .env("HOME", dir.join("home"))
-        .output()
-        .unwrap()
+    let child = {
+        let _fork = FORK.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        if !bin.exists() {
+            std::fs::create_dir_all(bin.parent().unwrap()).unwrap();
+            std::fs::copy(env!("CARGO_BIN_EXE_avc-tui"), &bin).unwrap();
+        }
+        Command::new(&bin)
+            .args(args)
+            .current_dir(cwd)
+            .env_remove("AVC_PROFILES")
+            .env_remove("XDG_STATE_HOME")
+            .env("HOME", dir.join("home"))
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    child.wait_with_output().unwrap()
 }
 
 /// The binary holds no lookup of the crate's own `profiles/` directory.
