@@ -33,6 +33,7 @@ fn live_app(theme: Theme, size: (u16, u16)) -> App {
         theme,
         measure: Default::default(),
         loop_cpu: LoopCpu::Any,
+        observer: Err("not offered here".into()),
     };
     let mut app = App::new(config, predictor, size);
     update(&mut app, Message::Resize(size.0, size.1));

@@ -730,3 +730,39 @@ fn an_exact_clock_caught_up_at_the_end_of_a_run_agrees_with_one_waited_tick_by_t
         assert!(exact.clock().now().abs_diff(expect) < Duration::from_micros(1), "{:?}", exact.clock().now());
     }
 }
+
+/// The control law changes on the thread only while disarmed: `SetLaw`
+/// while armed is rejected (the outputs would jump from one law's command
+/// to the other's) and the law stays P; disarmed, it is taken.
+#[test]
+fn the_law_changes_only_while_disarmed() {
+    let lp = sim_loop(&ideal(), 8000.0, 100.0);
+    let chain = SignalChain::new(&ideal()).unwrap();
+    let observer =
+        avc_tui::control::Observer::new(&model(8000.0), &Default::default(), &chain, 0.0, RATE).unwrap();
+    let h = lp
+        .spawn(SpawnOptions { telemetry_capacity: 64, frame_every: 100, ..SpawnOptions::default() })
+        .unwrap();
+    h.send(Command::Arm).unwrap();
+    h.send(Command::SetLaw(Some(Box::new(observer.clone())))).unwrap();
+    h.send(Command::Disarm).unwrap();
+    h.send(Command::SetLaw(Some(Box::new(observer)))).unwrap();
+    h.send(Command::Quit).unwrap();
+    let mut rejected = Vec::new();
+    while let Ok(msg) = h.telemetry().recv_timeout(Duration::from_secs(20)) {
+        match msg {
+            Telemetry::Rejected { command, reason } => rejected.push((command, reason)),
+            Telemetry::Stopped { .. } => break,
+            _ => {}
+        }
+    }
+    let exit = h.join().unwrap();
+    assert_eq!(rejected.len(), 1, "{rejected:?}");
+    assert_eq!(rejected[0].0, "SetLaw(observer)");
+    assert!(rejected[0].1.contains("disarm first"), "{rejected:?}");
+    assert!(
+        matches!(exit.control_loop.controller().law_status(), avc_tui::control::LawStatus::Observer { .. }),
+        "{:?}",
+        exit.control_loop.controller().law_status()
+    );
+}

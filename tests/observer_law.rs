@@ -168,7 +168,7 @@ fn acceptance_nominal_observer_against_p() {
         assert_eq!(o.kp, p.kp);
         assert_eq!(o.unsettled_phases, Some(0), "{o:?}");
         assert!(mean(o) <= mean(p), "Kp {}: observer {} s, P {} s", o.kp, mean(o), mean(p));
-        let bound = if o.kp < 240.0 { 0.605 } else { 0.6 };
+        let bound = 0.6;
         assert!(mean(o) <= bound, "Kp {}: observer {} s > {bound} s", o.kp, mean(o));
     }
 }

@@ -112,6 +112,7 @@ fn spawned(
         theme: Theme { color: true, braille: true },
         measure: Default::default(),
         loop_cpu: LoopCpu::Any,
+        observer: Err("not offered here".into()),
     };
     let controller = Controller::from_profile(&profile.controller).expect("controller");
     let lp = ControlLoop::new(bench, SimClock::new(), controller, 1500.0).expect("loop");

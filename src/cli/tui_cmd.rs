@@ -11,11 +11,11 @@ use avc_tui::bench::chain::SignalChain;
 use avc_tui::bench::sim::SimBench;
 use avc_tui::bench::Bench;
 use avc_tui::control::{
-    spin_margin, ControlLoop, Controller, CpuRequest, PinRefused, SpawnOptions, WallClock,
+    spin_margin, ControlLoop, Controller, CpuRequest, Observer, PinRefused, SpawnOptions, WallClock,
 };
 use avc_tui::model::build::build_model;
 use avc_tui::model::ModalModel;
-use avc_tui::profile::{load_profile, resolve_profile_path, Excitation, Profile};
+use avc_tui::profile::{load_profile, resolve_profile_path, ControlLaw, Excitation, Profile};
 use avc_tui::tui::actuator_log::LoggedBench;
 use avc_tui::tui::measure::{build_procedure_live, MeasureSetup};
 use avc_tui::tui::run::{run as run_tui, Factories, MotionFactory};
@@ -78,17 +78,22 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         return Err(UsageError(format!("--dead-man-s {}: give seconds in 0.1..=60", args.dead_man_s)).into());
     }
     let files = files_and_prediction(args, &profile, outputs)?;
-    let settings = LoopSettings { spin, cpu: loop_cpu, profile_path: path };
     let model = build_model(&profile)?;
     // The predictions before a gain is applied come from the profile's chain,
     // the one the twin simulates and the hardware's conversions share.
     let chain = SignalChain::for_profile(&profile.chain, &profile.controller)?;
-    let predictor = Predictor::new(
+    let mut predictor = Predictor::new(
         &model,
         profile.controller.sample_rate_hz,
         &chain,
         profile.controller.actuator_limit_v,
     )?;
+    let observer = offered_observer(args, &profile, &model, &path, name);
+    if let Ok(o) = &observer {
+        predictor = predictor.with_observer(&model, o)?;
+    }
+    predictor.set_observer_law(profile.controller.law == ControlLaw::Observer);
+    let settings = LoopSettings { spin, cpu: loop_cpu, profile_path: path, observer };
     if let Some(bench) = hardware {
         return with_log(bench, false, &profile, &model, predictor, args, settings, files);
     }
@@ -104,6 +109,27 @@ struct LoopSettings {
     cpu: CpuRequest,
     /// The profile's file (its directory resolves the profile's paths).
     profile_path: PathBuf,
+    /// The observer law the UI's `g` switches to, or why it is not offered.
+    observer: Result<Observer, String>,
+}
+
+/// The observer law for the UI's `g` key: built on the profile's model, and
+/// on the hardware bench only if the commissioning gate would let that law
+/// arm (the same gate the profile's own law passed before anything was
+/// opened; the observer needs a passed record at any limit).
+fn offered_observer(
+    args: &RunArgs,
+    profile: &Profile,
+    model: &ModalModel,
+    path: &Path,
+    name: &str,
+) -> Result<Observer, String> {
+    if args.backend == Backend::Rpi && profile.controller.law != ControlLaw::Observer {
+        let mut with = profile.clone();
+        with.controller.law = ControlLaw::Observer;
+        avc_tui::commission::gate(&with, path, args.commissioning.as_deref(), name).map_err(|e| e.0)?;
+    }
+    Controller::observer_for_profile(model, profile).map_err(|e| e.to_string())
 }
 
 /// The wall clock's spin margin: `--spin-us` checked against the period, or
@@ -416,7 +442,7 @@ fn start<B: Bench + 'static>(
     files: Files,
     mut made: avc_tui::report::Made,
 ) -> anyhow::Result<()> {
-    let LoopSettings { spin, cpu, profile_path } = settings;
+    let LoopSettings { spin, cpu, profile_path, observer } = settings;
     let path_dir = profile_path.parent().map_or_else(|| PathBuf::from("."), Path::to_path_buf);
     let rate = profile.controller.sample_rate_hz;
     let backend = bench.describe();
@@ -467,6 +493,7 @@ fn start<B: Bench + 'static>(
         measure: MeasureSetup::from_profile(profile)
             .with_sensor_sensitivity(&predictor, model.first().frequency_hz),
         loop_cpu,
+        observer,
     };
     let mut app = App::new(config, predictor, (80, 24));
     (app.headless, app.headless_note) = (files.prediction, files.note);

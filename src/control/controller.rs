@@ -28,6 +28,8 @@ pub enum ControlError {
     InvalidRate(f64),
     #[error(transparent)]
     Observer(#[from] super::observer::ObserverError),
+    #[error("the control law changes only while disarmed (actuators at 0 V): disarm first")]
+    LawWhileArmed,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -74,24 +76,43 @@ impl Controller {
     pub fn for_profile(model: &ModalModel, p: &profile::Profile) -> Result<Self, ControlError> {
         let mut c = Self::from_profile(&p.controller)?;
         if p.controller.law == profile::ControlLaw::Observer {
-            let chain = SignalChain::for_profile(&p.chain, &p.controller)
-                .map_err(|e| super::observer::ObserverError(e.to_string()))?;
-            let noise = match &p.chain {
-                profile::Chain::Rpi(r) => r.noise.as_ref(),
-                profile::Chain::Dspace(d) => d.noise.as_ref(),
-                profile::Chain::Ideal(i) => i.noise.as_ref(),
-            }
-            .map_or(0.0, |n| n.rms_v);
-            let rate = p.controller.sample_rate_hz;
-            c.observer = Some(Box::new(Observer::new(model, &p.controller.observer, &chain, noise, rate)?));
+            c.observer = Some(Box::new(Self::observer_for_profile(model, p)?));
         }
         Ok(c)
+    }
+
+    /// The observer law's state for this profile whatever its `law`: built
+    /// from `model` (the profile's), `[controller.observer]` and the
+    /// profile's chain and noise.
+    pub fn observer_for_profile(model: &ModalModel, p: &profile::Profile) -> Result<Observer, ControlError> {
+        let chain = SignalChain::for_profile(&p.chain, &p.controller)
+            .map_err(|e| super::observer::ObserverError(e.to_string()))?;
+        let noise = match &p.chain {
+            profile::Chain::Rpi(r) => r.noise.as_ref(),
+            profile::Chain::Dspace(d) => d.noise.as_ref(),
+            profile::Chain::Ideal(i) => i.noise.as_ref(),
+        }
+        .map_or(0.0, |n| n.rms_v);
+        let rate = p.controller.sample_rate_hz;
+        Ok(Observer::new(model, &p.controller.observer, &chain, noise, rate)?)
     }
 
     /// What the law is doing: P, the observer with its authority, or the
     /// observer fallen back to P.
     pub fn law_status(&self) -> LawStatus {
         self.observer.as_ref().map_or(LawStatus::P, |o| o.status())
+    }
+
+    /// Change the law while disarmed: `Some` the observer (fresh from
+    /// [`Observer::new`] or a clone of one), `None` P on the reading.
+    /// Refused while armed: the outputs would jump from one law's command to
+    /// the other's.
+    pub fn set_observer(&mut self, observer: Option<Box<Observer>>) -> Result<(), ControlError> {
+        if self.armed {
+            return Err(ControlError::LawWhileArmed);
+        }
+        self.observer = observer;
+        Ok(())
     }
 
     /// The observer, when the law is the observer's.

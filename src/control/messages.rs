@@ -69,6 +69,9 @@ pub enum Command {
     /// Let the running procedure finish (now, if none runs), then stop.
     QuitAfterProcedure,
     Quit,
+    /// Change the control law while disarmed ([`super::Controller::set_observer`]):
+    /// `Some` the observer law, `None` P. Rejected while armed.
+    SetLaw(Option<Box<super::Observer>>),
     /// The client is alive. With a dead-man time set (`SpawnOptions::dead_man`)
     /// the thread disarms by itself when it has had neither a heartbeat nor an
     /// `Arm` for that long while armed, and reports [`Telemetry::DeadMan`].
@@ -88,6 +91,7 @@ impl std::fmt::Debug for Command {
             Command::QuitAfterProcedure => f.write_str("QuitAfterProcedure"),
             Command::Quit => f.write_str("Quit"),
             Command::Heartbeat => f.write_str("Heartbeat"),
+            Command::SetLaw(o) => f.write_str(if o.is_some() { "SetLaw(observer)" } else { "SetLaw(p)" }),
         }
     }
 }

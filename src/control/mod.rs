@@ -44,6 +44,7 @@ pub mod controller;
 pub mod free_decay;
 pub mod messages;
 pub mod observer;
+pub mod observer_loop;
 pub mod procedure;
 pub mod runner;
 pub mod stats;
@@ -56,6 +57,7 @@ pub use messages::{
     Command, Frame, StopReason, Telemetry, ABORTED_BY_DISARM, ABORTED_BY_OPERATOR, ABORTED_BY_STOP_EXCITATION,
 };
 pub use observer::{LawStatus, Observer, ObserverError};
+pub use observer_loop::ObserverLoop;
 pub use procedure::{LoopContext, Procedure, ProcedureStatus};
 pub use runner::{ControlLoop, LoopError, RunPart};
 pub use stats::{LoopStats, LoopStatsSnapshot};

@@ -17,8 +17,15 @@
 //!    `|v| < d` (`d`, the smallest non-zero reading: the diode drop and one
 //!    step), and an estimate outside that interval is moved onto its edge
 //!    along the prior covariance (`x̂ = x̂⁻ + P⁻Cᵀ (CP⁻Cᵀ)⁻¹ (clamp(v̂⁻) − v̂⁻)`);
-//! 3. **command** `clamp(±Kp·v̂, 0, limit)` on the two channels, exactly the
-//!    cross-coupled outputs of P.
+//! 3. **command** `clamp(±Kp·v̂ₗ, 0, limit)` on the two channels, exactly the
+//!    cross-coupled outputs of P, where `v̂ₗ` is the voltage predicted for
+//!    the middle of the period the command will be held over, `t_{k+3/2}`
+//!    (the one-sample delay and the hold's half sample): from `x̂` with the
+//!    command in flight, `v̂ₗ = ℓ·x̂ + ℓ_u u_{k−1}`. P acts on a reading 1.5
+//!    samples old by the time its command is half-way through; the lead
+//!    takes that lag away (1.3° at bench_shaker's 3.59 Hz and 1500 Hz, which
+//!    is worth 3 % in settling time at Kp 120, where the actuators saturate
+//!    and the phase of the relay decides the damping).
 //!
 //! Robustness. The normalised innovation squared, `(z − v̂⁻)²/S` (and the
 //! distance of `v̂⁻` from the dead zone's interval, in the same units),
@@ -28,11 +35,16 @@
 //! the outputs; between that and [`NIS_TRIP`] the voltage used is blended
 //! linearly towards the reading; above [`NIS_TRIP`] the law falls back to P on
 //! the reading for the rest of the armed run (latched, reported in every
-//! frame's [`LawStatus`]). Whatever the state, the voltage used is never
-//! larger in magnitude than `max(|z|, d)` plus one ADC step: the observer
-//! never commands more than P would at the edge of what the reading allows.
-//! The outputs go through the same clamp as P's, so they are inside
-//! `[0, limit]` whatever the estimate (NaN → 0).
+//! frame's [`LawStatus`]). Whatever the state, the estimate used is never
+//! larger in magnitude than `max(|z|, d)` plus one ADC step (the observer
+//! never commands more than P would at the edge of what the reading allows),
+//! and the lead added to it never more than [`LEAD_BOUND_FACTOR`] times what
+//! a sine of the recent readings' amplitude moves by over 1.5 samples (2 %
+//! of that amplitude at bench_shaker's rate). The outputs go through the same
+//! clamp as P's, so they are inside `[0, limit]` whatever the estimate
+//! (NaN → 0). Where it is linear (outside the dead zone, full authority,
+//! neither bound reached) the law's loop has poles and a frequency response:
+//! [`super::observer_loop`].
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -50,6 +62,13 @@ use crate::profile::ObserverModel;
 pub const NIS_CONFIDENT: f64 = 5.0;
 /// Above this average the law falls back to P (latched until the next arming).
 pub const NIS_TRIP: f64 = 20.0;
+/// The command's lead (the estimate's change over the 1.5 periods to the
+/// middle of the next hold) is bounded by this many times what a sine of the
+/// recent readings' amplitude can change by in that time: never reached by a
+/// sine (the peak of the readings decays by at most e^{-1/2} between two of
+/// its peaks), so the law stays linear, while an estimate that runs away
+/// cannot lead the command far from the reading.
+pub const LEAD_BOUND_FACTOR: f64 = 4.0;
 /// Base acceleration, m/s² rms per sample, that the observer's process noise
 /// stands for: the unmodelled base motion and the model's own errors.
 const PROCESS_ACCEL_M_S2: f64 = 0.1;
@@ -74,6 +93,17 @@ impl LawStatus {
     pub fn fell_back(&self) -> bool {
         matches!(self, LawStatus::FellBack { .. })
     }
+}
+
+/// The observer's linear parts (`x = [P₁, Ṗ₁, v]`): transition, actuator
+/// input, steady-state gain on the voltage, and the command's lead.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct ObserverMatrices {
+    pub phi: Matrix3<f64>,
+    pub gamma_u: Vector3<f64>,
+    pub gain: Vector3<f64>,
+    pub lead: Vector3<f64>,
+    pub lead_u: f64,
 }
 
 /// How the readings relate to the sensor voltage.
@@ -101,6 +131,16 @@ pub struct Observer {
     projection: Vector3<f64>,
     /// Innovation variance `CP⁻Cᵀ + R`, V².
     innovation_var: f64,
+    /// The sensor voltage half-way through the interval the command is
+    /// held over, `[t_{k+1}, t_{k+2})`, predicted from the estimate at `t_k`
+    /// and the command in flight: `v̂(t_{k+3/2}) = lead·x̂ + lead_u·u_{k−1}`.
+    lead: Vector3<f64>,
+    lead_u: f64,
+    /// How far a sine of amplitude 1 can move over the lead: `1.5·ω₁·T`.
+    lead_rate: f64,
+    /// The largest recent reading, |V|, forgotten over about one period
+    /// of the first mode (the amplitude the readings support).
+    reading_peak_v: f64,
     view: SensorView,
     /// The estimate at the latest sample.
     x: Vector3<f64>,
@@ -146,6 +186,12 @@ impl Observer {
         let phi = Matrix3::from_fn(|r, c| d.phi[(r, c)]);
         let gamma_u = Vector3::from_fn(|r, _| d.gamma[(r, INPUT_U)]);
         let gamma_a = Vector3::from_fn(|r, _| d.gamma[(r, INPUT_BASE_ACCEL)]);
+        // Half a period further on, for the command's lead (see `lead`).
+        let h = state_space::zoh(&ContinuousPlant::from_model(&own), 0.5 * period_s);
+        let phi_h = Matrix3::from_fn(|r, c| h.phi[(r, c)]);
+        let gamma_h = Vector3::from_fn(|r, _| h.gamma[(r, INPUT_U)]);
+        let lead = (phi_h * phi).row(2).transpose();
+        let lead_u = (phi_h * gamma_u + gamma_h)[2];
         let view = match chain.conversion() {
             Conversion::Rpi(c) => {
                 SensorView::Rectified { dead_zone_v: c.smallest_reading_v(), step_v: c.volts_per_code() }
@@ -169,6 +215,10 @@ impl Observer {
             gain: pc / s,
             projection: pc / cpc,
             innovation_var: s,
+            lead,
+            lead_u,
+            lead_rate: 1.5 * std::f64::consts::TAU * mode.frequency_hz * period_s,
+            reading_peak_v: 0.0,
             view,
             x: Vector3::zeros(),
             u_prev: 0.0,
@@ -181,6 +231,8 @@ impl Observer {
         };
         let finite = observer.phi.iter().all(|v| v.is_finite())
             && observer.gain.iter().chain(observer.projection.iter()).all(|v| v.is_finite())
+            && observer.lead.iter().all(|v| v.is_finite())
+            && observer.lead_u.is_finite()
             && observer.innovation_var.is_finite()
             && observer.innovation_var > 0.0;
         if !finite {
@@ -193,6 +245,18 @@ impl Observer {
     /// innovation the estimate of `v` takes), 0..1.
     pub fn voltage_gain(&self) -> f64 {
         self.gain[2]
+    }
+
+    /// The filter's linear parts, for the loop's poles and frequency
+    /// response where the law is linear ([`super::observer_loop`]).
+    pub(crate) fn matrices(&self) -> ObserverMatrices {
+        ObserverMatrices {
+            phi: self.phi,
+            gamma_u: self.gamma_u,
+            gain: self.gain,
+            lead: self.lead,
+            lead_u: self.lead_u,
+        }
     }
 
     /// The estimate of the sensor voltage at the latest sample, V.
@@ -237,6 +301,8 @@ impl Observer {
         armed: bool,
     ) -> ActuatorCommand {
         let (z, step, dead_zone) = self.measurement(reading);
+        let seen = z.map_or(0.0, f64::abs);
+        self.reading_peak_v = seen.max(self.reading_peak_v * (1.0 - self.alpha));
         let prior = self.phi * self.x + self.gamma_u * self.u_prev2;
         let v_prior = prior[2];
         let innovation = match z {
@@ -273,7 +339,14 @@ impl Observer {
             let measured = z.unwrap_or(0.0);
             let bound = measured.abs().max(dead_zone) + step;
             let a = self.authority();
-            let v = clamp_nan(a * self.x[2] + (1.0 - a) * measured, bound);
+            // The estimate now, within what the reading allows, and the
+            // lead to the middle of the period the command will be held
+            // over, within what a sine of the recent readings' amplitude
+            // can change by in that time.
+            let now = clamp_nan(self.x[2], bound);
+            let lead_bound = LEAD_BOUND_FACTOR * self.lead_rate * (self.reading_peak_v.max(dead_zone) + step);
+            let lead = clamp_nan(self.lead.dot(&self.x) + self.lead_u * self.u_prev - self.x[2], lead_bound);
+            let v = clamp_nan(a * (now + lead) + (1.0 - a) * measured, bound + lead_bound);
             let out = kp * v;
             ActuatorCommand {
                 volts: [

@@ -561,6 +561,20 @@ impl<B: Bench, C: Clock> Server<'_, B, C> {
                         .push(Telemetry::Rejected { command: format!("SetKp({kp})"), reason: e.to_string() });
                 }
             }
+            Command::SetLaw(observer) => {
+                let name = if observer.is_some() { "SetLaw(observer)" } else { "SetLaw(p)" };
+                let refused = if self.running.is_some() {
+                    Some(
+                        "a procedure is running: the control law changes only between measurements"
+                            .to_string(),
+                    )
+                } else {
+                    self.lp.controller_mut().set_observer(observer).err().map(|e| e.to_string())
+                };
+                if let Some(reason) = refused {
+                    self.outbox.push(Telemetry::Rejected { command: name.into(), reason });
+                }
+            }
             Command::Arm => {
                 self.heartbeat();
                 self.lp.controller_mut().arm();

@@ -291,7 +291,7 @@ impl LoopPoint {
 
 /// Read the modal coordinates and outputs out of a state phasor laid out as
 /// in [`ContinuousPlant`].
-fn response_from_state(
+pub(crate) fn response_from_state(
     model: &ModalModel,
     plant: &ContinuousPlant,
     kp: f64,

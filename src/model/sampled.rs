@@ -198,39 +198,50 @@ impl SampledLoop {
     /// interval to a relative width of 1e-10. An unstable window narrower
     /// than one grid step (≈ 6 %) could be missed.
     pub fn stability_limit(&self, kp_max: f64) -> Result<Option<f64>, SampledError> {
-        if !(kp_max.is_finite() && kp_max >= 0.0) {
-            return Err(SampledError::InvalidKpMax(kp_max));
-        }
-        let unstable = |kp: f64| -> Result<bool, SampledError> { Ok(self.spectral_radius(kp)? >= 1.0) };
-        if unstable(0.0)? {
-            return Ok(Some(0.0));
-        }
-        if kp_max == 0.0 {
-            return Ok(None);
-        }
-        let mut lo = 0.0;
-        for i in 0..SCAN_POINTS {
-            let hi = if i + 1 == SCAN_POINTS {
-                kp_max
-            } else {
-                kp_max * 10f64.powf(SCAN_DECADES * (i as f64 / (SCAN_POINTS - 1) as f64 - 1.0))
-            };
-            if unstable(hi)? {
-                let mut hi = hi;
-                while hi - lo > BISECTION_REL_TOL * hi {
-                    let mid = 0.5 * (lo + hi);
-                    if unstable(mid)? {
-                        hi = mid;
-                    } else {
-                        lo = mid;
-                    }
-                }
-                return Ok(Some(hi));
-            }
-            lo = hi;
-        }
-        Ok(None)
+        stability_limit_of(kp_max, |kp| self.spectral_radius(kp))
     }
+}
+
+/// The smallest `Kp ≥ 0` in `[0, kp_max]` at which `spectral_radius(Kp) ≥ 1`
+/// (see [`SampledLoop::stability_limit`] for the scan and its one caveat);
+/// shared by every sampled loop of the crate (P's here, the observer law's in
+/// `control::observer_loop`).
+pub(crate) fn stability_limit_of(
+    kp_max: f64,
+    spectral_radius: impl Fn(f64) -> Result<f64, SampledError>,
+) -> Result<Option<f64>, SampledError> {
+    if !(kp_max.is_finite() && kp_max >= 0.0) {
+        return Err(SampledError::InvalidKpMax(kp_max));
+    }
+    let unstable = |kp: f64| -> Result<bool, SampledError> { Ok(spectral_radius(kp)? >= 1.0) };
+    if unstable(0.0)? {
+        return Ok(Some(0.0));
+    }
+    if kp_max == 0.0 {
+        return Ok(None);
+    }
+    let mut lo = 0.0;
+    for i in 0..SCAN_POINTS {
+        let hi = if i + 1 == SCAN_POINTS {
+            kp_max
+        } else {
+            kp_max * 10f64.powf(SCAN_DECADES * (i as f64 / (SCAN_POINTS - 1) as f64 - 1.0))
+        };
+        if unstable(hi)? {
+            let mut hi = hi;
+            while hi - lo > BISECTION_REL_TOL * hi {
+                let mid = 0.5 * (lo + hi);
+                if unstable(mid)? {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            return Ok(Some(hi));
+        }
+        lo = hi;
+    }
+    Ok(None)
 }
 
 /// Sampled-loop response at one frequency. Discretises on every call: use
@@ -271,7 +282,7 @@ pub fn continuous_closed_loop_poles(model: &ModalModel, kp: f64) -> Result<Vec<C
 }
 
 /// Eigenvalues of a real matrix, largest magnitude first.
-fn eigenvalues(mut m: DMatrix<f64>, kp: f64) -> Result<Vec<Complex64>, SampledError> {
+pub(crate) fn eigenvalues(mut m: DMatrix<f64>, kp: f64) -> Result<Vec<Complex64>, SampledError> {
     let dim = m.nrows();
     balance(&mut m);
     let schur = Schur::try_new(m, f64::EPSILON, SCHUR_MAX_ITERATIONS)

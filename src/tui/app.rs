@@ -70,6 +70,10 @@ pub struct Config {
     pub measure: MeasureSetup,
     /// Where the control thread runs, as it reported at its start.
     pub loop_cpu: LoopCpu,
+    /// The observer law `g` switches to (a fresh copy each time), or why
+    /// this run does not offer it (`--backend rpi` without a commissioning
+    /// record that allows it, a model it cannot be built on).
+    pub observer: Result<crate::control::Observer, String>,
 }
 
 impl Config {

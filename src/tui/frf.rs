@@ -1,7 +1,9 @@
 //! The FRF panel's curves: the model's closed-loop response of the sampled
 //! loop (one-sample delay, the profile's modes; what the stability limit and
 //! the predictions come from) at the selected gain and at Kp 0, on a
-//! logarithmic frequency grid. Recomputed only when the selected gain changes.
+//! logarithmic frequency grid, for the law the run uses (P's loop, or the
+//! observer law's where it is linear: `control::ObserverLoop`). Recomputed
+//! only when the selected gain or the law changes.
 
 use super::predict::Predictor;
 use crate::model::frf::{log_grid, unwrapped_phase_deg};
@@ -64,6 +66,12 @@ impl FrfCurves {
             at_kp,
             open,
         }
+    }
+
+    /// Everything again, for the law the predictor now predicts for (its
+    /// stability limit and curves; Kp 0 is the open loop either way).
+    pub fn rebuild(&mut self, p: &Predictor, kp: f64) {
+        *self = Self::new(p, kp);
     }
 
     /// The curves at a new gain, keeping the Kp 0 reference and the grid.

@@ -17,6 +17,7 @@
 //! estimate: the loop damps less than the linear model assumes.
 
 use crate::bench::chain::{Conversion, SignalChain};
+use crate::control::{Observer, ObserverLoop};
 use crate::model::report::STABILITY_SEARCH_KP;
 use crate::model::sampled::{SampledError, SampledLoop};
 use crate::model::ModalModel;
@@ -26,6 +27,10 @@ use crate::model::ModalModel;
 pub struct Predictor {
     sampled: SampledLoop,
     stability_limit: Option<f64>,
+    /// The observer law's loop and its stability limit, when the run offers that law.
+    observer: Option<(ObserverLoop, Option<f64>)>,
+    /// Predictions are the observer law's (else P's).
+    observer_law: bool,
     limit_v: f64,
     smallest_reading_v: Option<f64>,
     /// The modes' natural frequencies, Hz (the FRF panel's range).
@@ -83,12 +88,57 @@ impl Predictor {
             Conversion::Ideal { .. } => None,
         };
         let mode_hz = model.modes.iter().map(|m| m.frequency_hz).collect();
-        Ok(Self { sampled, stability_limit, limit_v, smallest_reading_v, mode_hz, sample_rate_hz })
+        Ok(Self {
+            sampled,
+            stability_limit,
+            observer: None,
+            observer_law: false,
+            limit_v,
+            smallest_reading_v,
+            mode_hz,
+            sample_rate_hz,
+        })
     }
 
-    /// The sampled loop's steady response at `kp` and `frequency_hz` (one-sample delay).
+    /// The same, offering the observer law's predictions too (its loop where
+    /// it is linear: [`ObserverLoop`]), P's still the ones given until
+    /// [`Self::set_observer_law`].
+    pub fn with_observer(mut self, model: &ModalModel, observer: &Observer) -> Result<Self, SampledError> {
+        let l = ObserverLoop::new(model, observer, 1.0 / self.sample_rate_hz)?;
+        let limit = l.stability_limit(STABILITY_SEARCH_KP)?;
+        self.observer = Some((l, limit));
+        Ok(self)
+    }
+
+    /// Predict for the observer law (`true`, if offered) or P. Returns the law now predicted for.
+    pub fn set_observer_law(&mut self, on: bool) -> bool {
+        self.observer_law = on && self.observer.is_some();
+        self.observer_law
+    }
+
+    /// The predictions are the observer law's.
+    pub fn observer_law(&self) -> bool {
+        self.observer_law
+    }
+
+    fn observer_loop(&self) -> Option<&(ObserverLoop, Option<f64>)> {
+        self.observer.as_ref().filter(|_| self.observer_law)
+    }
+
+    /// The sampled loop's steady response at `kp` and `frequency_hz` (one-sample
+    /// delay), for the law predicted for.
     pub fn response(&self, kp: f64, frequency_hz: f64) -> crate::model::frf::Response {
-        self.sampled.response(kp, frequency_hz)
+        match self.observer_loop() {
+            Some((l, _)) => l.response(kp, frequency_hz),
+            None => self.sampled.response(kp, frequency_hz),
+        }
+    }
+
+    fn spectral_radius(&self, kp: f64) -> Result<f64, SampledError> {
+        match self.observer_loop() {
+            Some((l, _)) => l.spectral_radius(kp),
+            None => self.sampled.spectral_radius(kp),
+        }
     }
 
     /// The FRF panel's frequency range, Hz: a decade-ish around the modes, below Nyquist.
@@ -100,18 +150,20 @@ impl Predictor {
         (lo, hi)
     }
 
+    /// The smallest unstable gain of the law predicted for.
     pub fn stability_limit(&self) -> Option<f64> {
-        self.stability_limit
+        self.observer_loop().map_or(self.stability_limit, |(_, limit)| *limit)
     }
 
     /// The prediction at `kp`, with a sine of `excitation` (Hz, m) if given.
     pub fn predict(&self, kp: f64, excitation: Option<(f64, f64)>) -> Prediction {
-        let stable = self.stability_limit.is_none_or(|limit| kp < limit);
-        let spectral_radius = self.sampled.spectral_radius(kp).unwrap_or(f64::NAN);
+        let stability_limit = self.stability_limit();
+        let stable = stability_limit.is_none_or(|limit| kp < limit);
+        let spectral_radius = self.spectral_radius(kp).unwrap_or(f64::NAN);
         let saturates_above_v = if kp > 0.0 { self.limit_v / kp } else { f64::INFINITY };
         let relay_from_kp = self.smallest_reading_v.filter(|v| *v > 0.0).map(|v| self.limit_v / v);
         let excitation = excitation.filter(|_| stable).map(|(frequency_hz, amplitude_m)| {
-            let r = self.sampled.response(kp, frequency_hz);
+            let r = self.response(kp, frequency_hz);
             let sensor_amplitude_v = r.sensor_volts_per_m.norm() * amplitude_m;
             let actuator_peak_v = kp * sensor_amplitude_v;
             let at_limit_fraction = if actuator_peak_v > self.limit_v {
@@ -129,7 +181,7 @@ impl Predictor {
         });
         Prediction {
             kp,
-            stability_limit: self.stability_limit,
+            stability_limit,
             stable,
             spectral_radius,
             saturates_above_v,

@@ -133,6 +133,12 @@ fn to_command(e: Effect, factories: &Factories, app: &mut App) -> Option<Command
         Effect::AbortMeasurement => Command::AbortProcedure,
         Effect::StartRecording | Effect::StopRecording => return None,
         Effect::SetKp(kp) => Command::SetKp(kp),
+        Effect::SetLaw(observer) => match (&app.config.observer, observer) {
+            (Ok(o), true) => Command::SetLaw(Some(Box::new(o.clone()))),
+            (_, false) => Command::SetLaw(None),
+            // update() never asks for a law the run does not offer.
+            (Err(_), true) => return None,
+        },
         Effect::Arm => Command::Arm,
         Effect::Disarm => Command::Disarm,
         Effect::StopExcitation => Command::StopExcitation,

@@ -35,6 +35,9 @@ pub enum Effect {
     StartRecording,
     StopRecording,
     SetKp(f64),
+    /// Switch the control thread's law: `true` the observer (a copy of
+    /// `Config::observer`), `false` P.
+    SetLaw(bool),
     Arm,
     Disarm,
     StartSine {
@@ -371,6 +374,7 @@ fn on_action(app: &mut App, a: Action) -> Vec<Effect> {
             app.info("disarmed: actuators at 0 V");
             return vec![Effect::Disarm];
         }
+        Action::ToggleLaw => return toggle_law(app),
         Action::StartSettling => return start_settling(app),
         Action::StoppedNow => return stopped_now(app),
         Action::StartDecrease => return start_decrease(app),
@@ -738,6 +742,37 @@ fn resume_now(app: &mut App, r: Resume) -> Vec<Effect> {
     }
     app.info(format!("resumed: {what}"));
     effects
+}
+
+/// `g`: P ↔ the observer law, only while disarmed and between
+/// measurements (the control thread checks again and rejects otherwise).
+/// The predictions, the stability limit and the FRF panel's model curves
+/// follow the law chosen.
+fn toggle_law(app: &mut App) -> Vec<Effect> {
+    if app.armed || app.measuring() {
+        app.error("the control law changes only while disarmed and between measurements: press d first");
+        return Vec::new();
+    }
+    let to_observer = !app.predictor.observer_law();
+    if to_observer {
+        if let Err(why) = &app.config.observer {
+            app.error(format!("no observer law in this run: {why}"));
+            return Vec::new();
+        }
+    }
+    app.predictor.set_observer_law(to_observer);
+    app.frf.rebuild(&app.predictor, app.kp_selected);
+    app.repredict();
+    let limit = app
+        .predictor
+        .stability_limit()
+        .map_or("stable up to the search bound".to_string(), |k| format!("unstable from Kp {}", fmt_kp(k)));
+    app.info(if to_observer {
+        format!("law: observer (a Kalman estimate of the sensor voltage, inside the dead zone too); {limit}")
+    } else {
+        format!("law: P on the reading (the paper's); {limit}")
+    });
+    vec![Effect::SetLaw(to_observer)]
 }
 
 /// The measurement left its exciting phase: say what it does now.

@@ -7,7 +7,7 @@
 use avc_tui::bench::sim::SimBench;
 use avc_tui::bench::Bench;
 use avc_tui::control::{
-    ControlLoop, LoopCpu, LoopStatsSnapshot, Procedure, ProcedureStatus, SimClock, Telemetry,
+    ControlLoop, Controller, LoopCpu, LoopStatsSnapshot, Procedure, ProcedureStatus, SimClock, Telemetry,
     ABORTED_BY_DISARM, ABORTED_BY_OPERATOR, ABORTED_BY_STOP_EXCITATION,
 };
 use avc_tui::excitation::Sine;
@@ -71,13 +71,18 @@ impl Harness {
         let motions = profile.experiments.iter().map(|e| e.name.clone()).collect();
         let model = build_model(&profile).expect("model builds");
         let lp = ControlLoop::simulated(&model, &profile).expect("loop builds");
-        let predictor = Predictor::new(
+        let observer = Controller::observer_for_profile(&model, &profile).map_err(|e| e.to_string());
+        let mut predictor = Predictor::new(
             &model,
             profile.controller.sample_rate_hz,
             lp.bench().chain(),
             profile.controller.actuator_limit_v,
         )
         .expect("predictor");
+        if let Ok(o) = &observer {
+            predictor = predictor.with_observer(&model, o).expect("observer's predictions");
+        }
+        predictor.set_observer_law(profile.controller.law == avc_tui::profile::ControlLaw::Observer);
         let measure = MeasureSetup::from_profile(&profile)
             .with_sensor_sensitivity(&predictor, model.first().frequency_hz);
         let config = Config {
@@ -95,6 +100,7 @@ impl Harness {
             theme,
             measure,
             loop_cpu: LoopCpu::Any,
+            observer,
         };
         let mut app = App::new(config, predictor, size);
         update(&mut app, Message::Resize(size.0, size.1));
@@ -184,6 +190,10 @@ impl Harness {
                 self.lp.safe_stop().expect("safe stop");
             }
             Effect::SetKp(kp) => self.lp.controller_mut().set_kp(kp).expect("valid gain"),
+            Effect::SetLaw(on) => {
+                let o = on.then(|| Box::new(self.app.config.observer.clone().expect("offered")));
+                self.lp.controller_mut().set_observer(o).expect("disarmed")
+            }
             Effect::Arm => self.lp.controller_mut().arm(),
             Effect::Disarm => self.lp.make_safe().expect("safe"),
             Effect::StartSine { frequency_hz, amplitude_m } => {

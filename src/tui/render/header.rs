@@ -1,5 +1,7 @@
 //! The top line: ARMED or DISARMED across the whole width (visible from
-//! across the room), then the profile, the bench and the applied gain.
+//! across the room), then the control law when it is not P (the observer,
+//! its authority when reduced, or its fall-back to P), the profile, the
+//! bench and the applied gain.
 
 use ratatui::layout::Rect;
 use ratatui::text::{Line, Span};
@@ -7,6 +9,7 @@ use ratatui::widgets::Paragraph;
 use ratatui::Frame;
 
 use super::{style, text};
+use crate::control::LawStatus;
 use crate::tui::app::App;
 use crate::tui::update::fmt_kp;
 
@@ -21,6 +24,19 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App) {
     let bench = if app.config.simulated { "simulated bench" } else { "real bench" };
     let rest = format!(" {} | {bench} | {:.0} Hz ", app.config.profile, app.config.sample_rate_hz);
     let stopped = app.stopped.as_ref().map(|r| format!(" LOOP STOPPED: {r} "));
+    // The law, when it is not the paper's P (as the loop reports it; before
+    // the first frame, as chosen).
+    let law = match app.latest.as_ref().map(|f| f.law) {
+        Some(LawStatus::FellBack { since_s, .. }) => {
+            Some((format!(" OBSERVER FELL BACK TO P at {since_s:.1} s "), style::warning(theme)))
+        }
+        Some(LawStatus::Observer { authority, .. }) if authority < 1.0 => {
+            Some((format!(" observer, authority {:.0} % ", 100.0 * authority), style::warning(theme)))
+        }
+        Some(LawStatus::Observer { .. }) => Some((" observer ".to_string(), banner)),
+        None if app.predictor.observer_law() => Some((" observer ".to_string(), banner)),
+        Some(LawStatus::P) | None => None,
+    };
     let rec = app.recording.as_ref().map(|r| {
         let name =
             std::path::Path::new(&r.path).file_name().map_or(r.path.clone(), |n| n.to_string_lossy().into());
@@ -29,6 +45,9 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App) {
     // The longest that fits: the profile and bench go first, then the file's name.
     let build = |rest: &str, rec_full: bool| {
         let mut spans = vec![Span::styled(state.clone(), banner)];
+        if let Some((text, style)) = &law {
+            spans.push(Span::styled(text.clone(), *style));
+        }
         if let Some((full, short)) = &rec {
             spans.push(Span::styled(
                 if rec_full { full.clone() } else { short.clone() },
