@@ -64,6 +64,27 @@ struct Bench {
     /// The Pi chain's reading: a channel reads 0 below the diode drop.
     diode_drop_v: Option<f64>,
     tip_sign: f64,
+    /// The mode's frequency, Hz, and the base amplitude, m.
+    f1_hz: f64,
+    base_m: f64,
+    /// The sign of `v̇ = −ω_c v ± S q̇` (the model's own is −sign(s/φ)).
+    sensor_sign: f64,
+    /// A linear chirp from `start` to `stop` Hz over `duration` s in place
+    /// of the stepped sine (the base then rests where it stopped).
+    chirp: Option<(f64, f64, f64)>,
+    /// The control loop: `u = Kp·v` clamped.
+    control: Option<Control>,
+}
+
+/// A sampled loop at `SAMPLE_RATE_HZ` as the bench's: the reading `v` (plus
+/// its noise) at sample k gives `u_k = clamp(Kp·v_k, ±limit)`, held over the
+/// period after the next sample (one sample of delay, then the hold), acting
+/// on the mode by `q̈ += coupling·u` (`coupling` = φ(L)·χ, m/(s²·V)).
+#[derive(Clone, Copy)]
+struct Control {
+    kp: f64,
+    coupling: f64,
+    limit_v: f64,
 }
 
 const BENCH: Bench = Bench {
@@ -76,6 +97,11 @@ const BENCH: Bench = Bench {
     time_offset_s: 0.0,
     diode_drop_v: None,
     tip_sign: 1.0,
+    f1_hz: F1_HZ,
+    base_m: BASE_M,
+    sensor_sign: 1.0,
+    chirp: None,
+    control: None,
 };
 
 struct Gauss(u64);
@@ -98,10 +124,15 @@ impl Gauss {
 
 /// The model the fit starts from (and φΓ of the simulator).
 fn start_model() -> (String, ModalModel) {
-    let head = bench_sweep::link_with_zeta1(0.013);
+    start_model_at(3.5, 0.013)
+}
+
+/// The start model calibrated to `first_mode_hz` with ζ1 `zeta1`.
+fn start_model_at(first_mode_hz: f64, zeta1: f64) -> (String, ModalModel) {
+    let head = bench_sweep::link_with_zeta1(zeta1);
     let text = format!(
         "{head}\n[sensor_circuit]\nkind = \"identified\"\ncorner_hz = 2.2\nvolts_per_tip_metre = 1200.0\n\n\
-         [calibration]\nfirst_mode_hz = 3.5\n\n\
+         [calibration]\nfirst_mode_hz = {first_mode_hz}\n\n\
          [controller]\nkp = 0.0\nactuator_limit_v = 350.0\nsample_rate_hz = {SAMPLE_RATE_HZ}\n\n\
          [chain]\nkind = \"ideal\"\n"
     );
@@ -112,29 +143,49 @@ fn start_model() -> (String, ModalModel) {
 
 /// The recording as headless writes it (same header and columns).
 fn simulate(sweep: Sweep, bench: Bench, phi_gamma: f64) -> String {
-    let (w1, wc) = (TAU * F1_HZ, TAU * CORNER_HZ);
-    let dt = 1e-3;
+    let (w1, wc) = (TAU * bench.f1_hz, TAU * CORNER_HZ);
+    // Integrated at the loop's rate when there is one (so that u changes on
+    // the step boundaries), else at 1 kHz.
+    let dt = if bench.control.is_some() { 1.0 / SAMPLE_RATE_HZ } else { 1e-3 };
     let per_row = (1.0 / (RATE_HZ * dt)).round() as usize;
-    let grid_s = sweep.dwell_s * sweep.steps as f64;
+    let grid_s = match bench.chirp {
+        Some((_, _, duration)) => duration,
+        None => sweep.dwell_s * sweep.steps as f64,
+    };
     let total = bench.pre_roll_s + grid_s + bench.rest_after_s;
     let n = (total / dt).round() as usize;
     let df = (sweep.stop_hz - sweep.start_hz) / (sweep.steps - 1) as f64;
-    // Base displacement and acceleration at time t from the sweep's start.
-    let base = |t: f64| -> (f64, f64) {
-        if t < 0.0 || t >= grid_s {
-            return (0.0, 0.0);
+    let y = bench.base_m;
+    // Base displacement, velocity and acceleration at time t from the
+    // sweep's start.
+    let base = |t: f64| -> (f64, f64, f64) {
+        let t = t.min(grid_s);
+        if t < 0.0 {
+            return (0.0, 0.0, 0.0);
+        }
+        if let Some((f0, f1, duration)) = bench.chirp {
+            // θ = 2π (f0 t + k t²/2): at rest after the chirp, where it stopped.
+            let k = (f1 - f0) / duration;
+            let (th, w, wd) = (TAU * (f0 * t + 0.5 * k * t * t), TAU * (f0 + k * t), TAU * k);
+            let (s, c) = th.sin_cos();
+            return (y * s, y * w * c, if t >= grid_s { 0.0 } else { y * (wd * c - w * w * s) });
+        }
+        if t >= grid_s {
+            return (0.0, 0.0, 0.0);
         }
         let k = ((t / sweep.dwell_s) as usize).min(sweep.steps - 1);
         let w = TAU * (sweep.start_hz + df * k as f64);
-        let b = BASE_M * (w * (t - k as f64 * sweep.dwell_s)).sin();
-        (b, -w * w * b)
+        let (s, c) = (w * (t - k as f64 * sweep.dwell_s)).sin_cos();
+        (y * s, y * w * c, -w * w * y * s)
     };
-    let deriv = |t: f64, x: [f64; 3]| -> [f64; 3] {
-        let a_b = base(t).1;
-        let qdd = -w1 * w1 * x[0] - 2.0 * bench.zeta1 * w1 * x[1] - phi_gamma * a_b;
-        [x[1], qdd, -wc * x[2] + bench.sensor_v_per_m * x[1]]
+    let deriv = |t: f64, x: [f64; 3], u: f64| -> [f64; 3] {
+        let a_b = base(t).2;
+        let coupling = bench.control.map_or(0.0, |c| c.coupling);
+        let qdd = -w1 * w1 * x[0] - 2.0 * bench.zeta1 * w1 * x[1] - phi_gamma * a_b + coupling * u;
+        [x[1], qdd, -wc * x[2] + bench.sensor_sign * bench.sensor_v_per_m * x[1]]
     };
     let mut noise = Gauss(bench.seed);
+    let mut loop_noise = Gauss(bench.seed ^ 0x5eed);
     let read = |v: f64| match bench.diode_drop_v {
         Some(d) if v <= d => 0.0,
         _ => v,
@@ -142,8 +193,26 @@ fn simulate(sweep: Sweep, bench: Bench, phi_gamma: f64) -> String {
     let mut out = String::with_capacity(n / per_row * 120);
     out.push_str("time_s,base_m,tip_m,relative_tip_m,sensor_true_V,sensor0_read_V,sensor1_read_V,actuator0_cmd_V,actuator1_cmd_V\n");
     let mut x = [0.0; 3];
+    // The command held now and the one computed at the last sample.
+    let (mut u, mut u_next) = (0.0, 0.0);
     for i in 0..=n {
         let t = i as f64 * dt - bench.pre_roll_s;
+        // The base's velocity jumps where a chirp starts and stops: the
+        // impulse of a_b moves q̇ by −φΓ·Δḃ.
+        if bench.chirp.is_some() {
+            let t_prev = t - dt;
+            if t_prev < 0.0 && t >= 0.0 {
+                x[1] -= phi_gamma * base(0.0).1;
+            }
+            if t_prev < grid_s && t >= grid_s {
+                x[1] += phi_gamma * base(grid_s - 1e-12).1;
+            }
+        }
+        if let Some(c) = bench.control {
+            u = u_next;
+            let half_diff = x[2] + 0.5 * bench.noise.2 * (loop_noise.next() - loop_noise.next());
+            u_next = (c.kp * half_diff).clamp(-c.limit_v, c.limit_v);
+        }
         if i % per_row == 0 {
             let b = base(t).0;
             let (nb, nt, nv0, nv1) = (noise.next(), noise.next(), noise.next(), noise.next());
@@ -151,19 +220,21 @@ fn simulate(sweep: Sweep, bench: Bench, phi_gamma: f64) -> String {
             let tip_rec = bench.tip_sign * (b + x[0]) + bench.noise.1 * nt;
             let v = x[2];
             out.push_str(&format!(
-                "{},{b_rec:e},{tip_rec:e},{:e},{v:e},{:e},{:e},0,0\n",
+                "{},{b_rec:e},{tip_rec:e},{:e},{v:e},{:e},{:e},{:e},{:e}\n",
                 i as f64 * dt + bench.time_offset_s,
                 tip_rec - b_rec,
                 read(v + bench.noise.2 * nv0),
                 read(-v + bench.noise.2 * nv1),
+                0.5 * u,
+                -0.5 * u,
             ));
         }
         // RK4.
-        let k1 = deriv(t, x);
+        let k1 = deriv(t, x, u);
         let mid = |k: [f64; 3], h: f64| [x[0] + h * k[0], x[1] + h * k[1], x[2] + h * k[2]];
-        let k2 = deriv(t + 0.5 * dt, mid(k1, 0.5 * dt));
-        let k3 = deriv(t + 0.5 * dt, mid(k2, 0.5 * dt));
-        let k4 = deriv(t + dt, mid(k3, dt));
+        let k2 = deriv(t + 0.5 * dt, mid(k1, 0.5 * dt), u);
+        let k3 = deriv(t + 0.5 * dt, mid(k2, 0.5 * dt), u);
+        let k4 = deriv(t + dt, mid(k3, dt), u);
         for j in 0..3 {
             x[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
         }
@@ -476,3 +547,152 @@ fn a_grid_too_coarse_for_the_half_power_start_is_refused_with_its_reason() {
     let e = fit(&model, &[frf], &options).expect_err("refused").to_string();
     assert!(e.contains("coarse_kp0.csv (Kp 0)") && e.contains(&problem), "{e}");
 }
+
+#[test]
+fn chirp_damping_does_not_move_with_the_bins_averaged() {
+    use avc_tui::identify::{chirp_frf, ChirpOptions};
+    let (_, model) = start_model();
+    // A 3.0–4.2 Hz chirp over 200 s and 30 s of rest after it (6.8 decay
+    // times): bins of 1/230 Hz, 8 of them 0.035 Hz, half the 0.072 Hz
+    // half-power band.
+    let bench = Bench { chirp: Some((3.0, 4.2, 200.0)), rest_after_s: 30.0, ..BENCH };
+    let text = simulate(SWEEP, bench, phi_gamma(&model));
+    let rec = Recording::parse(&text, Path::new("chirp_kp0.csv")).expect("the simulated CSV reads");
+    let mut rows = Vec::new();
+    let mut fits = Vec::new();
+    for m in [2usize, 4, 8] {
+        let options = ChirpOptions { from_hz: 3.3, to_hz: 3.9, bins_per_point: m };
+        let frf = chirp_frf(&rec, 0.0, Some(SensorSignal::ReadHalfDifference), &options).expect("chirp FRF");
+        assert!(frf.bins.len() == frf.points.len() && frf.bins.iter().all(|b| b.len() == m));
+        let r = fit_of(&model, std::slice::from_ref(&frf), None);
+        // The model at each point's centre frequency instead: the bias the
+        // bin weights remove.
+        let mut centre = frf.clone();
+        centre.bins.clear();
+        let c = fit_of(&model, &[centre], None);
+        rows.push(format!(
+            "{m} bins: ζ1 {:.6} ± {:.6} ({:+.2} %), f1 {:+.4} %; at the bins' centre ζ1 {:+.2} %",
+            r.params.zeta1,
+            r.zeta1_sigma,
+            100.0 * (r.params.zeta1 / ZETA1 - 1.0),
+            100.0 * (r.params.first_mode_hz / F1_HZ - 1.0),
+            100.0 * (c.params.zeta1 / ZETA1 - 1.0)
+        ));
+        eprintln!("{}", rows.last().expect("row"));
+        fits.push((r, c));
+    }
+    let zetas: Vec<f64> = fits.iter().map(|(r, _)| r.params.zeta1).collect();
+    let spread =
+        zetas.iter().cloned().fold(f64::MIN, f64::max) - zetas.iter().cloned().fold(f64::MAX, f64::min);
+    let sigma = fits.iter().map(|(r, _)| r.zeta1_sigma).fold(f64::MAX, f64::min);
+    eprintln!(
+        "ζ1 spread over 2, 4, 8 bins: {:.2} % ({:.2} of the smallest σ)",
+        100.0 * spread / ZETA1,
+        spread / sigma
+    );
+    // The same recording: the estimates must agree within their errors, and
+    // each hold the truth within 3 σ (and 1.5 %) and f1 within 0.1 %.
+    assert!(spread < sigma, "{rows:#?}");
+    for (r, _) in &fits {
+        assert!((r.params.zeta1 - ZETA1).abs() < 3.0 * r.zeta1_sigma, "{rows:#?}");
+        assert!((r.params.zeta1 / ZETA1 - 1.0).abs() < 0.015, "{rows:#?}");
+        assert!((r.params.first_mode_hz / F1_HZ - 1.0).abs() < 0.001, "{rows:#?}");
+    }
+    // Without the weights, 8 bins read ζ1 high by several σ: the check above
+    // has something to catch.
+    let (r8, c8) = &fits[2];
+    assert!(c8.params.zeta1 - ZETA1 > 3.0 * r8.zeta1_sigma, "{rows:#?}");
+}
+
+/// The "likely N % off" of a disagreeing case's warning.
+fn likely_off(w: &str) -> Option<f64> {
+    let rest = &w[w.find("is likely ")? + "is likely ".len()..];
+    rest.split_whitespace().next()?.parse().ok()
+}
+
+/// A bench with the control loop of the start model's actuator, its
+/// coupling `chi_scale` times the model's, the sensor with the model's sign.
+fn with_loop(model: &ModalModel, bench: Bench, kp: f64, chi_scale: f64) -> Bench {
+    let m = &model.modes[0];
+    Bench {
+        sensor_sign: -(m.sensor_sensitivity / m.tip_shape).signum(),
+        control: Some(Control {
+            kp,
+            coupling: chi_scale * m.tip_shape * m.actuator_coupling,
+            limit_v: 350.0,
+        }),
+        ..bench
+    }
+}
+
+#[test]
+fn an_actuator_coupling_30_percent_off_is_named_on_the_kp_cases_and_leaves_kp0_alone() {
+    let (_, model) = start_model();
+    let pg = phi_gamma(&model);
+    let sensor = SensorSignal::ReadHalfDifference;
+    let kp0_bench = with_loop(&model, BENCH, 0.0, 1.0);
+    let kp0 = frf_of("chi_kp0.csv", &simulate(SWEEP, kp0_bench, pg), SWEEP, 0.0, sensor);
+    let alone = fit_of(&model, std::slice::from_ref(&kp0), None);
+    for chi_scale in [1.0, 1.3] {
+        let mut frfs = vec![kp0.clone()];
+        for (kp, seed) in [(KP_A, 11u64), (KP_B, 12)] {
+            let name = format!("chi{chi_scale}_kp{kp}.csv");
+            let text = simulate(SWEEP, with_loop(&model, Bench { seed, ..BENCH }, kp, chi_scale), pg);
+            frfs.push(frf_of(&name, &text, SWEEP, kp, sensor));
+        }
+        let r = fit_of(&model, &frfs, None);
+        let p = r.params;
+        eprintln!(
+            "χ × {chi_scale}: f1 {:+.4} %, ζ1 {:+.2} % ± {:.2} %; Kp 0 alone ζ1 {:+.2} %; cases {:#?}; flags {:#?}",
+            100.0 * (p.first_mode_hz / F1_HZ - 1.0),
+            100.0 * (p.zeta1 / ZETA1 - 1.0),
+            100.0 * r.zeta1_sigma / ZETA1,
+            100.0 * (alone.params.zeta1 / ZETA1 - 1.0),
+            r.frf.cases,
+            r.flags
+        );
+        // Kp 0's values hold either way.
+        assert!((p.first_mode_hz / F1_HZ - 1.0).abs() < 0.001, "{:?}", r.flags);
+        assert!((p.zeta1 / ZETA1 - 1.0).abs() < 0.015, "{:?}", r.flags);
+        for kp in [KP_A, KP_B] {
+            let figure = Figure::Case { kp, source: format!("chi{chi_scale}_kp{kp}.csv") };
+            let on_case = flags_on(&r, &figure);
+            if chi_scale == 1.0 {
+                assert!(on_case.is_empty(), "{:?}", r.flags);
+            } else {
+                assert!(
+                    on_case.iter().any(|w| w.contains(&format!("(Kp {kp}) disagrees with the Kp 0"))
+                        && w.contains("actuator coupling χ")
+                        && likely_off(w).is_some_and(|pc| (pc - 30.0).abs() <= 3.0)),
+                    "{:?}",
+                    r.flags
+                );
+            }
+        }
+        if chi_scale == 1.0 {
+            assert!(r.frf.cases.iter().all(|c| c.in_fit), "{:?}", r.frf.cases);
+            assert!(r.flags.is_empty(), "{:?}", r.flags);
+        } else {
+            // Both left out: f1 and ζ1 are Kp 0's alone.
+            assert!(r.frf.cases.iter().filter(|c| !c.in_fit).count() == 2, "{:?}", r.frf.cases);
+            assert!(
+                (p.zeta1 - alone.params.zeta1).abs() < 0.01 * alone.zeta1_sigma,
+                "{:?} {:?}",
+                p,
+                alone.params
+            );
+            assert!(
+                (p.first_mode_hz - alone.params.first_mode_hz).abs() < 0.01 * alone.first_mode_sigma_hz,
+                "{:?} {:?}",
+                p,
+                alone.params
+            );
+            assert!(flags_on(&r, &Figure::FirstMode).iter().any(|w| w.contains("left out")), "{:?}", r.flags);
+        }
+    }
+}
+
+/// Gains that raise ζ of the loop to 0.0126 and 0.0177 (peaks 3.60 and 3.63 Hz,
+/// under 8 V of command at the peak: the clamp does not act).
+const KP_A: f64 = 1.0;
+const KP_B: f64 = 3.0;

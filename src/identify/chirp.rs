@@ -18,6 +18,13 @@
 //! The DFT is evaluated only at the bins inside the band asked for, by a
 //! rotating phasor (`O(N)` per bin, no FFT crate needed).
 //!
+//! An H1 average over `m` bins is `Σ H(f_k) |X_k|² / Σ |X_k|²` (with
+//! `Y_k = H(f_k) X_k` for a record that starts and ends at rest), not `H` at
+//! the block's centre: near a resonance narrower than a few blocks the two
+//! differ (ζ₁ read several % high with 4–8 bins). So each point carries its
+//! bins' frequencies and weights `|X_k|²/Σ|X|²` ([`MeasuredFrf::bins`]) and
+//! the FRF fit averages the model over them the same way.
+//!
 //! What comes out is a [`MeasuredFrf`] like a stepped sine's, so
 //! [`super::fit()`] takes it unchanged; each point's `goodness` is the lower of
 //! its coherences and `samples` the number of bins averaged.
@@ -69,6 +76,74 @@ fn dft_bins(channels: &[&[f64]], k0: usize, k1: usize) -> Vec<Vec<Complex64>> {
         }
     }
     out
+}
+
+/// Relative standard errors (each part) of the H1 points `Σ b a*/Σ |a|²` of
+/// output `b` over input `a`, one per block of `m` bins, from the residual
+/// noise pooled over every block rather than from each block's coherence
+/// (a coherence of 2–4 bins is itself so noisy that weighting by it biases
+/// the fit: ζ₁ +1.6 % with 2 bins). Per bin the residual is
+/// `e_k = b_k − H a_k = n_b − H n_a` (white noise on both channels), of
+/// variance `σ_b² + |H|² σ_a²`; a block's `Σ |e_k|²` has `m − 1` degrees of
+/// freedom. `σ_b², σ_a²` are fitted across the blocks by weighted least
+/// squares (twice, the weights from the first pass), and a point's error
+/// is `√((σ_b² + |H|² σ_a²)/(2 Σ |a|²))`. Empty for `m` = 1 (no residual).
+fn pooled_rel_sigmas(a: &[Complex64], b: &[Complex64], m: usize) -> Vec<f64> {
+    if m < 2 {
+        return Vec::new();
+    }
+    // Per block: |H|², Σ|e|²/(m − 1), Σ|a|².
+    let blocks: Vec<(f64, f64, f64, f64)> = a
+        .chunks_exact(m)
+        .zip(b.chunks_exact(m))
+        .map(|(a, b)| {
+            let saa: f64 = a.iter().map(|a| a.norm_sqr()).sum();
+            let h: Complex64 = if saa > 0.0 {
+                a.iter().zip(b).map(|(a, b)| b * a.conj()).sum::<Complex64>() / saa
+            } else {
+                0.0.into()
+            };
+            let e2: f64 = a.iter().zip(b).map(|(a, b)| (b - h * a).norm_sqr()).sum::<f64>() / (m - 1) as f64;
+            (h.norm_sqr(), e2, saa, h.norm())
+        })
+        .collect();
+    let (mut sb, mut sa) = (f64::NAN, 0.0);
+    for pass in 0..2 {
+        // Minimise Σ w (e2 − sb − h2 sa)², w = 1/var(e2) ∝ 1/(sb + h2 sa)².
+        let (mut s00, mut s01, mut s11, mut t0, mut t1) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for &(h2, e2, _, _) in &blocks {
+            let model: f64 =
+                if pass == 0 { e2.max(f64::MIN_POSITIVE) } else { (sb + h2 * sa).max(f64::MIN_POSITIVE) };
+            let w = 1.0 / (model * model);
+            s00 += w;
+            s01 += w * h2;
+            s11 += w * h2 * h2;
+            t0 += w * e2;
+            t1 += w * e2 * h2;
+        }
+        let det = s00 * s11 - s01 * s01;
+        let (b0, a0) = if det > 0.0 {
+            ((t0 * s11 - t1 * s01) / det, (s00 * t1 - s01 * t0) / det)
+        } else {
+            (t0 / s00, 0.0)
+        };
+        (sb, sa) = match (b0 >= 0.0, a0 >= 0.0) {
+            (true, true) => (b0, a0),
+            (true, false) => (t0 / s00, 0.0),
+            (false, _) => (0.0, if s11 > 0.0 { t1 / s11 } else { 0.0 }),
+        };
+    }
+    blocks
+        .iter()
+        .map(|&(h2, _, saa, h)| {
+            let s = ((sb + h2 * sa) / (2.0 * saa)).sqrt();
+            if h > 0.0 && s.is_finite() && s > 0.0 {
+                s / h
+            } else {
+                f64::NAN
+            }
+        })
+        .collect()
 }
 
 /// `x` minus the line through its first and last samples.
@@ -150,17 +225,31 @@ pub fn chirp_frf(
         let g2 = if saa > 0.0 && sbb > 0.0 { sab.norm_sqr() / (saa * sbb) } else { 0.0 };
         (if saa > 0.0 { sab / saa } else { Complex64::new(f64::NAN, f64::NAN) }, g2)
     };
+    let tip_sigma = pooled_rel_sigmas(&x, &y, m);
+    let sensor_sigma = v.as_ref().map(|v| pooled_rel_sigmas(&r, v, m));
     let mut points = Vec::with_capacity(blocks);
+    let mut bins = Vec::with_capacity(blocks);
     for b in 0..blocks {
         let s = b * m..(b + 1) * m;
         let f = (k0 as f64 + b as f64 * m as f64 + 0.5 * (m as f64 - 1.0)) * df;
+        // The H1 average is Σ H_k |B_k|²/Σ |B|² over the block's bins: the
+        // model is averaged with the same weights (no bias from comparing it
+        // at the block's centre).
+        let power: f64 = x[s.clone()].iter().map(|a| a.norm_sqr()).sum();
+        bins.push(
+            s.clone()
+                .map(|k| {
+                    ((k0 + k) as f64 * df, if power > 0.0 { x[k].norm_sqr() / power } else { 1.0 / m as f64 })
+                })
+                .collect::<Vec<(f64, f64)>>(),
+        );
         let (tip, g_tip) = h1(&x[s.clone()], &y[s.clone()]);
-        let (sensor_over_relative, sensor_rel_sigma, sensor_goodness) = match &v {
-            Some(v) => {
+        let (sensor_over_relative, sensor_rel_sigma, sensor_goodness) = match (&v, &sensor_sigma) {
+            (Some(v), Some(ss)) => {
                 let (h, g) = h1(&r[s.clone()], &v[s.clone()]);
-                (Some(h), Some(sigma(g)), Some(g))
+                (Some(h), Some(ss.get(b).copied().unwrap_or_else(|| sigma(g))), Some(g))
             }
-            None => (None, None, None),
+            _ => (None, None, None),
         };
         if !(tip.re.is_finite() && tip.im.is_finite()) {
             return Err(analysis(format!(
@@ -170,7 +259,7 @@ pub fn chirp_frf(
         points.push(MeasuredPoint {
             frequency_hz: f,
             tip_over_base: tip,
-            tip_rel_sigma: sigma(g_tip),
+            tip_rel_sigma: tip_sigma.get(b).copied().unwrap_or_else(|| sigma(g_tip)),
             sensor_over_relative,
             sensor_rel_sigma,
             sensor_goodness,
@@ -193,6 +282,7 @@ pub fn chirp_frf(
         half_power_problem,
         natural_hz,
         settle_s: None,
+        bins,
     })
 }
 

@@ -391,6 +391,12 @@ pub struct MeasuredFrf {
     /// The settling time discarded at the start of each step, s (None for
     /// a chirp): checked against the fitted decay time.
     pub settle_s: Option<f64>,
+    /// For a chirp, the DFT bins each point's tip/base averages, point by
+    /// point: `(frequency Hz, weight)`, the weights `|B_k|²/Σ|B|²` of the H1
+    /// average (they sum to 1), so that the model is averaged over the same
+    /// bins as the estimate. Empty for a stepped sine (each point is at its
+    /// frequency).
+    pub bins: Vec<Vec<(f64, f64)>>,
 }
 
 /// Relative standard error of a fitted sine's phasor (each part): from the
@@ -512,6 +518,7 @@ pub fn stepped_frf(
         half_power_problem,
         natural_hz,
         settle_s: Some(schedule.settle_s),
+        bins: Vec::new(),
     })
 }
 

@@ -39,7 +39,7 @@ use num_complex::Complex64;
 use serde::Serialize;
 
 use super::estimate::{MeasuredFrf, MIN_SENSOR_GOODNESS};
-use super::frf_fit::{case_chi2, fit_frf, least_squares, FrfFitReport};
+use super::frf_fit::{case_chi2, fit_frf, least_squares, left_out_rows, loop_gain_scale, FrfFitReport};
 use super::IdentifyError;
 use crate::measure::half_power;
 use crate::model::frf::ContinuousLoop;
@@ -481,8 +481,14 @@ pub fn fit(
     }
 
     // The estimate: the complex tip/base FRF by weighted least squares.
-    let case_frfs: Vec<&MeasuredFrf> = cases.iter().map(|c| c.0).collect();
-    let frf = fit_frf(base, &case_frfs, &eq25, options.delay_s)?;
+    let all_frfs: Vec<&MeasuredFrf> = cases.iter().map(|c| c.0).collect();
+    // Kp > 0 cases against the Kp = 0 ones, which depend on neither the
+    // actuator coupling χ nor the chain's gain: one that disagrees is named
+    // and left out of f₁ and ζ₁.
+    let (loop_flags, left_out) = loop_cases_against_rest(base, &all_frfs, &eq25, options.delay_s)?;
+    let case_frfs: Vec<&MeasuredFrf> =
+        all_frfs.iter().copied().filter(|f| !left_out.iter().any(|l| std::ptr::eq(*l, *f))).collect();
+    let mut frf = fit_frf(base, &case_frfs, &eq25, options.delay_s)?;
     let params = Params { first_mode_hz: frf.first_mode_hz, zeta1: frf.zeta1, ..eq25 };
     warnings.extend(frf.warnings.iter().map(|w| format!("FRF fit: {w}")));
     let mut flags = Vec::new();
@@ -496,6 +502,8 @@ pub fn fit(
         });
     }
     flags.extend(checks(base, &case_frfs, &frf, &circuit, &params, options));
+    flags.extend(loop_flags);
+    frf.cases.extend(left_out_rows(base, &left_out, &params, frf.participation, options.delay_s));
     if !has_sensor {
         flags.push(Flag {
             figure: Figure::Sensitivity,
@@ -547,6 +555,78 @@ pub fn fit(
         frf,
         flags,
     })
+}
+
+/// The Kp > 0 cases of `frfs` checked against the FRF fit of its Kp = 0
+/// cases (when it has both): a case whose reduced χ² under that fit exceeds
+/// [`CHI2_FLAG`] times theirs (at least 1) disagrees. It is named with the
+/// loop-gain scale that fits it ([`loop_gain_scale`]: χ, or the chain's gain,
+/// off by that factor) and with f₁, ζ₁ of the fit that keeps it, and left
+/// out (the second value) of the fit that gives f₁ and ζ₁.
+fn loop_cases_against_rest<'a>(
+    base: &ModalModel,
+    frfs: &[&'a MeasuredFrf],
+    start: &Params,
+    delay_s: f64,
+) -> Result<(Vec<Flag>, Vec<&'a MeasuredFrf>), IdentifyError> {
+    let rest: Vec<&MeasuredFrf> = frfs.iter().copied().filter(|f| f.kp == 0.0).collect();
+    let mut flags = Vec::new();
+    let mut left_out = Vec::new();
+    if rest.is_empty() || rest.len() == frfs.len() {
+        return Ok((flags, left_out));
+    }
+    let reference = fit_frf(base, &rest, start, delay_s)?;
+    let p0 = Params { first_mode_hz: reference.first_mode_hz, zeta1: reference.zeta1, ..*start };
+    let limit = CHI2_FLAG * reference.chi2_reduced.max(1.0);
+    for &f in frfs.iter().filter(|f| f.kp > 0.0) {
+        let chi = case_chi2(base, f, &p0, reference.participation, delay_s);
+        if chi.is_finite() && chi <= limit {
+            continue;
+        }
+        left_out.push(f);
+        let gain = match loop_gain_scale(base, f, &p0, reference.participation, delay_s) {
+            Some((g, sigma, chi_g)) => format!(
+                "a loop gain {g:.3} ± {sigma:.3} × the model's fits it ({:.1}× its errors): the actuator \
+                 coupling χ (the patch's constants) or the chain's gain is likely {:+.0} % off the profile's",
+                chi_g.sqrt(),
+                100.0 * (g - 1.0)
+            ),
+            None => {
+                "no loop-gain scale fits it either: the chain is not the linear loop at this gain, or the \
+                 actuator coupling χ is far off"
+                    .into()
+            }
+        };
+        flags.push(Flag {
+            figure: Figure::Case { kp: f.kp, source: f.source.display().to_string() },
+            text: format!(
+                "{} (Kp {}) disagrees with the Kp 0 case(s): the model fitted to them leaves it residuals {:.1}× its \
+                 points' standard errors (theirs {:.1}×); at Kp > 0 the model's loop gain is in play, and {gain}. \
+                 Left out of f1 and ζ1, which are the fit without it",
+                f.source.display(),
+                f.kp,
+                chi.sqrt(),
+                reference.chi2_reduced.sqrt()
+            ),
+        });
+    }
+    if !left_out.is_empty() {
+        // What the left-out cases would have made of f₁ and ζ₁.
+        if let Ok(with) = fit_frf(base, frfs, start, delay_s) {
+            let names: Vec<String> = left_out.iter().map(|f| format!("Kp {}", f.kp)).collect();
+            flags.push(Flag {
+                figure: Figure::FirstMode,
+                text: format!(
+                    "{} left out (disagreeing with the Kp 0 case(s), below): with them the fit would give f1 \
+                 {:.4} Hz and ζ1 {:.5}",
+                    names.join(", "),
+                    with.first_mode_hz,
+                    with.zeta1
+                ),
+            });
+        }
+    }
+    Ok((flags, left_out))
 }
 
 /// The checks of a fit, each a warning on the figure it concerns: the
@@ -607,7 +687,12 @@ fn checks(
         }
     }
     // Several cases: each against the fit of the others (leave one out).
-    for (i, c) in frf.cases.iter().enumerate().filter(|_| frf.cases.len() > 1) {
+    // (Kp > 0 cases were checked against the Kp = 0 ones already when there
+    // are any.)
+    let has_rest = frfs.iter().any(|f| f.kp == 0.0);
+    for (i, c) in
+        frf.cases.iter().enumerate().filter(|(_, c)| frf.cases.len() > 1 && !(has_rest && c.kp > 0.0))
+    {
         let others: Vec<&MeasuredFrf> =
             frfs.iter().enumerate().filter(|(k, _)| *k != i).map(|(_, f)| *f).collect();
         let Ok(without) = fit_frf(base, &others, params, options.delay_s) else { continue };
@@ -936,6 +1021,7 @@ mod tests {
             half_power_problem: None,
             natural_hz: None,
             settle_s: None,
+            bins: Vec::new(),
         };
         let c = fit_circuit(&[case(0.0), case(100.0), case(200.0)], 5.0, None).expect("fit");
         assert!((c.corner_hz - 2.2).abs() < 1e-6, "{c:?}");

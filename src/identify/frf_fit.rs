@@ -132,6 +132,9 @@ pub struct FrfCaseResidual {
     /// The case fits `−H` (the tip's sign flipped) much better than `H` at
     /// the starting values.
     pub sign_flipped: bool,
+    /// Whether the case is in the fit (a Kp > 0 case that disagrees with the
+    /// Kp = 0 ones is left out, and its row is under the fit of the others).
+    pub in_fit: bool,
 }
 
 /// The FRF fit.
@@ -165,8 +168,30 @@ pub fn model_with(base: &ModalModel, params: &Params, participation: f64) -> Mod
     m
 }
 
-/// A point of the fit: `(f, H, σ per part)`.
-type Point = (f64, Complex64, f64);
+/// A point of the fit.
+#[derive(Debug, Clone)]
+struct Point {
+    f: f64,
+    h: Complex64,
+    /// σ per part.
+    s: f64,
+    /// The frequencies and weights the estimate averages (a chirp's DFT
+    /// bins, [`MeasuredFrf::bins`]); empty: the point is at `f`.
+    bins: Vec<(f64, f64)>,
+}
+
+impl Point {
+    /// The model's tip/base as this point measures it: at its frequency, or
+    /// averaged over its bins with the estimate's weights.
+    fn model(&self, lp: &ContinuousLoop, kp: f64, delay_s: f64) -> Complex64 {
+        if self.bins.is_empty() {
+            lp.response_delayed(kp, self.f, delay_s).tip_over_base
+        } else {
+            self.bins.iter().map(|&(f, w)| w * lp.response_delayed(kp, f, delay_s).tip_over_base).sum()
+        }
+    }
+}
+
 /// A case of the fit: its Kp and points.
 type Case = (f64, Vec<Point>);
 
@@ -174,14 +199,16 @@ type Case = (f64, Vec<Point>);
 fn usable_points(frf: &MeasuredFrf) -> Vec<Point> {
     frf.points
         .iter()
-        .filter_map(|p| {
+        .enumerate()
+        .filter_map(|(i, p)| {
             let h = p.tip_over_base;
             let s = (p.tip_rel_sigma * h.norm()).max(1e-9 * h.norm());
-            (h.norm().is_finite() && h.norm() > 0.0 && s.is_finite() && s > 0.0).then_some((
-                p.frequency_hz,
+            (h.norm().is_finite() && h.norm() > 0.0 && s.is_finite() && s > 0.0).then(|| Point {
+                f: p.frequency_hz,
                 h,
                 s,
-            ))
+                bins: frf.bins.get(i).cloned().unwrap_or_default(),
+            })
         })
         .collect()
 }
@@ -194,12 +221,12 @@ fn case_residuals(model: &ModalModel, cases: &[Case], delay_s: f64, sign: &[f64]
         .zip(sign)
         .map(|((kp, pts), &sgn)| {
             let mut r = Vec::with_capacity(2 * pts.len());
-            for &(f, h, s) in pts {
-                let m = lp.response_delayed(*kp, f, delay_s).tip_over_base;
+            for p in pts {
+                let m = p.model(&lp, *kp, delay_s);
                 if !(m.re.is_finite() && m.im.is_finite()) {
                     return None;
                 }
-                let d = (sgn * h - m) / s;
+                let d = (sgn * p.h - m) / p.s;
                 r.push(d.re);
                 r.push(d.im);
             }
@@ -259,33 +286,7 @@ pub fn fit_frf(
     let (params, participation) = with(&ls.x);
     let model = model_with(base, &params, participation);
     let per_case = case_residuals(&model, &cases, delay_s, &ones).unwrap_or_default();
-    let lp = ContinuousLoop::new(&model);
-    let case_rows = frfs
-        .iter()
-        .zip(&cases)
-        .zip(&per_case)
-        .zip(&sign_flipped)
-        .map(|(((frf, (kp, pts)), r), &flip)| {
-            let n = pts.len().max(1) as f64;
-            let rel = (pts
-                .iter()
-                .map(|&(f, h, _)| {
-                    ((h - lp.response_delayed(*kp, f, delay_s).tip_over_base).norm() / h.norm()).powi(2)
-                })
-                .sum::<f64>()
-                / n)
-                .sqrt();
-            FrfCaseResidual {
-                kp: *kp,
-                source: frf.source.display().to_string(),
-                points: pts.len(),
-                chi2_reduced: sum2(r) / (2.0 * n),
-                rms_relative_residual: rel,
-                outliers: r.chunks(2).filter(|c| c.iter().any(|v| v.abs() > 4.0)).count(),
-                sign_flipped: flip,
-            }
-        })
-        .collect();
+    let case_rows = rows(frfs, &cases, &per_case, &model, &sign_flipped, delay_s, true);
     let m = per_case.iter().map(Vec::len).sum::<usize>();
     Ok(FrfFitReport {
         first_mode_hz: params.first_mode_hz,
@@ -303,6 +304,91 @@ pub fn fit_frf(
         converged: ls.converged,
         warnings: id.warnings,
     })
+}
+
+/// One row per case: its residuals `r` under `model` and whether its sign
+/// looked flipped.
+fn rows(
+    frfs: &[&MeasuredFrf],
+    cases: &[Case],
+    per_case: &[Vec<f64>],
+    model: &ModalModel,
+    sign_flipped: &[bool],
+    delay_s: f64,
+    in_fit: bool,
+) -> Vec<FrfCaseResidual> {
+    let lp = ContinuousLoop::new(model);
+    let sum2 = |r: &Vec<f64>| r.iter().map(|v| v * v).sum::<f64>();
+    frfs.iter()
+        .zip(cases)
+        .zip(per_case)
+        .zip(sign_flipped)
+        .map(|(((frf, (kp, pts)), r), &flip)| {
+            let n = pts.len().max(1) as f64;
+            let rel = (pts
+                .iter()
+                .map(|p| ((p.h - p.model(&lp, *kp, delay_s)).norm() / p.h.norm()).powi(2))
+                .sum::<f64>()
+                / n)
+                .sqrt();
+            FrfCaseResidual {
+                kp: *kp,
+                source: frf.source.display().to_string(),
+                points: pts.len(),
+                chi2_reduced: sum2(r) / (2.0 * n),
+                rms_relative_residual: rel,
+                outliers: r.chunks(2).filter(|c| c.iter().any(|v| v.abs() > 4.0)).count(),
+                sign_flipped: flip,
+                in_fit,
+            }
+        })
+        .collect()
+}
+
+/// Rows of cases left out of a fit, under the fitted `params` and
+/// `participation` (`in_fit` false, sign not checked).
+pub fn left_out_rows(
+    base: &ModalModel,
+    frfs: &[&MeasuredFrf],
+    params: &Params,
+    participation: f64,
+    delay_s: f64,
+) -> Vec<FrfCaseResidual> {
+    let cases: Vec<Case> = frfs.iter().map(|f| (f.kp, usable_points(f))).collect();
+    let model = model_with(base, params, participation);
+    let ones = vec![1.0; cases.len()];
+    let per_case =
+        case_residuals(&model, &cases, delay_s, &ones).unwrap_or_else(|| vec![vec![f64::NAN]; cases.len()]);
+    rows(frfs, &cases, &per_case, &model, &vec![false; cases.len()], delay_s, false)
+}
+
+/// The scale of a case's loop gain that fits it best with f₁, ζ₁ and the
+/// participation held at `params`, `participation`: at Kp > 0 the model's
+/// loop gain is `Kp·χ·s` (the actuator coupling χ, the sensor's s), and with
+/// s from the sensor circuit's fit, a χ off by a factor `g` is the loop gain
+/// off by `g` (exactly: the actuator's path scales by `g`). Returns
+/// `(g, σ_g, reduced χ² at g)`, None where it cannot be fitted.
+pub fn loop_gain_scale(
+    base: &ModalModel,
+    frf: &MeasuredFrf,
+    params: &Params,
+    participation: f64,
+    delay_s: f64,
+) -> Option<(f64, f64, f64)> {
+    if frf.kp <= 0.0 {
+        return None;
+    }
+    let pts = usable_points(frf);
+    let model = model_with(base, params, participation);
+    let residuals = |x: &[f64]| {
+        case_residuals(&model, &[(frf.kp * x[0].exp(), pts.clone())], delay_s, &[1.0])
+            .map(|mut r| r.remove(0))
+    };
+    let ls = least_squares(residuals, &[0.0]).ok()?;
+    let id = identifiability(&["loop_gain"], |x| residuals(x).unwrap_or_default(), &ls.x);
+    let g = ls.x[0].exp();
+    let n = pts.len().max(1) as f64;
+    (ls.converged && g.is_finite()).then_some((g, g * id.sigmas[0], ls.ssr / (2.0 * n)))
 }
 
 #[cfg(test)]
