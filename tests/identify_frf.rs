@@ -696,3 +696,96 @@ fn an_actuator_coupling_30_percent_off_is_named_on_the_kp_cases_and_leaves_kp0_a
 /// under 8 V of command at the peak: the clamp does not act).
 const KP_A: f64 = 1.0;
 const KP_B: f64 = 3.0;
+
+/// The issue's case: 5.1 Hz, ζ1 0.003 (decay time 10.4 s), the Pi chain's
+/// reading (0 below the 0.6 V diode drop, s0 − s1), 21 steps of 0.01 Hz over
+/// the 0.031 Hz half-power band, 54 s (5.2 decay times) of settle in 62 s.
+const PI_F1_HZ: f64 = 5.1;
+const PI_ZETA1: f64 = 0.003;
+const PI_SWEEP: Sweep = Sweep { start_hz: 5.0, stop_hz: 5.2, steps: 21, dwell_s: 62.0, settle_s: 54.0 };
+/// 25 µm of base: 4.5 mm of tip and 6.8 V of sensor at the peak.
+const PI_BASE_M: f64 = 2.5e-5;
+const PI_BENCH: Bench = Bench {
+    zeta1: PI_ZETA1,
+    f1_hz: PI_F1_HZ,
+    base_m: PI_BASE_M,
+    // The 3× noise of the seeds test relative to the base amplitude: 26 %
+    // of it per sample on the base, 86 % on the tip; 30 mV on the sensor.
+    noise: (0.26 * PI_BASE_M, 0.86 * PI_BASE_M, 0.03),
+    diode_drop_v: Some(0.6),
+    ..BENCH
+};
+
+#[test]
+fn held_out_pi_chain_recordings_give_zeta1_within_1_5_percent_on_every_seed() {
+    let (_, model) = start_model_at(5.0, 0.004);
+    let pg = phi_gamma(&model);
+    let mut rows = Vec::new();
+    for seed in [1u64, 2, 3, 4, 5] {
+        let text = simulate(PI_SWEEP, Bench { seed, ..PI_BENCH }, pg);
+        let frf = frf_of("pi_kp0.csv", &text, PI_SWEEP, 0.0, SensorSignal::ReadDifference);
+        let r = fit_of(&model, &[frf], Some(0.6));
+        let (p, c) = (r.params, r.circuit);
+        let (ez, ef, es) = (
+            p.zeta1 / PI_ZETA1 - 1.0,
+            p.first_mode_hz / PI_F1_HZ - 1.0,
+            c.volts_per_tip_metre / S_V_PER_M - 1.0,
+        );
+        rows.push(format!(
+            "seed {seed}: ζ1 {:+.2} % ± {:.2} %, f1 {:+.4} % ± {:.4} %, S {:+.2} % ({} points near the dead zone left \
+             out), half-power ζ1 {:+.2} %, √χ² {:.2}",
+            100.0 * ez,
+            100.0 * r.zeta1_sigma / PI_ZETA1,
+            100.0 * ef,
+            100.0 * r.first_mode_sigma_hz / PI_F1_HZ,
+            100.0 * es,
+            c.near_dead_zone,
+            100.0 * (r.eq25_zeta1 / PI_ZETA1 - 1.0),
+            r.frf.chi2_reduced.sqrt()
+        ));
+        eprintln!("{}", rows.last().expect("row"));
+        assert!(ez.abs() < 0.015 && ef.abs() < 0.001, "{rows:#?}");
+        assert!((p.zeta1 - PI_ZETA1).abs() < 3.0 * r.zeta1_sigma, "{rows:#?}");
+        // S within 2 % (the points near the drop left out, and said).
+        assert!(es.abs() < 0.02, "{rows:#?}");
+        assert!(
+            c.near_dead_zone > 0
+                && flags_on(&r, &Figure::Sensitivity)
+                    .iter()
+                    .any(|w| w.contains("dead zone") && w.contains("left out")),
+            "{:?}",
+            r.flags
+        );
+        assert!(flags_on(&r, &Figure::Zeta1).is_empty(), "{:?}", r.flags);
+    }
+    // A sensor peak near the drop (S/9: 0.75 V at the peak): S within 2 % or
+    // the dead zone named on the sensitivity line.
+    let weak = Bench { sensor_v_per_m: S_V_PER_M / 9.0, ..PI_BENCH };
+    let frf =
+        frf_of("weak_kp0.csv", &simulate(PI_SWEEP, weak, pg), PI_SWEEP, 0.0, SensorSignal::ReadDifference);
+    let r = fit_of(&model, &[frf], Some(0.6));
+    let es = r.circuit.volts_per_tip_metre / (S_V_PER_M / 9.0) - 1.0;
+    eprintln!("peak near the drop: S {:+.1} %, flags {:?}", 100.0 * es, flags_on(&r, &Figure::Sensitivity));
+    assert!(
+        es.abs() < 0.02 || flags_on(&r, &Figure::Sensitivity).iter().any(|w| w.contains("dead zone")),
+        "{:?}",
+        r.flags
+    );
+    // A settle of 3 decay times (31 s in 39 s): flagged on ζ1.
+    let short = Sweep { settle_s: 31.0, dwell_s: 39.0, ..PI_SWEEP };
+    let frf =
+        frf_of("short_kp0.csv", &simulate(short, PI_BENCH, pg), short, 0.0, SensorSignal::ReadDifference);
+    let r = fit_of(&model, &[frf], Some(0.6));
+    eprintln!(
+        "settle 3τ: ζ1 {:+.2} %, flags {:?}",
+        100.0 * (r.params.zeta1 / PI_ZETA1 - 1.0),
+        flags_on(&r, &Figure::Zeta1)
+    );
+    assert!(
+        flags_on(&r, &Figure::Zeta1)
+            .iter()
+            .any(|w| w.contains("transient left") && w.contains("settle time 31 s")),
+        "{:?}",
+        r.flags
+    );
+}

@@ -38,7 +38,7 @@ use nalgebra::{DMatrix, SymmetricEigen};
 use num_complex::Complex64;
 use serde::Serialize;
 
-use super::estimate::{MeasuredFrf, MIN_SENSOR_GOODNESS};
+use super::estimate::{MeasuredFrf, MeasuredPoint, MIN_SENSOR_GOODNESS};
 use super::frf_fit::{case_chi2, fit_frf, least_squares, left_out_rows, loop_gain_scale, FrfFitReport};
 use super::IdentifyError;
 use crate::measure::half_power;
@@ -384,7 +384,23 @@ pub fn fit(
     // Without any sensor voltage (recordings of time, base and tip only) the
     // circuit is the profile's: Kp = 0 cases do not depend on it.
     let has_sensor = frfs.iter().flat_map(|f| &f.points).any(|p| p.sensor_over_relative.is_some());
-    let circuit = if has_sensor {
+    // Sensor points the circuit fit could use, and those read near the
+    // rectifier's dead zone: with fewer than 3 usable (a reading mostly in
+    // the dead zone fits with a low goodness), the circuit stays the
+    // profile's and the sensitivity line says why.
+    let sensor_points: Vec<&MeasuredPoint> =
+        frfs.iter().flat_map(|f| &f.points).filter(|p| p.sensor_over_relative.is_some()).collect();
+    let usable =
+        sensor_points.iter().filter(|p| p.sensor_goodness.is_some_and(|g| g >= MIN_SENSOR_GOODNESS)).count();
+    let near_drop = match options.dead_zone_v {
+        Some(d) if d > 0.0 => sensor_points
+            .iter()
+            .filter(|p| p.sensor_amplitude_v.is_some_and(|a| a < DEAD_ZONE_MARGIN * d))
+            .count(),
+        _ => 0,
+    };
+    let unfitted_circuit = has_sensor && usable < 3 && near_drop > 0;
+    let circuit = if has_sensor && !unfitted_circuit {
         fit_circuit(frfs, options.initial.corner_hz, options.dead_zone_v)?
     } else {
         CircuitFit {
@@ -504,6 +520,19 @@ pub fn fit(
     flags.extend(checks(base, &case_frfs, &frf, &circuit, &params, options));
     flags.extend(loop_flags);
     frf.cases.extend(left_out_rows(base, &left_out, &params, frf.participation, options.delay_s));
+    if unfitted_circuit {
+        flags.push(Flag {
+            figure: Figure::Sensitivity,
+            text: format!(
+                "the sensor circuit is the profile's, not fitted: {near_drop} of {} sensor point(s) read below \
+                 {DEAD_ZONE_MARGIN}× the rectifier's dead zone ({} V), where the reading is mostly 0, and only {usable} \
+                 fit with goodness ≥ {MIN_SENSOR_GOODNESS} (3 needed): a larger excitation, or a chain without the \
+                 dead zone, gives S",
+                sensor_points.len(),
+                options.dead_zone_v.unwrap_or(f64::NAN)
+            ),
+        });
+    }
     if !has_sensor {
         flags.push(Flag {
             figure: Figure::Sensitivity,
