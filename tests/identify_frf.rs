@@ -74,6 +74,9 @@ struct Bench {
     chirp: Option<(f64, f64, f64)>,
     /// The control loop: `u = Kp·v` clamped.
     control: Option<Control>,
+    /// The integration step without a loop, s (a whole number of them per
+    /// recorded row).
+    step_s: f64,
 }
 
 /// A sampled loop at `SAMPLE_RATE_HZ` as the bench's: the reading `v` (plus
@@ -102,6 +105,7 @@ const BENCH: Bench = Bench {
     sensor_sign: 1.0,
     chirp: None,
     control: None,
+    step_s: 1e-3,
 };
 
 struct Gauss(u64);
@@ -145,8 +149,8 @@ fn start_model_at(first_mode_hz: f64, zeta1: f64) -> (String, ModalModel) {
 fn simulate(sweep: Sweep, bench: Bench, phi_gamma: f64) -> String {
     let (w1, wc) = (TAU * bench.f1_hz, TAU * CORNER_HZ);
     // Integrated at the loop's rate when there is one (so that u changes on
-    // the step boundaries), else at 1 kHz.
-    let dt = if bench.control.is_some() { 1.0 / SAMPLE_RATE_HZ } else { 1e-3 };
+    // the step boundaries), else at `step_s`.
+    let dt = if bench.control.is_some() { 1.0 / SAMPLE_RATE_HZ } else { bench.step_s };
     let per_row = (1.0 / (RATE_HZ * dt)).round() as usize;
     let grid_s = match bench.chirp {
         Some((_, _, duration)) => duration,
@@ -713,6 +717,8 @@ const PI_BENCH: Bench = Bench {
     // of it per sample on the base, 86 % on the tip; 30 mV on the sensor.
     noise: (0.26 * PI_BASE_M, 0.86 * PI_BASE_M, 0.03),
     diode_drop_v: Some(0.6),
+    // RK4 at 500 Hz: its numerical damping at ω·h = 0.064 is ζ ~ 1e-8.
+    step_s: 2e-3,
     ..BENCH
 };
 
