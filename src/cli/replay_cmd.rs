@@ -83,8 +83,18 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
             || "no fault".to_string(),
             |f| format!("first fault at {} s (row {}): {} — {}", f.time_s, f.tick, f.kind, f.message),
         );
+        let law = match summary.law {
+            avc_tui::control::LawStatus::P => String::new(),
+            avc_tui::control::LawStatus::Observer { authority, nis } => {
+                format!(", observer law (authority {authority:.2}, innovation average {nis:.2})")
+            }
+            avc_tui::control::LawStatus::FellBack { since_s, nis } => format!(
+                ", observer law fell back to P at {since_s:.3} s (innovation average {nis:.1}: the recording \
+                 does not answer the observer's commands as its model expects)"
+            ),
+        };
         print_out(&format!(
-            "{} ticks at Kp {}, highest duty {:.3} ({:.1} V); {fault}\nwrote {}\n",
+            "{} ticks at Kp {}{law}, highest duty {:.3} ({:.1} V); {fault}\nwrote {}\n",
             summary.ticks,
             summary.kp,
             summary.max_duty,

@@ -184,9 +184,22 @@ fn frf_plots(profile: &Profile, model: &ModalModel, e: &Experiment, rows: &[&Res
     let hi = freqs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let grid = linear_grid(lo, hi, CURVE_POINTS).unwrap_or_default();
     let kps: Vec<f64> = rows.iter().map(|r| r.kp).collect();
-    let continuous = ContinuousLoop::new(model).sweep(&kps, &grid);
     let rate = profile.controller.sample_rate_hz;
-    let sampled = SampledLoop::new(model, 1.0 / rate).map(|s| s.sweep(&kps, &grid)).unwrap_or_default();
+    // The analytical curves of the law the bench ran: P's sampled and
+    // continuous loops, or the observer law's sampled loop where it is linear
+    // (it has no continuous counterpart: the observer is discrete).
+    let observer = profile.controller.law == crate::profile::ControlLaw::Observer;
+    let (sampled, continuous, sampled_name) = if observer {
+        let curves = crate::control::Controller::observer_for_profile(model, profile)
+            .ok()
+            .and_then(|o| crate::control::ObserverLoop::new(model, &o, 1.0 / rate).ok())
+            .map(|l| l.sweep(&kps, &grid))
+            .unwrap_or_default();
+        (curves, Vec::new(), "observer law's loop")
+    } else {
+        let sampled = SampledLoop::new(model, 1.0 / rate).map(|s| s.sweep(&kps, &grid)).unwrap_or_default();
+        (sampled, ContinuousLoop::new(model).sweep(&kps, &grid), "sampled loop")
+    };
     let quantities = [
         Quantity {
             title: format!(
@@ -218,7 +231,7 @@ fn frf_plots(profile: &Profile, model: &ModalModel, e: &Experiment, rows: &[&Res
             let kp = r.kp;
             let mut reference_phase: Vec<(f64, f64)> = Vec::new();
             for (name, curves, style) in [
-                (format!("Kp {kp} sampled loop ({rate} Hz)"), &sampled, Style::Line),
+                (format!("Kp {kp} {sampled_name} ({rate} Hz)"), &sampled, Style::Line),
                 (format!("Kp {kp} continuous loop"), &continuous, Style::Dashed),
             ] {
                 let Some(curve) = curves.get(g) else { continue };

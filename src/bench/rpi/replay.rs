@@ -28,7 +28,7 @@ use serde::Serialize;
 use super::bench::{RpiBench, RpiConfig};
 use super::io::mock::{MockAdc, MockEnablePin, MockPwm};
 use crate::bench::BenchError;
-use crate::control::{Clock, ControlLoop, Controller};
+use crate::control::{Clock, ControlLoop, Controller, LawStatus};
 use crate::profile::{Chain, Profile};
 
 /// Most missed slots accepted on one row: a stall of 10⁹ periods is days.
@@ -82,6 +82,10 @@ pub struct ReplaySummary {
     pub max_actuator_v: f64,
     pub kp: f64,
     pub deadband_codes: u16,
+    /// The law at the end of the replay (P, the observer, or the observer
+    /// fallen back to P: a recording does not answer the observer's commands,
+    /// so its innovations may well say so).
+    pub law: LawStatus,
 }
 
 const COLUMNS: [&str; 5] = ["time_s", "code0", "code1", "liveness", "missed_slots"];
@@ -288,7 +292,10 @@ pub fn replay(profile: &Profile, rows: &[CodeRow]) -> Result<(Vec<ReplayTick>, R
     let pwm = [MockPwm::new(0), MockPwm::new(1)];
     let en = MockEnablePin::new();
     let bench = RpiBench::new(adc, pwm.clone(), Some(Box::new(en.clone())), config)?;
-    let controller = Controller::from_profile(&profile.controller)
+    // The profile's law, the observer built on the profile's model.
+    let model = crate::model::build::build_model(profile)
+        .map_err(|e| BenchError::Device { device: "model".into(), message: e.to_string() })?;
+    let controller = Controller::for_profile(&model, profile)
         .map_err(|e| BenchError::Device { device: "controller".into(), message: e.to_string() })?;
     let kp = controller.kp();
     let jump = Arc::new(Mutex::new(Duration::ZERO));
@@ -305,6 +312,7 @@ pub fn replay(profile: &Profile, rows: &[CodeRow]) -> Result<(Vec<ReplayTick>, R
     let period = Duration::from_secs_f64(1.0 / rate);
     let mut ticks = Vec::with_capacity(rows.len());
     let mut first_fault: Option<FirstFault> = None;
+    let mut law = LawStatus::P;
     for (k, row) in rows.iter().enumerate() {
         let mut fault_now = None;
         if let Some(l) = lp.as_mut() {
@@ -315,6 +323,7 @@ pub fn replay(profile: &Profile, rows: &[CodeRow]) -> Result<(Vec<ReplayTick>, R
             } else {
                 *lock(&jump) = Duration::ZERO;
             }
+            law = l.controller().law_status();
             if let Err(e) = l.tick() {
                 let kind = l.bench().last_fault().map_or("device", |f| f.kind());
                 fault_now =
@@ -336,6 +345,7 @@ pub fn replay(profile: &Profile, rows: &[CodeRow]) -> Result<(Vec<ReplayTick>, R
             fault: first_fault.as_ref().map(|f| f.kind),
         });
     }
+    let law = lp.as_ref().map_or(law, |l| l.controller().law_status());
     drop(lp);
     let max_duty = ticks.iter().flat_map(|t| t.duty).fold(0.0, f64::max);
     let deadband_codes = match &profile.chain {
@@ -349,6 +359,7 @@ pub fn replay(profile: &Profile, rows: &[CodeRow]) -> Result<(Vec<ReplayTick>, R
         max_actuator_v: conversion.volts_for_duty(max_duty),
         kp,
         deadband_codes,
+        law,
     };
     Ok((ticks, summary))
 }
