@@ -332,3 +332,49 @@ fn the_figures_svg_draws_each_figure_and_overwrites_only_its_own_plot() {
     assert_eq!(r.status.code(), Some(2), "{}", String::from_utf8_lossy(&r.stderr));
     assert!(!never.exists(), "nothing may be written on bad input");
 }
+
+/// The fit states its final simplex, its standard errors from the local
+/// curvature, and a second search from 10 % off the optimum. γ_v alone with
+/// the sensitivity free: γ_v ∝ 1/S, so a 1 % error in the figure moves S by
+/// exactly 1 % (d ln γ_v / d ln S = −1), and the restart finds the same S.
+/// With the corner free too only S·|jω/(jω + ω_c)| is fixed: the restart
+/// stops elsewhere along the valley, and the fit says so.
+#[test]
+fn the_figures_fit_states_its_simplex_errors_and_restart() {
+    let profile = cheap_shaker();
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("profiles");
+    let text =
+        figures_text(&[("gamma", "gamma_v", "mm/V", "rpi", 0.0)]).replace("value = 1.0", "value = 0.9");
+    let set = FigureSet::parse(&text, Path::new("g.toml")).expect("parse");
+    let (figs, _) = applicable(&profile, &set);
+    let start = current_values(&profile).expect("values");
+    let one = fit_figures(
+        &profile,
+        &dir,
+        &figs,
+        &FiguresOptions { free: vec![Unknown::Sensitivity], start: start.clone(), max_iters: 500 },
+    )
+    .expect("fit");
+    assert!(one.converged, "{one:?}");
+    assert!(one.simplex_size > 0.0 && one.simplex_size < 1e-3, "final simplex {:e}", one.simplex_size);
+    assert!((one.sigmas_per_percent[0] - 0.01).abs() < 1e-4, "{:?}", one.sigmas_per_percent);
+    assert!(one.residual_scale.is_nan(), "one figure, one unknown: no residual scatter");
+    let r = one.restart.as_ref().expect("a restart");
+    assert!(r.converged && r.agrees, "{r:?}");
+    let (u, shift, tolerance) = r.shifts[0];
+    assert_eq!(u, Unknown::Sensitivity);
+    assert!(shift <= tolerance && tolerance >= 1e-3, "{r:?}");
+    assert!(((r.start[&u] / one.values[&u]).ln() - 0.1).abs() < 1e-9, "started 10 % (in ln) up: {r:?}");
+    assert!(one.warnings.is_empty(), "{:?}", one.warnings);
+
+    let two = fit_figures(
+        &profile,
+        &dir,
+        &figs,
+        &FiguresOptions { free: vec![Unknown::Sensitivity, Unknown::Corner], start, max_iters: 500 },
+    )
+    .expect("fit");
+    let r = two.restart.as_ref().expect("a restart");
+    assert!(!r.agrees, "{r:?}");
+    assert!(two.warnings.iter().any(|w| w.contains("stopped elsewhere")), "{:?}", two.warnings);
+}

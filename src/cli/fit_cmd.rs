@@ -14,19 +14,17 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use clap::{Args, ValueEnum};
 
+use avc_tui::identify::profile_edit::{edit_profile, recording_fit_values, recording_provenance};
+use avc_tui::identify::stages::{self, StageError};
 use avc_tui::identify::{
-    chirp_frf, fit_eq25_with_circuit, fit_lambda, schedule_run, sweep_alignment, ChirpOptions,
-    InsertedSource, LambdaFit,
-};
-use avc_tui::identify::{
-    fit, free_decay, gamma_v, line_fit, model_tip_over_base, stepped_frf, Figure, FitOptions, FitReport,
-    IdentifyError, MeasuredFrf, Params, Recording, SensorSignal, StepSchedule,
+    fit, free_decay, gamma_v, line_fit, model_tip_over_base, stepped_frf, ChirpOptions, Figure, FitOptions,
+    FitReport, IdentifyError, LambdaFit, MeasuredFrf, Params, Recording, SensorSignal, StepSchedule,
 };
 use avc_tui::model::build::build_model;
 use avc_tui::profile::load::{parse_profile, read_input_text};
-use avc_tui::profile::{resolve_profile_path, Excitation, ExperimentKind, Profile, ProfileError};
+use avc_tui::profile::{resolve_profile_path, ProfileError};
 use avc_tui::report::{
-    check_distinct, check_not_input, LinePlot, OutputFile, OwnMark, ReportError, Series, Style, SIGNATURE,
+    check_distinct, check_not_input, LinePlot, OutputFile, OwnMark, ReportError, Series, Style,
 };
 
 use super::UsageError;
@@ -114,7 +112,7 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
         .map_err(|error| ProfileError::Io { path: profile_path.clone(), error })?;
     let profile = parse_profile(&profile_text, &profile_path)?;
     if let Some(band) = &args.chirp_band {
-        chirp_band(band, profile.controller.sample_rate_hz)?;
+        stages::chirp_band(band, profile.controller.sample_rate_hz).map_err(stage_error)?;
     }
     check_inputs(args)?;
     let (out_file, svg_file) = check_fit_outputs(args)?;
@@ -122,7 +120,7 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
     let schedule = if args.recordings.is_empty() {
         StepSchedule::linear(1.0, 1.0, 1, 1.0, 0.0)?
     } else {
-        schedule(&profile, args.experiment.as_deref())?
+        stages::schedule(&profile, args.experiment.as_deref()).map_err(stage_error)?
     };
     let sensor = match args.sensor {
         SensorArg::Auto => SensorSignal::for_chain(profile.chain.kind_name()),
@@ -135,8 +133,22 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
     for spec in &args.recordings {
         let (path, kp) = recording_spec(spec)?;
         let rec = Recording::from_file(&path).map_err(bad)?;
-        let (rec, grid) = aligned(rec, &schedule)?;
-        let ran = ran_schedule(&profile, args, &grid, &rec, kp)?;
+        let (rec, grid, notes) = stages::aligned(rec, &schedule);
+        for n in &notes {
+            outln!("{n}");
+        }
+        let (ran, note) = stages::ran_schedule(
+            &profile,
+            args.experiment.as_deref(),
+            args.summary.as_deref(),
+            &grid,
+            &rec,
+            kp,
+        )
+        .map_err(stage_error)?;
+        if let Some(n) = note {
+            outln!("{n}");
+        }
         // A recording of time, base and tip only is read without its sensor.
         let with_sensor = rec.sensor_v(sensor).is_ok().then_some(sensor);
         if with_sensor.is_none() {
@@ -151,7 +163,18 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
         }
         frfs.push(stepped_frf(&rec, &ran, kp, with_sensor).map_err(bad)?);
     }
-    frfs.extend(chirp_frfs(&profile, args, sensor)?);
+    if !args.chirps.is_empty() {
+        let (from_hz, to_hz) =
+            stages::chirp_band_of(&profile, args.chirp_band.as_deref()).map_err(stage_error)?;
+        let options = ChirpOptions { from_hz, to_hz, bins_per_point: args.chirp_bins as usize };
+        for spec in &args.chirps {
+            let (path, kp) = recording_spec(spec)?;
+            let rec = Recording::from_file(&path).map_err(bad)?;
+            let (frf, note) = stages::chirp_stage(&rec, kp, sensor, &options).map_err(stage_error)?;
+            outln!("{note}");
+            frfs.push(frf);
+        }
+    }
     let mut decays = Vec::new();
     for path in &args.decays {
         let rec = Recording::from_file(path).map_err(bad)?;
@@ -169,8 +192,12 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
         dead_zone_v,
     };
     let report = fit(&base, &frfs, &options)?;
-    let (report, lambda) =
-        if args.lambda { lambda_stage(&base, report, &frfs, options.delay_s)? } else { (report, None) };
+    let (report, lambda) = if args.lambda {
+        let (r, l) = stages::lambda_stage(&base, report, &frfs, options.delay_s)?;
+        (r, Some(l))
+    } else {
+        (report, None)
+    };
 
     print_report(&report, &frfs)?;
     if let Some(l) = &lambda {
@@ -191,17 +218,24 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
     for w in &report.warnings {
         errln!("warning: {w}");
     }
-    let text = fitted_profile(&profile_text, &profile, out, &report, &frfs, &profile_path)?;
     let lambda = lambda.filter(|l| {
         if !l.usable {
             errln!("warning: the Eq 24 weights are not written to the profile (see the warnings above)");
         }
         l.usable
     });
-    let text = match &lambda {
-        Some(l) => with_lambda(&text, l),
-        None => text,
-    };
+    let stem = out.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "fitted".into());
+    let edited = edit_profile(&profile_text, &recording_fit_values(&report, &stem, lambda.as_ref()))
+        .map_err(|e| anyhow::anyhow!("{}: {e}", profile_path.display()))?;
+    let header = recording_provenance(
+        &format!("{}: fitted profile (avc-tui fit), {}", env!("CARGO_PKG_VERSION"), utc_now()),
+        &std::env::args().collect::<Vec<_>>().join(" "),
+        &avc_tui::profile::builtin::label(&profile_path),
+        &report,
+        &frfs,
+        &edited.written,
+    );
+    let text = edited.with_header(&header);
     // Read it back: what is written must load and give the fitted constants.
     let check = parse_profile(&text, out).context("the fitted profile does not load (a bug)")?;
     let back = Params::of_model(&build_model(&check)?);
@@ -209,11 +243,16 @@ pub fn run(args: &FitArgs) -> anyhow::Result<()> {
     let p = report.params;
     if let Some(l) = &lambda {
         anyhow::ensure!(
-            check.model.lambda_re.is_some_and(|r| close(r, l.lambda_re))
-                && check.model.lambda_img.is_some_and(|i| close(i, l.lambda_img)),
+            check.model.lambda_re == Some(l.lambda_re) && check.model.lambda_img == Some(l.lambda_img),
             "the fitted profile does not carry the fitted λ weights (a bug): not written"
         );
     }
+    // The values are written as their shortest round-trip text: exact.
+    anyhow::ensure!(
+        check.link.damping_ratios.first() == Some(&p.zeta1)
+            && check.calibration.as_ref().and_then(|c| c.first_mode_hz) == Some(p.first_mode_hz),
+        "the fitted profile does not hold the fitted f1 and ζ1 exactly (a bug): not written"
+    );
     anyhow::ensure!(
         close(back.first_mode_hz, p.first_mode_hz)
             && close(back.zeta1, p.zeta1)
@@ -312,197 +351,6 @@ pub(super) fn check_fit_outputs(args: &FitArgs) -> anyhow::Result<(Option<Output
     check_outputs(args.out.as_deref(), args.svg.as_deref(), &inputs)
 }
 
-fn schedule(profile: &Profile, name: Option<&str>) -> anyhow::Result<StepSchedule> {
-    let found = profile.experiments.iter().find(|e| {
-        e.kind == ExperimentKind::Sweep
-            && matches!(e.excitation, Excitation::SteppedSine { .. })
-            && name.is_none_or(|n| e.name == n)
-    });
-    match found.map(|e| &e.excitation) {
-        Some(Excitation::SteppedSine { start_hz, stop_hz, steps, dwell_s, settle_s, .. }) => {
-            Ok(StepSchedule::linear(*start_hz, *stop_hz, *steps, *dwell_s, *settle_s)?)
-        }
-        _ => Err(UsageError(format!(
-            "profile \"{}\" has no sweep experiment{} with a stepped_sine excitation: the recordings' schedule \
-             (start_hz, stop_hz, steps, dwell_s, settle_s) is read from it",
-            profile.name,
-            name.map(|n| format!(" named \"{n}\"")).unwrap_or_default()
-        ))
-        .into()),
-    }
-}
-
-/// `rec` with its rest after the sweep cut, and the grid started where the
-/// base signal says the sweep starts ([`sweep_alignment`]), both said.
-fn aligned(rec: Recording, grid: &StepSchedule) -> anyhow::Result<(Recording, StepSchedule)> {
-    let lowest = grid.frequencies_hz.iter().copied().fold(f64::INFINITY, f64::min);
-    let a = sweep_alignment(&rec, lowest);
-    let mut grid = grid.clone();
-    grid.t0_s = a.start_s;
-    if a.pre_roll_s > 0.0 {
-        outln!(
-            "{}: the sweep starts at {:.3} s (from the base signal: {:.3} s of rest before it); the steps are read from there",
-            rec.path.display(),
-            a.start_s,
-            a.pre_roll_s
-        );
-    } else if a.start_s != 0.0 {
-        outln!(
-            "{}: its time axis starts at {} s, with the sweep (no rest before it in the base signal): the steps are read from there",
-            rec.path.display(),
-            a.start_s
-        );
-    }
-    let rec = match a.trim_at_s {
-        Some(t) => {
-            outln!(
-                "{}: {:.3} s of rest after the sweep (from the base signal) cut at {t:.3} s",
-                rec.path.display(),
-                a.trailing_rest_s
-            );
-            rec.trimmed(t)
-        }
-        None => rec,
-    };
-    Ok((rec, grid))
-}
-
-/// The schedule the sweep that wrote `rec` ran: the profile's grid and the
-/// steps an adaptive sweep inserted after it ([`schedule_run`]).
-fn ran_schedule(
-    profile: &Profile,
-    args: &FitArgs,
-    grid: &StepSchedule,
-    rec: &Recording,
-    kp: f64,
-) -> anyhow::Result<StepSchedule> {
-    let experiment = profile
-        .experiments
-        .iter()
-        .find(|e| {
-            e.kind == ExperimentKind::Sweep
-                && matches!(e.excitation, Excitation::SteppedSine { .. })
-                && args.experiment.as_deref().is_none_or(|n| e.name == n)
-        })
-        .map(|e| e.name.clone())
-        .unwrap_or_default();
-    let period = 1.0 / profile.controller.sample_rate_hz;
-    let (ran, source) = schedule_run(grid, rec, &experiment, kp, period, args.summary.as_deref())
-        .map_err(|e| UsageError(e.to_string()))?;
-    match source {
-        InsertedSource::None => {}
-        InsertedSource::Summary(p) => outln!(
-            "{}: {} grid steps and {} inserted by the adaptive sweep (frequencies from {})",
-            rec.path.display(),
-            ran.frequencies_hz.len(),
-            ran.inserted.len(),
-            p.display()
-        ),
-        InsertedSource::Measured => outln!(
-            "{}: {} grid steps and {} inserted by the adaptive sweep (frequencies measured from the base)",
-            rec.path.display(),
-            ran.frequencies_hz.len(),
-            ran.inserted.len()
-        ),
-    }
-    Ok(ran)
-}
-
-/// The FRFs of the `--chirp` recordings.
-fn chirp_frfs(profile: &Profile, args: &FitArgs, sensor: SensorSignal) -> anyhow::Result<Vec<MeasuredFrf>> {
-    if args.chirps.is_empty() {
-        return Ok(Vec::new());
-    }
-    let (from_hz, to_hz) = match &args.chirp_band {
-        Some(b) => chirp_band(b, profile.controller.sample_rate_hz)?,
-        None => {
-            let band = profile.experiments.iter().find_map(|e| match e.excitation {
-                Excitation::Chirp { start_hz, stop_hz, .. } => {
-                    Some((start_hz.min(stop_hz), start_hz.max(stop_hz)))
-                }
-                _ => None,
-            });
-            let (a, b) = band.ok_or_else(|| {
-                UsageError(format!(
-                    "--chirp: profile \"{}\" has no experiment with a chirp excitation to take the band from: \
-                     give --chirp-band FROM,TO",
-                    profile.name
-                ))
-            })?;
-            (a + 0.1 * (b - a), b - 0.1 * (b - a))
-        }
-    };
-    let options = ChirpOptions { from_hz, to_hz, bins_per_point: args.chirp_bins as usize };
-    let bad = |e: IdentifyError| anyhow::Error::from(UsageError(e.to_string()));
-    let mut out = Vec::new();
-    for spec in &args.chirps {
-        let (path, kp) = recording_spec(spec)?;
-        let rec = Recording::from_file(&path).map_err(bad)?;
-        let frf = chirp_frf(&rec, kp, Some(sensor), &options).map_err(bad)?;
-        let low: Vec<String> = frf
-            .points
-            .iter()
-            .filter(|p| p.goodness < 0.9)
-            .map(|p| format!("{:.3}", p.frequency_hz))
-            .collect();
-        outln!(
-            "{}: chirp FRF, {} points of {} bins over {from_hz:.3}–{to_hz:.3} Hz; coherence below 0.9 at {}",
-            path.display(),
-            frf.points.len(),
-            args.chirp_bins,
-            if low.is_empty() { "none".to_string() } else { format!("{} Hz", low.join(", ")) }
-        );
-        out.push(frf);
-    }
-    Ok(out)
-}
-
-/// `--chirp-band FROM,TO` (or `FROM TO`): two finite frequencies, rising,
-/// below the Nyquist frequency of the loop that recorded the chirp.
-fn chirp_band(band: &[f64], sample_rate_hz: f64) -> Result<(f64, f64), UsageError> {
-    let nyquist = sample_rate_hz / 2.0;
-    match *band {
-        [from, to] if from.is_finite() && to.is_finite() && from > 0.0 && from < to && to < nyquist => {
-            Ok((from, to))
-        }
-        [from, to] => Err(UsageError(format!(
-            "--chirp-band {from},{to}: must be 0 < FROM < TO < {nyquist} Hz (half the profile's \
-             controller.sample_rate_hz: a recording holds nothing above it)"
-        ))),
-        _ => Err(UsageError(format!(
-            "--chirp-band: give two frequencies, FROM,TO in Hz (got {} value{})",
-            band.len(),
-            if band.len() == 1 { "" } else { "s" }
-        ))),
-    }
-}
-
-/// `--lambda`: the circuit by Eq 25 with it free (the paper's procedure)
-/// when the cases fix it, then the Eq 24 weights relative to it.
-fn lambda_stage(
-    base: &avc_tui::model::ModalModel,
-    report: FitReport,
-    frfs: &[MeasuredFrf],
-    delay_s: f64,
-) -> anyhow::Result<(FitReport, Option<LambdaFit>)> {
-    let paper = fit_eq25_with_circuit(base, frfs, &report.params, delay_s)?;
-    let mut report = if paper.warnings.is_empty() && paper.cases >= 3 {
-        report.with_eq25_circuit(&paper, base, frfs, delay_s)
-    } else {
-        let mut r = report;
-        r.warnings.extend(paper.warnings.iter().cloned());
-        r.warnings.push(format!(
-            "Eq 25 over {} case(s) does not fix the circuit (three gains or more, each with a resonance on the sweep, \
-             are needed): the λ weights are relative to the high-pass fit of v/w_rel",
-            paper.cases
-        ));
-        r
-    };
-    let lambda = fit_lambda(base, &report.params, frfs, delay_s)?;
-    report.warnings.extend(lambda.warnings.iter().cloned());
-    Ok((report, Some(lambda)))
-}
-
 fn print_lambda(l: &LambdaFit) -> anyhow::Result<()> {
     outln!(
         "Eq 24 weights (sensor voltage over {} case(s)): λ_RE {:.4} ± {:.4}, λ_IMG {:.4} ± {:.4} (correlation {:+.2}; the paper: 1.1, 0.8)",
@@ -525,39 +373,9 @@ fn print_lambda(l: &LambdaFit) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The profile text with `lambda_re`, `lambda_img` set in its `[model]`
-/// table (which is added when there is none), and a provenance line.
-fn with_lambda(text: &str, l: &LambdaFit) -> String {
-    let lines: Vec<&str> = text.lines().collect();
-    let mut out = String::new();
-    let mut in_model = false;
-    let mut done = false;
-    let fitted = format!(
-        "# λ weights of Eq 24 fitted by avc-tui fit --lambda (± {:.4}, ± {:.4}; correlation {:+.2})\nlambda_re = {}\nlambda_img = {}\n",
-        l.lambda_re_sigma, l.lambda_img_sigma, l.correlation, l.lambda_re, l.lambda_img
-    );
-    for line in &lines {
-        let t = line.trim_start();
-        if t.starts_with('[') {
-            in_model = t.starts_with("[model]");
-            if in_model {
-                out.push_str(line);
-                out.push('\n');
-                out.push_str(&fitted);
-                done = true;
-                continue;
-            }
-        }
-        if in_model && (t.starts_with("lambda_re") || t.starts_with("lambda_img")) {
-            continue;
-        }
-        out.push_str(line);
-        out.push('\n');
-    }
-    if !done {
-        out.push_str(&format!("\n[model]\n{fitted}"));
-    }
-    out
+/// A stage's refusal is bad input (exit 2), as the stage's own words.
+fn stage_error(e: StageError) -> anyhow::Error {
+    UsageError(e.to_string()).into()
 }
 
 /// `PATH@KP`, or `PATH` with `_kp<K>` in its file stem.
@@ -729,168 +547,6 @@ pub(super) fn utc_now() -> String {
     let m = if mp < 10 { mp + 3 } else { mp - 9 };
     let y = yoe + era * 400 + i64::from(m <= 2);
     format!("{y:04}-{m:02}-{d:02} {:02}:{:02} UTC", rem / 3600, rem % 3600 / 60)
-}
-
-/// Tables of the original profile that the fit replaces.
-const REPLACED: [&str; 3] = ["[sensor_circuit]", "[calibration]", "[calibration.damping]"];
-
-/// The original profile's text with the fitted tables in place of the old
-/// ones, the first damping ratio replaced and a provenance header.
-fn fitted_profile(
-    original: &str,
-    profile: &Profile,
-    out: &Path,
-    r: &FitReport,
-    frfs: &[MeasuredFrf],
-    profile_path: &Path,
-) -> anyhow::Result<String> {
-    let p = &r.params;
-    let lines: Vec<&str> = original.lines().collect();
-    let is_header = |l: &str| l.trim_start().starts_with('[');
-    let mut keep = vec![true; lines.len()];
-    let mut i = 0;
-    while i < lines.len() {
-        let l = lines[i].trim();
-        if REPLACED.iter().any(|h| l.starts_with(h)) {
-            // The comment block just above the table goes with it.
-            let mut j = i;
-            while j > 0 && lines[j - 1].trim_start().starts_with('#') {
-                j -= 1;
-                keep[j] = false;
-            }
-            keep[i] = false;
-            i += 1;
-            while i < lines.len() && !is_header(lines[i]) {
-                keep[i] = false;
-                i += 1;
-            }
-            // Trailing comments of the next table stay with it.
-            let mut k = i;
-            while k > 0 && !keep[k - 1] && lines[k - 1].trim_start().starts_with('#') {
-                k -= 1;
-                keep[k] = true;
-            }
-        } else {
-            i += 1;
-        }
-    }
-    let stem = out.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "fitted".into());
-    let mut body = String::new();
-    let mut inserted = false;
-    for (line, _) in lines.iter().zip(&keep).filter(|(_, k)| **k) {
-        let t = line.trim_start();
-        if t.starts_with("# written by ") {
-            continue;
-        }
-        if t.starts_with("name =") && !inserted {
-            body.push_str(&format!("name = \"{stem}\"\n"));
-            continue;
-        }
-        if t.starts_with("damping_ratios") {
-            let rest: Vec<f64> = profile.link.damping_ratios.iter().skip(1).copied().collect();
-            let mut all = vec![format!("{}", p.zeta1)];
-            all.extend(rest.iter().map(|z| format!("{z}")));
-            body.push_str(&format!(
-                "damping_ratios = [{}]   # ζ1 fitted (avc-tui fit), the rest as before\n",
-                all.join(", ")
-            ));
-            continue;
-        }
-        if t.starts_with('#') && t.contains("[calibration.damping]") {
-            // A comment pointing at the table the fit replaced.
-            let fixed = line
-                .replace("[calibration.damping] below", "the fitted ζ1")
-                .replace("[calibration.damping]", "the fitted ζ1");
-            body.push_str(&fixed);
-            body.push('\n');
-            continue;
-        }
-        if is_header(t) && !inserted {
-            body.push_str(&fitted_tables(r));
-            inserted = true;
-        }
-        body.push_str(line);
-        body.push('\n');
-    }
-    if !inserted {
-        body.push_str(&fitted_tables(r));
-    }
-    let command: Vec<String> = std::env::args().collect();
-    let mut head = format!(
-        "{SIGNATURE} {}: fitted profile (avc-tui fit), {}\n# from profile {} by: {}\n# recordings:\n",
-        env!("CARGO_PKG_VERSION"),
-        utc_now(),
-        avc_tui::profile::builtin::label(profile_path),
-        command.join(" ")
-    );
-    for f in frfs {
-        head.push_str(&format!("#   {} (Kp {}, {} steps)\n", f.source.display(), f.kp, f.points.len()));
-    }
-    head.push_str("# FRF fit residuals per case (√χ²: over the points' standard errors; rms |ΔH|/|H|):\n");
-    for c in &r.frf.cases {
-        head.push_str(&format!(
-            "#   Kp {:>6}: {:.2}, {:.2} %\n",
-            c.kp,
-            c.chi2_reduced.sqrt(),
-            100.0 * c.rms_relative_residual
-        ));
-    }
-    head.push_str("# half-power cross-check, Eq 25 residuals (ω_ana/ω_exp − 1, ζ_ana/ζ_exp − 1) per case:\n");
-    for c in &r.cases {
-        head.push_str(&format!(
-            "#   Kp {:>6}: {:+.3} %, {:+.2} %\n",
-            c.kp,
-            100.0 * c.frequency_residual,
-            100.0 * c.zeta_residual
-        ));
-    }
-    for w in &r.warnings {
-        head.push_str(&format!("# warning: {w}\n"));
-    }
-    Ok(format!("{head}{body}"))
-}
-
-fn fitted_tables(r: &FitReport) -> String {
-    let p = &r.params;
-    let kps: Vec<String> = r.cases.iter().map(|c| format!("{}", c.kp)).collect();
-    let text = fitted_tables_text(r, &kps);
-    if r.circuit.points > 0 {
-        return text;
-    }
-    // No sensor voltage: the circuit is the profile's, and says so.
-    let (_, rest) = text.split_once("[sensor_circuit]").unwrap_or(("", &text));
-    format!(
-        "# Sensor circuit: the profile's (the recordings have no sensor voltage; corner {} Hz, S {} V/m).\n\
-         [sensor_circuit]{rest}",
-        p.corner_hz, p.volts_per_tip_metre
-    )
-}
-
-fn fitted_tables_text(r: &FitReport, kps: &[String]) -> String {
-    let p = &r.params;
-    format!(
-        "# Sensor circuit fitted to v/w_rel = S·jω/(jω + ω_c) over the recordings' points ({} with a usable sensor fit)\n\
-         # (corner {:.4} ± {:.4} Hz, S {:.1} ± {:.1} V/m, rms residual {:.2} %).\n\
-         [sensor_circuit]\nkind = \"identified\"\ncorner_hz = {}\nvolts_per_tip_metre = {}\n\n\
-         # First mode and ζ1 (link.damping_ratios[0]) by least squares on the complex tip/base FRF over Kp = {} \
-         (f1 {:.4} ± {:.4} Hz, ζ1 {:.5} ± {:.5}).\n\
-         [calibration]\nfirst_mode_hz = {}\nsource = \"avc-tui fit (FRF least squares over Kp {})\"\n\n",
-        r.circuit.points,
-        p.corner_hz,
-        r.circuit.corner_sigma_hz,
-        p.volts_per_tip_metre,
-        r.circuit.volts_per_tip_metre_sigma,
-        100.0 * r.circuit.rms_relative_residual,
-        p.corner_hz,
-        p.volts_per_tip_metre,
-        kps.join(", "),
-        p.first_mode_hz,
-        r.first_mode_sigma_hz,
-        p.zeta1,
-        r.zeta1_sigma,
-        p.first_mode_hz,
-        kps.join(", "),
-    )
 }
 
 fn write_svg(

@@ -829,7 +829,42 @@ pub struct FiguresFit {
     /// simplex's costs below 10⁻¹²) rather than at the iteration cap.
     pub converged: bool,
     pub evaluations: usize,
+    /// The final simplex's size: the largest relative distance of a vertex
+    /// from the best one, over the free unknowns (`|ln x − ln x_best|`).
+    pub simplex_size: f64,
+    /// The relative standard errors that an error of 1 % in every weighted
+    /// figure would give (from the same Jacobian, not scaled by the
+    /// residual): what fixes the unknowns when the figures are matched
+    /// exactly and the residual says nothing.
+    pub sigmas_per_percent: Vec<f64>,
+    /// `√(Σ w r² / (m − n))`, the scatter of the weighted residuals the
+    /// standard errors are scaled by (NaN with no more figures than unknowns).
+    pub residual_scale: f64,
+    /// The second search from another start (None when the first did not
+    /// converge, or nothing was fitted).
+    pub restart: Option<RestartCheck>,
 }
+
+/// A second Nelder–Mead search from a different start, to show the first
+/// did not stop on a local minimum or a flat valley.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RestartCheck {
+    /// Where it started and where it stopped.
+    pub start: Values,
+    pub values: Values,
+    pub iterations: u64,
+    pub converged: bool,
+    /// Per free unknown: `|ln x₂ − ln x₁|` and the tolerance it is held to,
+    /// `max(2σ, 10⁻³)` with σ the relative standard error (or the error per
+    /// 1 % in the figures when the residual gives none).
+    pub shifts: Vec<(Unknown, f64, f64)>,
+    /// Every shift within its tolerance.
+    pub agrees: bool,
+}
+
+/// The relative distance a restart starts at from the optimum, per free
+/// unknown (alternating in sign).
+pub const RESTART_OFFSET: f64 = 0.1;
 
 fn objective(results: &[FigureResult]) -> f64 {
     results.iter().map(|r| r.weight * r.residual * r.residual).sum()
@@ -881,11 +916,18 @@ pub fn fit_figures(
                 .ok_or_else(|| IdentifyError::Input(format!("the profile has no {} to fit", u.name())))
         })
         .collect::<Result<_, _>>()?;
-    let (best, _cost, iterations) =
-        super::fit::nm_minimise(|x| residuals(x).iter().map(|r| r * r).sum(), &x0, 0.1, options.max_iters)?;
+    let cost = |x: &[f64]| -> f64 { residuals(x).iter().map(|r| r * r).sum() };
+    let first = super::fit::nm_minimise_simplex(cost, &x0, 0.1, options.max_iters)?;
     if let Some(e) = first_error.lock().ok().and_then(|mut s| s.take()) {
         return Err(e);
     }
+    let best = first.best.clone();
+    let iterations = first.iterations;
+    let simplex_size = first
+        .simplex
+        .iter()
+        .flat_map(|v| v.iter().zip(&best).map(|(a, b)| (a - b).abs()))
+        .fold(0.0, f64::max);
     // Identifiability on a 2 % log step: the residuals of x0 + 200·(u − x0)
     // at u = x0 with the routine's 10⁻⁴ step.
     const STRETCH: f64 = 200.0;
@@ -895,6 +937,8 @@ pub fn fit_figures(
         residuals(&x)
     };
     let ident = identifiability(&names, stretched, &best);
+    let relative_sigmas: Vec<f64> = ident.sigmas.iter().map(|s| STRETCH * s).collect();
+    let sigmas_per_percent: Vec<f64> = ident.unit_sigmas.iter().map(|s| 0.01 * STRETCH * s).collect();
     let values = values_at(&best);
     let results = evaluate(profile, base_dir, figures, &values)?;
     let mut warnings = ident.warnings.clone();
@@ -902,16 +946,16 @@ pub fn fit_figures(
     if !converged {
         warnings.push(format!(
             "Nelder–Mead did not converge: it stopped at its cap of {} iterations (--max-iters) with the simplex \
-             still spread; the values are where it stopped, and their standard errors are local ones there",
-            options.max_iters
+             still spread (size {:.1e} in ln x); the values are where it stopped, and their standard errors are \
+             local ones there",
+            options.max_iters, simplex_size
         ));
     }
-    for (name, s) in names.iter().zip(&ident.sigmas) {
-        let relative = STRETCH * s;
-        if relative.is_finite() && relative > 1.0 {
+    for (name, s) in names.iter().zip(&relative_sigmas) {
+        if s.is_finite() && *s > 1.0 {
             warnings.push(format!(
                 "{name} is barely fixed by these figures (± {:.0} %): the objective is nearly flat along it",
-                100.0 * relative
+                100.0 * s
             ));
         }
     }
@@ -922,9 +966,71 @@ pub fn fit_figures(
             free.len()
         ));
     }
+    let dof = weighted.len().saturating_sub(free.len());
+    let weighted_objective: f64 =
+        results.iter().filter(|r| r.weight > 0.0).map(|r| r.weight * r.residual * r.residual).sum();
+    let residual_scale = if dof > 0 { (weighted_objective / dof as f64).sqrt() } else { f64::NAN };
+    // The restart: every free unknown 10 % off the optimum, alternately up
+    // and down, searched again with the same cap.
+    let restart = if converged {
+        let x1: Vec<f64> = best
+            .iter()
+            .enumerate()
+            .map(|(k, b)| b + if k % 2 == 0 { RESTART_OFFSET } else { -RESTART_OFFSET })
+            .collect();
+        let second = super::fit::nm_minimise_simplex(cost, &x1, 0.1, options.max_iters)?;
+        if let Some(e) = first_error.lock().ok().and_then(|mut s| s.take()) {
+            return Err(e);
+        }
+        let shifts: Vec<(Unknown, f64, f64)> = free
+            .iter()
+            .enumerate()
+            .map(|(k, u)| {
+                let sigma = if relative_sigmas[k].is_finite() && relative_sigmas[k] > 0.0 {
+                    relative_sigmas[k]
+                } else {
+                    sigmas_per_percent[k]
+                };
+                let tolerance = if sigma.is_finite() { (2.0 * sigma).max(1e-3) } else { 1e-3 };
+                (*u, (second.best[k] - best[k]).abs(), tolerance)
+            })
+            .collect();
+        let agrees = second.iterations < options.max_iters && shifts.iter().all(|(_, d, t)| d <= t);
+        if !agrees {
+            let worst: Vec<String> = shifts
+                .iter()
+                .filter(|(_, d, t)| d > t)
+                .map(|(u, d, t)| format!("{} by {:.2} % (tolerance {:.2} %)", u.name(), 100.0 * d, 100.0 * t))
+                .collect();
+            warnings.push(if second.iterations >= options.max_iters {
+                format!(
+                    "the restart check did not converge within {} iterations (--max-iters): the optimum is not \
+                     confirmed from a second start",
+                    options.max_iters
+                )
+            } else {
+                format!(
+                    "a second search from {:.0} % off the optimum stopped elsewhere: {}; the objective has more \
+                     than one minimum or a flat valley here, and the values depend on the start",
+                    100.0 * RESTART_OFFSET,
+                    worst.join(", ")
+                )
+            });
+        }
+        Some(RestartCheck {
+            start: values_at(&x1),
+            values: values_at(&second.best),
+            iterations: second.iterations,
+            converged: second.iterations < options.max_iters,
+            shifts,
+            agrees,
+        })
+    } else {
+        None
+    };
     Ok(FiguresFit {
         objective: objective(&results),
-        relative_sigmas: ident.sigmas.iter().map(|s| STRETCH * s).collect(),
+        relative_sigmas,
         values,
         free,
         results,
@@ -932,6 +1038,10 @@ pub fn fit_figures(
         iterations,
         converged,
         evaluations: evaluations.load(Ordering::Relaxed),
+        simplex_size,
+        sigmas_per_percent,
+        residual_scale,
+        restart,
     })
 }
 

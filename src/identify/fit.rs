@@ -214,6 +214,28 @@ pub(crate) fn nm_minimise<F: Fn(&[f64]) -> f64>(
     step: f64,
     iters: u64,
 ) -> Result<(Vec<f64>, f64, u64), IdentifyError> {
+    nm_minimise_simplex(f, x0, step, iters).map(|r| (r.best, r.cost, r.iterations))
+}
+
+/// Where argmin's Nelder–Mead stopped.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct NmOutcome {
+    pub best: Vec<f64>,
+    pub cost: f64,
+    pub iterations: u64,
+    /// The final simplex's vertices (the best first), as the solver holds them.
+    pub simplex: Vec<Vec<f64>>,
+}
+
+/// [`nm_minimise`] with the final simplex, read from the solver's state
+/// (argmin serialises its solvers for checkpoints: `params` is the list of
+/// `(vertex, cost)`).
+pub(crate) fn nm_minimise_simplex<F: Fn(&[f64]) -> f64>(
+    f: F,
+    x0: &[f64],
+    step: f64,
+    iters: u64,
+) -> Result<NmOutcome, IdentifyError> {
     struct Cost<F>(F);
     impl<F: Fn(&[f64]) -> f64> CostFunction for Cost<F> {
         type Param = Vec<f64>;
@@ -236,7 +258,17 @@ pub(crate) fn nm_minimise<F: Fn(&[f64]) -> f64>(
         .get_best_param()
         .cloned()
         .ok_or_else(|| IdentifyError::Fit("Nelder–Mead found no point".into()))?;
-    Ok((best, state.get_best_cost(), state.get_iter()))
+    let vertices: Vec<(Vec<f64>, f64)> = serde_json::to_value(&res.solver)
+        .ok()
+        .and_then(|v| v.get("params").cloned())
+        .and_then(|p| serde_json::from_value(p).ok())
+        .ok_or_else(|| IdentifyError::Fit("Nelder–Mead: its final simplex cannot be read".into()))?;
+    Ok(NmOutcome {
+        best,
+        cost: state.get_best_cost(),
+        iterations: state.get_iter(),
+        simplex: vertices.into_iter().map(|(x, _)| x).collect(),
+    })
 }
 
 /// `jω/(jω + ω_c)`.
@@ -793,6 +825,9 @@ pub struct Identifiability {
     /// Standard errors of the (log-)parameters: `√(s² diag((JᵀJ)⁻¹))`,
     /// `s² = SSR/(m − n)` (NaN when `m ≤ n` or `JᵀJ` is singular).
     pub sigmas: Vec<f64>,
+    /// `√diag((JᵀJ)⁻¹)`: the standard errors a residual of 1 (in the
+    /// residuals' own units) at every point would give (NaN when singular).
+    pub unit_sigmas: Vec<f64>,
     /// Correlation matrix, row-major, `n × n`.
     pub correlations: Vec<f64>,
     /// Reciprocal condition number of `JᵀJ`.
@@ -854,18 +889,19 @@ pub fn identifiability<R: Fn(&[f64]) -> Vec<f64>>(
     }
     let ssr: f64 = r0.iter().map(|r| r * r).sum();
     let s2 = if m > n { ssr / (m - n) as f64 } else { f64::NAN };
-    let (sigmas, correlations) = match jtj.clone().try_inverse() {
+    let (sigmas, unit_sigmas, correlations) = match jtj.clone().try_inverse() {
         Some(c) if rcond >= 1e-14 => {
             let sig: Vec<f64> = (0..n).map(|k| (s2 * c[(k, k)]).sqrt()).collect();
+            let unit: Vec<f64> = (0..n).map(|k| c[(k, k)].sqrt()).collect();
             let corr: Vec<f64> = (0..n * n)
                 .map(|ij| {
                     let (a, b) = (ij / n, ij % n);
                     c[(a, b)] / (c[(a, a)] * c[(b, b)]).sqrt()
                 })
                 .collect();
-            (sig, corr)
+            (sig, unit, corr)
         }
-        _ => (vec![f64::NAN; n], vec![f64::NAN; n * n]),
+        _ => (vec![f64::NAN; n], vec![f64::NAN; n], vec![f64::NAN; n * n]),
     };
     for a in 0..n {
         for b in a + 1..n {
@@ -878,7 +914,7 @@ pub fn identifiability<R: Fn(&[f64]) -> Vec<f64>>(
             }
         }
     }
-    Identifiability { sigmas, correlations, rcond, warnings }
+    Identifiability { sigmas, unit_sigmas, correlations, rcond, warnings }
 }
 
 #[cfg(test)]

@@ -19,6 +19,12 @@
 //! - [`chirp`]: the FRF and its coherence per bin from a chirp recording.
 //! - [`summary`]: the schedule an adaptive stepped sine ran, from the run's
 //!   `summary.json`.
+//! - [`stages`]: the stages of a fit from recordings between reading the
+//!   files and the fit: the schedule, each recording aligned on it, the
+//!   inserted steps, the chirp FRFs, the `--lambda` stage, each with its notes.
+//! - [`profile_edit`]: the fitted profile, the original's text with the
+//!   fitted values put in by a format-preserving TOML editor and a
+//!   provenance block stating the values as written.
 //! - [`figures`]: where no recording exists, the unknowns fitted to published
 //!   figures by simulating the experiments they come from.
 //!
@@ -30,7 +36,9 @@ pub mod figures;
 pub mod fit;
 pub mod frf_fit;
 pub mod lambda;
+pub mod profile_edit;
 pub mod recording;
+pub mod stages;
 pub mod summary;
 
 use std::path::PathBuf;
