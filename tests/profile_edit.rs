@@ -202,7 +202,10 @@ fn a_fit_keeps_every_comment_and_untouched_line_and_writes_exact_values() {
     assert_eq!(cal.damping, None);
     assert_eq!(
         p.sensor_circuit,
-        SensorCircuit::Identified { corner_hz: 2.763_456_789_012_3, volts_per_tip_metre: 1_505.312_345_678_9 }
+        SensorCircuit::Identified {
+            corner_hz: 2.763_456_789_012_3,
+            volts_per_tip_metre: 1_505.312_345_678_9
+        }
     );
     assert_eq!((p.model.lambda_re, p.model.lambda_img), (Some(1.1234567890123), Some(0.81234567890123)));
     let amplitudes: Vec<f64> = p
@@ -274,4 +277,65 @@ fn a_value_the_profile_cannot_hold_is_refused_and_nothing_is_made_up() {
     assert!(edit_profile(BODY, &robot).expect_err("no robot").to_string().contains("[robot]"));
     // No values: the text unchanged.
     assert_eq!(edit_profile(BODY, &FittedValues::default()).expect("nothing").body, BODY);
+}
+
+/// `fit --figures --free none` over a profile fitted before: the values it
+/// takes are the profile's own, so the body comes out byte for byte and only
+/// the provenance block is new; fitted again from that output, one block
+/// stands on top. A value set by `--start` is written exactly and said.
+#[test]
+fn a_figures_fit_replaces_the_provenance_of_a_fitted_profile_and_keeps_its_body() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let figures = root.join("profiles/data/paper_figures.toml");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let run = |profile: &Path, out: &Path, extra: &[&str]| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_avc-tui"))
+            .args(["fit", "--figures"])
+            .arg(&figures)
+            .arg("--profile")
+            .arg(profile)
+            .args(["--values-from", "bench_shaker", "--take", "zeta1,base_amplitude_m,volts_per_tip_metre"])
+            .args(["--free", "none"])
+            .args(extra)
+            .arg("--out")
+            .arg(out)
+            .output()
+            .expect("run avc-tui fit --figures");
+        assert!(
+            o.status.success(),
+            "{}{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        );
+        std::fs::read_to_string(out).expect("written")
+    };
+    let shipped_path = root.join("profiles/bench_dspace.toml");
+    let shipped = std::fs::read_to_string(&shipped_path).expect("bench_dspace");
+    assert!(shipped.starts_with(SIGNATURE), "the shipped profile carries a block to replace");
+    // Its data files are relative to it: the copy sits beside nothing, and
+    // bench_dspace has none.
+    let copy = dir.path().join("dspace.toml");
+    std::fs::write(&copy, &shipped).expect("copy");
+    let once = run(&copy, &dir.path().join("once.toml"), &[]);
+    assert_eq!(
+        strip_provenance(&once),
+        strip_provenance(&shipped),
+        "the body is the shipped one, byte for byte"
+    );
+    assert_eq!(once.matches(SIGNATURE).count(), 1, "{once}");
+    assert!(!once.contains("# written into this profile:"), "nothing changed, nothing written: {once}");
+    let twice =
+        run(&dir.path().join("once.toml"), &dir.path().join("twice.toml"), &["--start", "zeta1=0.0061234"]);
+    assert_eq!(twice.matches(SIGNATURE).count(), 1, "{twice}");
+    assert_eq!(twice.matches(PROVENANCE_END).count(), 1, "{twice}");
+    assert!(twice.contains("#   link.damping_ratios[0]: 0.0061234\n"), "{twice}");
+    assert!(twice.contains("zeta1                      0.0061234    set by --start"), "{twice}");
+    let p = parse_profile(&twice, &dir.path().join("twice.toml")).expect("loads");
+    assert_eq!(p.link.damping_ratios[0], 0.0061234);
+    // Only the ζ₁ line differs from the shipped body.
+    let (a, b) = (strip_provenance(&shipped), strip_provenance(&twice));
+    let differ: Vec<(&str, &str)> = a.lines().zip(b.lines()).filter(|(x, y)| x != y).collect();
+    assert_eq!(a.lines().count(), b.lines().count());
+    assert_eq!(differ.len(), 1, "{differ:?}");
+    assert!(differ[0].1.starts_with("damping_ratios = [0.0061234,"), "{differ:?}");
 }

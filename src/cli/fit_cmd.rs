@@ -2,6 +2,10 @@
 //! stepped-sine recordings (paper section 3.2) and write a new profile with
 //! the fitted values and their provenance.
 //!
+//! This file parses the flags, runs the library's stages
+//! ([`avc_tui::identify::stages`]), the fit and the profile editor
+//! ([`avc_tui::identify::profile_edit`]), and prints what they return.
+//!
 //! Bad input — an unreadable or malformed recording, a recording that does
 //! not match the schedule, no Kp for a recording, an output path that is not
 //! a file this program wrote — exits with status 2 before anything is

@@ -5,8 +5,9 @@
 //!
 //! Only the calibration values change in the written profile (the first
 //! mode, ζ₁, the sensor circuit's corner and sensitivity, the base amplitude
-//! of every sine excitation, the robot's joint acceleration); every other
-//! line is kept. It is read back and must rebuild to the fitted values, and
+//! of every sine excitation, the robot's joint acceleration), through
+//! [`avc_tui::identify::profile_edit`]; every other line is kept byte for
+//! byte. It is read back and must rebuild to the fitted values, and
 //! `--out` refuses a file avc-tui did not write (exit 2, nothing written).
 //! `--svg` draws every figure's residual ([`super::fit_figures_svg`]).
 
@@ -105,6 +106,8 @@ pub fn run(args: &FitArgs, figures_path: &Path) -> anyhow::Result<()> {
         match value.trim().parse::<f64>() {
             Ok(v) if v.is_finite() && v > 0.0 => {
                 start.insert(u, v);
+                // The provenance says where each value came from: this one is --start's.
+                taken.retain(|t| *t != u);
             }
             _ => return Err(UsageError(format!("--start {s}: `{value}` must be a finite number > 0")).into()),
         }
@@ -175,7 +178,6 @@ pub fn run(args: &FitArgs, figures_path: &Path) -> anyhow::Result<()> {
                 args,
                 figures_path,
                 &text,
-                &profile,
                 &fit,
                 &skipped,
                 &taken,
@@ -227,7 +229,6 @@ pub fn run(args: &FitArgs, figures_path: &Path) -> anyhow::Result<()> {
             args,
             figures_path,
             &text,
-            &profile,
             &fit,
             &skipped,
             &taken,
@@ -247,7 +248,6 @@ fn write_fitted(
     args: &FitArgs,
     figures_path: &Path,
     text: &str,
-    _profile: &Profile,
     fit: &avc_tui::identify::figures::FiguresFit,
     skipped: &[(&avc_tui::identify::figures::Figure, String)],
     taken: &[Unknown],

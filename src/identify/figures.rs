@@ -862,9 +862,12 @@ pub struct RestartCheck {
     pub agrees: bool,
 }
 
-/// The relative distance a restart starts at from the optimum, per free
-/// unknown (alternating in sign).
+/// The distance in ln x a restart starts at from the optimum, every free
+/// unknown up.
 pub const RESTART_OFFSET: f64 = 0.1;
+
+/// The restart's initial simplex step in ln x (incommensurate with the offset).
+const RESTART_STEP: f64 = 0.061_803_398_875;
 
 fn objective(results: &[FigureResult]) -> f64 {
     results.iter().map(|r| r.weight * r.residual * r.residual).sum()
@@ -970,15 +973,14 @@ pub fn fit_figures(
     let weighted_objective: f64 =
         results.iter().filter(|r| r.weight > 0.0).map(|r| r.weight * r.residual * r.residual).sum();
     let residual_scale = if dof > 0 { (weighted_objective / dof as f64).sqrt() } else { f64::NAN };
-    // The restart: every free unknown 10 % off the optimum, alternately up
-    // and down, searched again with the same cap.
+    // The restart: every free unknown 10 % (in ln x) up from the optimum,
+    // searched again with the same cap.
     let restart = if converged {
-        let x1: Vec<f64> = best
-            .iter()
-            .enumerate()
-            .map(|(k, b)| b + if k % 2 == 0 { RESTART_OFFSET } else { -RESTART_OFFSET })
-            .collect();
-        let second = super::fit::nm_minimise_simplex(cost, &x1, 0.1, options.max_iters)?;
+        let x1: Vec<f64> = best.iter().map(|b| b + RESTART_OFFSET).collect();
+        // Its first simplex is not the first search's 0.1 in ln x: with the
+        // same step, one reflection lands back exactly on the optimum (the
+        // start is 0.1 off it), and the check would prove nothing.
+        let second = super::fit::nm_minimise_simplex(cost, &x1, RESTART_STEP, options.max_iters)?;
         if let Some(e) = first_error.lock().ok().and_then(|mut s| s.take()) {
             return Err(e);
         }
