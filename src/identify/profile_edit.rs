@@ -383,6 +383,23 @@ pub fn edit_profile(original: &str, values: &FittedValues) -> Result<EditedProfi
         written.push("model.lambda_re".into());
         written.push("model.lambda_img".into());
     }
+    // The notes older versions wrote above the tables they replaced describe
+    // values that are no longer these: they go with the rewrite.
+    for name in ["sensor_circuit", "calibration"] {
+        let rewritten = written.iter().any(|k| k.starts_with(&format!("{name}.")));
+        if let Some(t) = doc.get_mut(name).and_then(Item::as_table_mut).filter(|_| rewritten) {
+            let decor = t.decor_mut();
+            if let Some(prefix) = decor.prefix().and_then(|p| p.as_str()).map(str::to_string) {
+                let kept: String = prefix
+                    .split_inclusive('\n')
+                    .filter(|l| !LEGACY_TABLE_NOTES.iter().any(|n| l.trim_start().starts_with(n)))
+                    .collect();
+                if kept != prefix {
+                    decor.set_prefix(kept);
+                }
+            }
+        }
+    }
     let written = written.into_iter().map(|key| Written { text: lookup(&doc, &key), key }).collect();
     Ok(EditedProfile { body: doc.to_string(), written })
 }
@@ -442,6 +459,15 @@ pub fn strip_provenance(text: &str) -> &str {
         rest = &rest[offset..];
     }
 }
+
+/// The comments recording fits wrote above `[sensor_circuit]` and
+/// `[calibration]` before the values went in through the editor.
+const LEGACY_TABLE_NOTES: [&str; 4] = [
+    "# Sensor circuit fitted to v/w_rel = S·jω/(jω + ω_c) over the recordings' points",
+    "# (corner ",
+    "# First mode and ζ1 (link.damping_ratios[0]) by least squares on the complex tip/base FRF",
+    "# Sensor circuit: the profile's (the recordings have no sensor voltage",
+];
 
 /// The lines of the header recording fits wrote before it had an end line.
 const LEGACY: [&str; 6] = [
@@ -693,6 +719,14 @@ mod tests {
              # warning: something\n{body}"
         );
         assert_eq!(strip_provenance(&legacy), body);
+        // The notes older fits put above the tables they rewrote go when the
+        // tables are rewritten again; the user's own stay.
+        let old_fit = "[sensor_circuit]\nkind = \"identified\"\ncorner_hz = 2.0\nvolts_per_tip_metre = 1000.0\n\n\
+             # mine\n# First mode and ζ1 (link.damping_ratios[0]) by least squares on the complex tip/base FRF over Kp = 0 \
+             (f1 3.5 ± 0.1 Hz, ζ1 0.01 ± 0.001).\n[calibration]\nfirst_mode_hz = 3.5\n";
+        let v = FittedValues { first_mode_hz: Some(3.6), ..FittedValues::default() };
+        let e = edit_profile(old_fit, &v).expect("edit");
+        assert!(e.body.contains("# mine\n[calibration]\nfirst_mode_hz = 3.6\n"), "{}", e.body);
         // A signature further down is the user's business.
         let later = format!("{body}{block}");
         assert_eq!(strip_provenance(&later), later);
