@@ -69,6 +69,10 @@ pub const NIS_TRIP: f64 = 20.0;
 /// its peaks), so the law stays linear, while an estimate that runs away
 /// cannot lead the command far from the reading.
 pub const LEAD_BOUND_FACTOR: f64 = 4.0;
+/// Periods of the first mode the estimate is given to converge from rest
+/// (at the start, or after it lost itself) before it drives the outputs or
+/// its innovations count: armed earlier, the law is P on the reading.
+pub const WARM_UP_PERIODS: f64 = 2.0;
 /// Base acceleration, m/s² rms per sample, that the observer's process noise
 /// stands for: the unmodelled base motion and the model's own errors.
 const PROCESS_ACCEL_M_S2: f64 = 0.1;
@@ -152,6 +156,10 @@ pub struct Observer {
     nis_avg: f64,
     period_s: f64,
     armed_ticks: u64,
+    /// Ticks since the estimate started from rest, and how many it needs
+    /// before its innovations count ([`WARM_UP_PERIODS`]).
+    tracking_ticks: u64,
+    warm_up_ticks: u64,
     fell_back_at: Option<f64>,
 }
 
@@ -227,6 +235,8 @@ impl Observer {
             nis_avg: 0.0,
             period_s,
             armed_ticks: 0,
+            tracking_ticks: 0,
+            warm_up_ticks: (WARM_UP_PERIODS / (period_s * mode.frequency_hz)).ceil() as u64,
             fell_back_at: None,
         };
         let finite = observer.phi.iter().all(|v| v.is_finite())
@@ -287,7 +297,18 @@ impl Observer {
     }
 
     fn authority(&self) -> f64 {
+        if self.warming_up() {
+            return 0.0;
+        }
         ((NIS_TRIP - self.nis_avg) / (NIS_TRIP - NIS_CONFIDENT)).clamp(0.0, 1.0)
+    }
+
+    /// The estimate has not yet had [`WARM_UP_PERIODS`] of the first mode
+    /// to converge from rest: the law is P on the reading meanwhile, and its
+    /// innovations are not held against the model (they are the estimate's
+    /// start, not the model's error).
+    pub fn warming_up(&self) -> bool {
+        self.tracking_ticks < self.warm_up_ticks
     }
 
     /// One tick: predict, update with `reading`, and the command at `kp`
@@ -317,10 +338,12 @@ impl Observer {
                 edge - v_prior
             }
         };
+        self.tracking_ticks = self.tracking_ticks.saturating_add(1);
         if !self.x.iter().all(|v| v.is_finite()) {
             // Nothing finite to go on: start again from rest, and distrust it.
             self.x = Vector3::zeros();
             self.nis_avg = f64::INFINITY;
+            self.tracking_ticks = 0;
         }
         if !armed {
             self.u_prev2 = self.u_prev;
@@ -329,7 +352,9 @@ impl Observer {
         }
         self.armed_ticks += 1;
         let nis = innovation * innovation / self.innovation_var;
-        self.nis_avg += self.alpha * (if nis.is_finite() { nis } else { f64::INFINITY } - self.nis_avg);
+        if !self.warming_up() || !nis.is_finite() {
+            self.nis_avg += self.alpha * (if nis.is_finite() { nis } else { f64::INFINITY } - self.nis_avg);
+        }
         if self.fell_back_at.is_none() && (self.nis_avg > NIS_TRIP || self.nis_avg.is_nan()) {
             self.fell_back_at = Some(self.armed_ticks as f64 * self.period_s);
         }

@@ -45,6 +45,11 @@ pub struct SustainedResult {
     #[serde(default)]
     pub relative_tip_peak_m: Option<f64>,
     pub actuators: ActuatorUse,
+    /// The observer law: loop time at which it was first seen fallen back
+    /// to P (its readings disagreed with its model), s; absent when it did
+    /// not (or the law is P).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fell_back_at_s: Option<f64>,
 }
 
 pub struct Sustained {
@@ -61,6 +66,7 @@ pub struct Sustained {
     clipped: bool,
     tip_peak: Option<f64>,
     actuators: ActuatorUse,
+    fell_back_at_s: Option<f64>,
     name: String,
 }
 
@@ -81,6 +87,7 @@ impl Sustained {
             clipped: false,
             tip_peak: None,
             actuators: ActuatorUse::default(),
+            fell_back_at_s: None,
         }
     }
 }
@@ -109,6 +116,9 @@ impl Procedure for Sustained {
         let Some(value) = self.signal.value(frame) else {
             return ProcedureStatus::Failed(unobservable(self.signal, &ctx.bench_description()));
         };
+        if self.fell_back_at_s.is_none() && frame.law.fell_back() {
+            self.fell_back_at_s = Some(frame.time_s);
+        }
         if frame.time_s < self.window_from_s {
             return ProcedureStatus::Running;
         }
@@ -133,6 +143,7 @@ impl Procedure for Sustained {
             reading_clipped: self.clipped,
             relative_tip_peak_m: self.tip_peak,
             actuators: self.actuators.summary(),
+            fell_back_at_s: self.fell_back_at_s,
         };
         match serde_json::to_value(result) {
             Ok(v) => ProcedureStatus::Done(v),

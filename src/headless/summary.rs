@@ -58,7 +58,8 @@ pub struct ResultRow {
     /// Stop phases that had not settled when the record ended.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub unsettled_phases: Option<usize>,
-    /// The observer law: stop phases in which it fell back to P.
+    /// The observer law: stop phases in which it fell back to P (a
+    /// sustained case: 1 if it did).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub fell_back_phases: Option<usize>,
     /// Settling: the band; sustained: the measured peak amplitude.
@@ -376,6 +377,12 @@ impl SustainedBasis {
         row.sensor_reading_peak_v = Some(s.reading_peak_v);
         row.reading_clipped = Some(s.reading_clipped);
         row.reference_clipped = Some(self.reference_clipped);
+        if let Some(t) = s.fell_back_at_s {
+            row.fell_back_phases = Some(1);
+            row.notes.push(format!(
+                "the observer fell back to P (its readings disagreed with its model) at {t:.2} s"
+            ));
+        }
         row.percent_decrease =
             self.reference.zip(row.amplitude).and_then(|(r0, a)| percent_decrease(r0, a).ok());
         let on_reading = self.measured_on == Signal::SensorVoltage;
