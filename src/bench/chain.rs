@@ -758,10 +758,13 @@ impl SignalChain {
     /// `0..=output_limit_v()` whatever the input (NaN → 0).
     #[inline]
     pub fn actuate(&self, command: ActuatorCommand) -> [f64; 2] {
+        // Element by element rather than by `array::map`, whose closure the
+        // compiler may or may not inline (a call a channel each tick when not).
+        let [a, b] = command.volts;
         match &self.conversion {
-            Conversion::Rpi(c) => command.volts.map(|v| c.apply(v)),
-            Conversion::Dspace(c) => command.volts.map(|v| c.apply(v)),
-            Conversion::Ideal { limit_v } => command.volts.map(|v| clamp_unipolar(v, *limit_v)),
+            Conversion::Rpi(c) => [c.apply(a), c.apply(b)],
+            Conversion::Dspace(c) => [c.apply(a), c.apply(b)],
+            Conversion::Ideal { limit_v } => [clamp_unipolar(a, *limit_v), clamp_unipolar(b, *limit_v)],
         }
     }
 

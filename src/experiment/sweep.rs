@@ -2,9 +2,9 @@
 //!
 //! Step `k` occupies `[k·dwell, (k+1)·dwell)` of the motion's time; its first
 //! `settle_s` carry the transient and are discarded, the rest is fitted by
-//! least squares at the step frequency ([`crate::measure::FrfFit`]): the tip
-//! against the base (Fig 8) and the sensor voltage against the base (Figs 9,
-//! 16). The sensor voltage is what the controller reads, channel 0 minus
+//! least squares at the step frequency ([`crate::measure::FrfFit`]; the two
+//! of a step as a [`crate::measure::FrfPair`]): the tip against the base
+//! (Fig 8) and the sensor voltage against the base (Figs 9, 16). The sensor voltage is what the controller reads, channel 0 minus
 //! channel 1 (each Pi channel carries its own half-wave). The damping comes
 //! from the half-power bandwidth of |tip/base|.
 //!
@@ -23,7 +23,7 @@ use super::refine::{insert_sorted, next_frequency, Next};
 use super::ActuatorUse;
 use crate::bench::BaseMotion;
 use crate::control::{Frame, LoopContext, Procedure, ProcedureStatus};
-use crate::measure::{half_power, FrfFit, HalfPower, ResponseKind};
+use crate::measure::{half_power, FrfPair, HalfPower, ResponseKind};
 
 /// The motion of one inserted step at a frequency (Hz), starting from rest.
 pub type StepMotion = Box<dyn FnMut(f64) -> Result<Box<dyn BaseMotion>, String> + Send>;
@@ -120,8 +120,8 @@ pub struct Sweep {
     t0: f64,
     step: usize,
     phase: Phase,
-    tip: Option<FrfFit>,
-    sensor: Option<FrfFit>,
+    /// The tip and the sensor voltage against the base.
+    fits: Option<FrfPair>,
     step_clipped: bool,
     points: Vec<SweepPoint>,
     refined_points: usize,
@@ -144,8 +144,7 @@ impl Sweep {
             t0: 0.0,
             step: 0,
             phase: Phase::Grid,
-            tip: None,
-            sensor: None,
+            fits: None,
             step_clipped: false,
             points: Vec::new(),
             refined_points: 0,
@@ -169,7 +168,7 @@ impl Sweep {
     }
 
     fn close_step(&mut self, refined: bool) -> Result<(), String> {
-        let (Some(tip), Some(sensor)) = (self.tip.take(), self.sensor.take()) else {
+        let Some([tip, sensor]) = self.fits.take().map(FrfPair::into_fits) else {
             return Err(format!("step {} had no samples after its settle time", self.step));
         };
         let t = tip.point().map_err(|e| e.to_string())?;
@@ -315,19 +314,18 @@ impl Procedure for Sweep {
                 (t, frequency_hz)
             }
         };
-        if self.tip.is_none() {
-            match (FrfFit::new(f), FrfFit::new(f)) {
-                (Ok(a), Ok(b)) => (self.tip, self.sensor) = (Some(a), Some(b)),
-                (Err(e), _) | (_, Err(e)) => return ProcedureStatus::Failed(e.to_string()),
+        if self.fits.is_none() {
+            match FrfPair::new(f) {
+                Ok(p) => self.fits = Some(p),
+                Err(e) => return ProcedureStatus::Failed(e.to_string()),
             }
         }
         if let Some(fs) = self.full_scale_v {
             self.step_clipped |= super::at_full_scale(frame, fs);
         }
         let v = frame.sensor_v[0] - frame.sensor_v[1];
-        if let (Some(tip), Some(sensor)) = (&mut self.tip, &mut self.sensor) {
-            tip.push(t, truth.base_m, truth.tip_m);
-            sensor.push(t, truth.base_m, v);
+        if let Some(fits) = &mut self.fits {
+            fits.push(t, truth.base_m, [truth.tip_m, v]);
         }
         ProcedureStatus::Running
     }

@@ -31,7 +31,7 @@ pub use amplitude::{percent_decrease, AmplitudeMeter, AmplitudeSummary};
 pub use damping::{half_power, HalfPower, ResponseKind};
 pub use decay::{log_decrement, DecayFit, DecayRate, LogDecrement, Peak, PeakTracker};
 pub use settling::SettlingDetector;
-pub use sine_fit::{frf_point, ratio, FrfFit, FrfPoint, SineEstimate, SineFit};
+pub use sine_fit::{frf_point, ratio, FrfFit, FrfPair, FrfPoint, SineEstimate, SineFit};
 pub use stats::{CompensatedSum, SpreadStats};
 
 /// Why a measurement could not be made. Each message names the quantity and

@@ -298,6 +298,65 @@ impl FrfFit {
     }
 }
 
+/// Two FRF points at one frequency from the same samples of one input (a
+/// sweep's tip and sensor voltage against the base): exactly the two
+/// [`FrfFit`]s that would be pushed the same samples, but the basis (its
+/// `sin_cos`) and the input's sums are worked out once a sample while every
+/// sample is finite in both. The second fit's copies of them are brought up
+/// to date when it is taken out, or when a sample counts for one fit and
+/// not the other (from then on the two are pushed apart).
+#[derive(Debug, Clone)]
+pub struct FrfPair {
+    fits: [FrfFit; 2],
+    /// The second fit's basis and input are the first's (not yet copied).
+    shared: bool,
+}
+
+impl FrfPair {
+    pub fn new(frequency_hz: f64) -> Result<Self, MeasureError> {
+        let fit = FrfFit::new(frequency_hz)?;
+        Ok(Self { fits: [fit.clone(), fit], shared: true })
+    }
+
+    /// [`FrfFit::push`] of `(t, input, outputs[i])` into fit `i`.
+    pub fn push(&mut self, t: f64, input: f64, outputs: [f64; 2]) {
+        let common = t.is_finite() && input.is_finite();
+        let ok = [common && outputs[0].is_finite(), common && outputs[1].is_finite()];
+        if self.shared && ok[0] == ok[1] {
+            let [a, b] = &mut self.fits;
+            if !ok[0] {
+                a.skipped_non_finite += 1;
+                b.skipped_non_finite += 1;
+                return;
+            }
+            let (s, c) = basis_at(a.omega, t);
+            a.basis.add(s, c);
+            a.input.add(input, s, c);
+            a.output.add(outputs[0], s, c);
+            b.output.add(outputs[1], s, c);
+            return;
+        }
+        self.unshare();
+        for (fit, y) in self.fits.iter_mut().zip(outputs) {
+            fit.push(t, input, y);
+        }
+    }
+
+    fn unshare(&mut self) {
+        if std::mem::take(&mut self.shared) {
+            let [a, b] = &mut self.fits;
+            b.basis = a.basis.clone();
+            b.input = a.input.clone();
+        }
+    }
+
+    /// The two fits, as if each had been pushed its samples on its own.
+    pub fn into_fits(mut self) -> [FrfFit; 2] {
+        self.unshare();
+        self.fits
+    }
+}
+
 /// `Y / X`: the output phasor over the input phasor. Fails if the input has
 /// no amplitude or the two were fitted at different frequencies.
 pub fn ratio(output: &SineEstimate, input: &SineEstimate) -> Result<Complex64, MeasureError> {
@@ -331,6 +390,47 @@ pub fn frf_point(output: &SineEstimate, input: &SineEstimate) -> Result<FrfPoint
 mod tests {
     use super::*;
     use std::f64::consts::{PI, TAU};
+
+    #[test]
+    fn a_pair_is_the_two_fits_pushed_apart_bit_for_bit() {
+        // Two outputs of one input at 3.59 Hz over 2 s at 1500 Hz, with
+        // non-finite samples: in both outputs at once (both skip it, still
+        // shared), in the input, and late in one output only (the pair
+        // splits there). And a pair that never splits.
+        let f = 3.59;
+        let sample = |k: u32| {
+            let t = f64::from(k) / 1500.0;
+            let x = 1e-3 * (TAU * f * t).sin() + 2e-5 * (TAU * 11.0 * t).cos();
+            (t, x, 3.0 * x + 1e-4 * (TAU * f * t + 0.4).sin(), -250.0 * x + 0.01)
+        };
+        for split_at in [Some(2400), None] {
+            let mut pair = FrfPair::new(f).expect("valid");
+            let (mut a, mut b) = (FrfFit::new(f).expect("valid"), FrfFit::new(f).expect("valid"));
+            for k in 0..3000 {
+                let (t, mut x, mut y0, mut y1) = sample(k);
+                match k {
+                    100 => (y0, y1) = (f64::NAN, f64::INFINITY),
+                    200 => x = f64::NAN,
+                    _ if Some(k) == split_at => y1 = f64::NAN,
+                    _ => {}
+                }
+                pair.push(t, x, [y0, y1]);
+                a.push(t, x, y0);
+                b.push(t, x, y1);
+            }
+            let [pa, pb] = pair.into_fits();
+            assert_eq!(format!("{pa:?}"), format!("{a:?}"), "split at {split_at:?}");
+            assert_eq!(format!("{pb:?}"), format!("{b:?}"), "split at {split_at:?}");
+            assert_eq!(
+                (pb.samples(), pb.skipped_non_finite()),
+                (2998 - usize::from(split_at.is_some()), 2 + u64::from(split_at.is_some()))
+            );
+            assert_eq!(pa.point().expect("fits"), a.point().expect("fits"));
+            // The second output is −250 times the input (plus an offset): its ratio.
+            let p = pb.point().expect("fits");
+            assert!((p.ratio.re + 250.0).abs() < 1e-9 && p.ratio.im.abs() < 1e-9, "{p:?}");
+        }
+    }
 
     #[test]
     fn offset_and_phase_on_uneven_samples() {

@@ -84,11 +84,15 @@
 //! [`CACHED_SAMPLES`] accelerations (8 MB, 17.5 min of motion) for the cases
 //! that share the motion ([`RobotMotion::player`]). A case reads 1024 samples
 //! at a time, in order, integrating velocity and displacement from the
-//! chunk's start as the generation did (one integration step and one slope a
-//! sample, a cubic a read: the per-tick cost of a tabulated signal); past the
-//! cache it resumes the generation from a copy of its state there, and goes
-//! on from that copy window after window. Every number is the same as if the
-//! whole trajectory had been kept: the same operations in the same order.
+//! chunk's start as the generation did (one integration step a sample), and
+//! turns each interval into its polynomials once (a slope and three
+//! coefficients); a read is then a comparison with the interval read last
+//! (or the next one) and Horner's scheme: the per-tick cost of a tabulated
+//! signal. Past the cache a case resumes the generation from a copy of its
+//! state there, and goes on from that copy window after window. Every sample
+//! is the same as if the whole trajectory had been kept (the same operations
+//! in the same order); between samples, interval `k` holds
+//! `k·dt ≤ t < (k + 1)·dt` (the rounded products), whichever way it is read.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -539,11 +543,77 @@ impl RobotMotion {
 struct Window {
     start: usize,
     samples: Vec<Sample>,
-    /// `(a_{k+1} − a_k) / dt` of each interval: worked out once when the
-    /// window is filled, not on every read between the two samples.
-    slopes: Vec<f64>,
+    /// The intervals between them as polynomials: worked out once when the
+    /// window is filled, not on every read.
+    pieces: Vec<Piece>,
     /// The generation past the cache, at the sample after the window.
     gen: Option<Generator>,
+    /// Where the last read was.
+    at: Cursor,
+}
+
+/// The base state over one sample interval `k` as polynomials in
+/// `τ = t − t_k`: the acceleration linear from sample `k` to sample `k + 1`
+/// (slope `s`), its integrals from sample `k`'s velocity and displacement,
+/// evaluated by Horner's scheme.
+#[derive(Debug, Clone, Copy)]
+struct Piece {
+    /// Displacement `d + τ (v + τ (a/2 + τ s/6))`, velocity
+    /// `v + τ (a + τ s/2)`, acceleration `a + τ s`.
+    d: [f64; 4],
+    v: [f64; 3],
+    a: [f64; 2],
+}
+
+impl Piece {
+    fn new(s: Sample, slope: f64) -> Self {
+        Self { d: [s.d, s.v, 0.5 * s.a, slope / 6.0], v: [s.v, s.a, 0.5 * slope], a: [s.a, slope] }
+    }
+
+    #[inline]
+    fn state(&self, tau: f64) -> BaseState {
+        let (d, v, a) = (&self.d, &self.v, &self.a);
+        BaseState {
+            displacement_m: d[0] + tau * (d[1] + tau * (d[2] + tau * d[3])),
+            velocity_m_s: v[0] + tau * (v[1] + tau * v[2]),
+            acceleration_m_s2: a[0] + tau * a[1],
+        }
+    }
+}
+
+/// The interval `k` read last, `t_k ≤ t < t_{k+1}` with `t_k = k·dt` (the
+/// rounded product), and where its piece is in the window.
+#[derive(Debug, Clone, Copy)]
+struct Cursor {
+    /// Reads at `lo ≤ t < hi` are in this interval: `t_k` and `t_{k+1}`,
+    /// but above 0 for the first (`t ≤ 0` is before the motion); empty
+    /// until an interval is read.
+    lo: f64,
+    hi: f64,
+    /// `t_k`, where `τ = 0`.
+    t0: f64,
+    k: usize,
+    /// `k − start`.
+    piece: usize,
+}
+
+impl Default for Cursor {
+    fn default() -> Self {
+        Self { lo: f64::INFINITY, hi: f64::INFINITY, t0: 0.0, k: 0, piece: usize::MAX - 1 }
+    }
+}
+
+impl Cursor {
+    fn new(k: usize, start: usize, dt: f64) -> Self {
+        let t0 = k as f64 * dt;
+        Self {
+            lo: if k == 0 { f64::MIN_POSITIVE } else { t0 },
+            hi: (k + 1) as f64 * dt,
+            t0,
+            k,
+            piece: k - start,
+        }
+    }
 }
 
 /// One case's view of a shared [`RobotMotion`] (a [`BaseMotion`]). Reading
@@ -608,58 +678,107 @@ impl RobotMotion {
             w.samples.push(s);
             k += 1;
         }
-        w.slopes.clear();
-        w.slopes.extend(w.samples.windows(2).map(|p| (p[1].a - p[0].a) / h));
+        w.pieces.clear();
+        w.pieces.extend(w.samples.windows(2).map(|p| Piece::new(p[0], (p[1].a - p[0].a) / h)));
         w.start = start;
     }
 }
 
 impl RobotMotion {
-    /// `⌊t / dt⌋` for `t > 0` (`None` past `usize`), without the division
-    /// when it can: `t · rate` is within 3 units in the last place of
-    /// `t / dt` (both correctly rounded; `dt` is `1 / rate` rounded), so the
-    /// two have the same floor unless `t · rate` is that close to a whole
-    /// number, when the division decides.
+    /// The interval `k` with `t_k ≤ t < t_{k+1}` (`t_k = k·dt` rounded) for
+    /// `t > 0`; `None` past `usize`. `t · rate` truncated is `k` or one off
+    /// (its rounding and `dt`'s are a few units in the last place), and the
+    /// two products decide; a search if ever not.
     #[inline]
-    fn sample_index(&self, t: f64) -> Option<usize> {
+    fn interval_of(&self, t: f64) -> Option<usize> {
         let y = t * self.rate;
-        // `trunc` without the C library's call: below 2^53 the conversion
-        // to a (signed: one instruction each way) integer and back is exact
-        // and truncates.
+        // Below 2^53 the (signed: one instruction) conversion truncates exactly.
         const EXACT: f64 = 9.0e15;
-        let whole = if y < EXACT { (y as i64) as f64 } else { y.trunc() };
-        let margin = 8.0 * f64::EPSILON * y;
-        let x = if y - whole > margin && whole + 1.0 - y > margin { y } else { t / self.dt };
-        // 0 < x: the truncation is the floor (without a call to `floor`).
-        if x < EXACT {
-            usize::try_from(x as i64).ok()
-        } else {
-            (x < usize::MAX as f64).then_some(x as usize)
+        if y.is_nan() || y >= EXACT {
+            return None;
         }
+        let k = y as i64;
+        let k = if k as f64 * self.dt > t {
+            k - 1
+        } else if (k + 1) as f64 * self.dt <= t {
+            k + 1
+        } else {
+            k
+        };
+        if k >= 0 && k as f64 * self.dt <= t && t < (k + 1) as f64 * self.dt {
+            return usize::try_from(k).ok();
+        }
+        self.interval_searched(t, k)
     }
 
-    /// The state at `t` through the window `w`, refilled when `t` is outside it.
+    /// [`Self::interval_of`] when one step from the estimate `k` was not enough.
+    #[cold]
+    #[inline(never)]
+    fn interval_searched(&self, t: f64, mut k: i64) -> Option<usize> {
+        while k > 0 && k as f64 * self.dt > t {
+            k -= 1;
+        }
+        while ((k + 1) as f64 * self.dt) <= t {
+            k += 1;
+        }
+        usize::try_from(k).ok()
+    }
+
+    /// The state at `t` through the window `w`: in the interval read last
+    /// or the next one (reading forwards), from its piece; otherwise
+    /// [`Self::state_elsewhere`].
+    #[inline(always)]
     fn state_in(&self, w: &mut Window, t: f64) -> BaseState {
+        let at = &mut w.at;
+        if !(at.lo <= t && t < at.hi) {
+            // `t ≥ t_{k+1}`: the next interval if `t < t_{k+2}` and its piece is in the window.
+            let hi = (at.k + 2) as f64 * self.dt;
+            if !(t >= at.hi && t < hi && at.piece + 1 < w.pieces.len()) {
+                return self.state_elsewhere(w, t);
+            }
+            *at = Cursor { lo: at.hi, hi, t0: at.hi, k: at.k + 1, piece: at.piece + 1 };
+        }
+        w.pieces[at.piece].state(t - at.t0)
+    }
+
+    /// [`Self::state_in`] elsewhere: before the start (or NaN) at rest at
+    /// 0, at and after the last sample held there; otherwise the interval of
+    /// `t`, the window refilled when it is not in it.
+    #[inline(never)]
+    fn state_elsewhere(&self, w: &mut Window, t: f64) -> BaseState {
         if t.is_nan() || t <= 0.0 {
             return BaseState::default();
         }
         let last = self.n - 1;
-        let k = match self.sample_index(t) {
+        let k = match self.interval_of(t) {
             Some(k) if k < last => k,
             _ => return BaseState { displacement_m: self.end_m, velocity_m_s: 0.0, acceleration_m_s2: 0.0 },
         };
-        let tau = t - k as f64 * self.dt;
         if w.samples.is_empty() || k < w.start || k >= w.start + CHUNK {
             self.fill(w, k - k % CHUNK);
         }
-        let (s0, slope) = (w.samples[k - w.start], w.slopes[k - w.start]);
-        let a0 = s0.a;
-        BaseState {
-            displacement_m: s0.d + s0.v * tau + 0.5 * a0 * tau * tau + slope * tau * tau * tau / 6.0,
-            velocity_m_s: s0.v + a0 * tau + 0.5 * slope * tau * tau,
-            acceleration_m_s2: a0 + slope * tau,
-        }
+        w.at = Cursor::new(k, w.start, self.dt);
+        w.pieces[w.at.piece].state(t - w.at.t0)
     }
+}
+
+/// `i · h`: `i as f64` by the signed conversion (one instruction, exact
+/// below 2^53, as `i as f64` is there).
+#[inline]
+fn grid_time(i: u64, h: f64) -> f64 {
+    if i < 1 << 53 {
+        i as i64 as f64 * h
+    } else {
+        grid_time_far(i, h)
+    }
+}
+
+/// [`grid_time`] from 2^53 on (out of line, or the compiler merges the two
+/// conversions back into the unsigned one).
+#[cold]
+#[inline(never)]
+fn grid_time_far(i: u64, h: f64) -> f64 {
+    i as f64 * h
 }
 
 impl BaseMotion for MotionPlayer {
@@ -669,7 +788,14 @@ impl BaseMotion for MotionPlayer {
 
     /// `state(i·h)` without the run-time borrow (the player is borrowed mutably).
     fn state_on_grid(&mut self, i: u64, h: f64) -> BaseState {
-        self.motion.state_in(self.window.get_mut(), i as f64 * h)
+        self.motion.state_in(self.window.get_mut(), grid_time(i, h))
+    }
+
+    /// Both instants inline: mostly in the interval read last.
+    fn period_on_grid(&mut self, j: u64, h: f64) -> (BaseState, BaseState) {
+        let w = self.window.get_mut();
+        let mid = self.motion.state_in(w, grid_time(2 * j + 1, h));
+        (mid, self.motion.state_in(w, grid_time(2 * j + 2, h)))
     }
 
     fn duration_s(&self) -> Option<f64> {
@@ -1130,25 +1256,33 @@ mod tests {
         out
     }
 
-    /// The state between samples as it was computed from the whole arrays.
+    /// The state between samples from the whole arrays, written out on its
+    /// own: interval `k` holds `k·dt ≤ t < (k + 1)·dt` (rounded products), the
+    /// acceleration is linear over it and the cubic is evaluated by Horner's
+    /// scheme from sample `k`.
     fn whole_trajectory_state(samples: &[(f64, f64, f64)], t: f64) -> BaseState {
         let dt = 1.0 / BASE_SAMPLE_RATE_HZ;
         if t.is_nan() || t <= 0.0 {
             return BaseState::default();
         }
         let last = samples.len() - 1;
-        let x = t / dt;
-        if x >= last as f64 {
+        if t >= last as f64 * dt {
             return BaseState { displacement_m: samples[last].2, velocity_m_s: 0.0, acceleration_m_s2: 0.0 };
         }
-        let k = x.floor() as usize;
+        let mut k = ((t / dt).floor() as usize).min(last - 1);
+        while k > 0 && k as f64 * dt > t {
+            k -= 1;
+        }
+        while (k + 1) as f64 * dt <= t {
+            k += 1;
+        }
         let tau = t - k as f64 * dt;
         let ((a0, v, d), a1) = (samples[k], samples[k + 1].0);
         let slope = (a1 - a0) / dt;
         BaseState {
-            displacement_m: d + v * tau + 0.5 * a0 * tau * tau + slope * tau * tau * tau / 6.0,
-            velocity_m_s: v + a0 * tau + 0.5 * slope * tau * tau,
-            acceleration_m_s2: a0 + slope * tau,
+            displacement_m: d + tau * (v + tau * (0.5 * a0 + tau * (slope / 6.0))),
+            velocity_m_s: v + tau * (a0 + tau * (0.5 * slope)),
+            acceleration_m_s2: a0 + tau * slope,
         }
     }
 
@@ -1222,6 +1356,17 @@ mod tests {
                 let t = i as f64 / 3000.0;
                 assert_eq!(player.state(t), whole_trajectory_state(&want, t), "t {t}, cache {cache}");
             }
+            // Walking the half-period grid as the bench does (h = T/2 at
+            // 1500 Hz, three reads an interval), past the end: the same numbers.
+            let mut walker = m.player();
+            let h = 0.5 / 1500.0;
+            for j in 0..(3000 * n / 1000 / 2 + 10) as u64 {
+                let (mid, end) = walker.period_on_grid(j, h);
+                let (t1, t2) = ((2 * j + 1) as f64 * h, (2 * j + 2) as f64 * h);
+                assert_eq!(mid, whole_trajectory_state(&want, t1), "t {t1}, cache {cache}");
+                assert_eq!(end, whole_trajectory_state(&want, t2), "t {t2}, cache {cache}");
+                assert_eq!(walker.state_on_grid(2 * j + 2, h), end);
+            }
             // Backwards past the cache: regenerated, still the same numbers.
             let t = 1.7003;
             assert_eq!(player.state(t), whole_trajectory_state(&want, t), "cache {cache}");
@@ -1235,13 +1380,13 @@ mod tests {
     }
 
     #[test]
-    fn sample_index_is_the_floor_of_the_division() {
+    fn the_interval_of_an_instant_is_between_its_two_rounded_sample_times() {
         let robot = RobotMount::default().to_profile();
         let m = circle_motion(&robot, 3.59, 0.0015, 3.59, 1.0).expect("feasible");
         let dt = 1.0 / BASE_SAMPLE_RATE_HZ;
         let near = |t: f64| [t, f64::from_bits(t.to_bits() + 1), f64::from_bits(t.to_bits() - 1)];
         let mut times = Vec::new();
-        for k in (1..30_000u64).chain([1 << 20, (1 << 24) + 7, 123_456_789]) {
+        for k in (1..30_000u64).chain([1 << 20, (1 << 24) + 7, 123_456_789, 1 << 40]) {
             let x = k as f64;
             for t in
                 [x * dt, x / 1000.0, (x + 0.5) * dt, x / 3000.0, x * (1.0 / 3000.0), x * 1e-3 * (1.0 - 1e-16)]
@@ -1249,9 +1394,20 @@ mod tests {
                 times.extend(near(t));
             }
         }
+        let mut on_knot = 0;
         for t in times {
-            assert_eq!(m.sample_index(t), Some((t / dt).floor() as usize), "t {t:e}");
+            let k = m.interval_of(t).expect("in range");
+            assert!(k as f64 * dt <= t && t < (k + 1) as f64 * dt, "t {t:e}: interval {k}");
+            // Away from a sample time it is the floor of `t / dt`.
+            let x = t / dt;
+            if (x - x.round()).abs() > 1e-6 * x.max(1.0) {
+                assert_eq!(k, x.floor() as usize, "t {t:e}");
+            } else {
+                on_knot += 1;
+            }
         }
+        assert!(on_knot > 100_000, "{on_knot} instants on a sample time");
+        assert_eq!(m.interval_of(1e300), None);
     }
 
     #[test]
