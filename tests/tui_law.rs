@@ -35,8 +35,15 @@ fn g_switches_the_law_while_disarmed() {
     assert!(notice(&h).starts_with("law: observer"), "{}", notice(&h));
     assert!(h.app.predictor.observer_law());
     assert!(matches!(h.lp.controller().law_status(), LawStatus::Observer { .. }));
-    h.run(0.5);
-    assert!(matches!(h.app.latest.as_ref().map(|f| f.law), Some(LawStatus::Observer { .. })));
+    // A fresh estimate from rest: two periods of the first mode (0.56 s)
+    // before it has authority, P on the reading meanwhile, and the header says so.
+    h.run(0.2);
+    let header = text(h.render(120, 40).backend().buffer()).lines().next().unwrap().to_string();
+    assert!(header.contains(" observer, authority 0 % "), "{header}");
+    h.run(0.8);
+    assert!(
+        matches!(h.app.latest.as_ref().map(|f| f.law), Some(LawStatus::Observer { authority, .. }) if authority == 1.0)
+    );
     let header = text(h.render(120, 40).backend().buffer()).lines().next().unwrap().to_string();
     assert!(header.contains(" observer "), "{header}");
     assert_ne!(h.app.frf.at_kp, p_curve, "the FRF panel still shows P's loop");
@@ -97,6 +104,8 @@ fn a_profile_with_the_observer_law_starts_with_it() {
     assert!(h.app.predictor.observer_law());
     let header = text(h.render(120, 40).backend().buffer()).lines().next().unwrap().to_string();
     assert!(header.contains(" observer "), "{header}");
-    h.run(0.5);
-    assert!(matches!(h.app.latest.as_ref().map(|f| f.law), Some(LawStatus::Observer { .. })));
+    h.run(1.0);
+    assert!(
+        matches!(h.app.latest.as_ref().map(|f| f.law), Some(LawStatus::Observer { authority, .. }) if authority == 1.0)
+    );
 }

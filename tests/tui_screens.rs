@@ -243,6 +243,12 @@ fn issue_phrases(state: &str, size: (u16, u16), h: &Harness) {
             assert!(has(" headless"), "{at}: the legend whole\n{screen}");
         }
         "confirm_gain" => assert!(has("any other key cancels"), "{at}\n{screen}"),
+        "help" => {
+            // The keys' box leaves the header, the armed state, in sight.
+            let header = screen.lines().next().unwrap_or_default();
+            assert!(header.contains("DISARMED"), "{at}: the header under the help\n{screen}");
+            assert!(has("Every way out disarms to 0 V."), "{at}\n{screen}");
+        }
         "idle" => {
             assert!(has("1500 Hz)"), "{at}: a value with its unit\n{screen}");
             let a0 = screen.lines().find(|l| l.starts_with("a0 V")).expect("a0 row");

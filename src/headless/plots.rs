@@ -104,8 +104,12 @@ fn settling_plot(profile: &Profile, e: &Experiment, rows: &[&ResultRow]) -> Line
     } else {
         "simulated".into()
     };
+    let law = match profile.controller.law {
+        crate::profile::ControlLaw::Observer => ", observer law",
+        crate::profile::ControlLaw::P => "",
+    };
     let mut plot = LinePlot::new(
-        format!("{}: settling time against Kp ({})", profile.name, e.name),
+        format!("{}: settling time against Kp ({}{law})", profile.name, e.name),
         "",
         "settling time (s)",
     )

@@ -90,11 +90,12 @@ pub fn render_overlays(frame: &mut Frame, area: Rect, app: &App) {
                 ])
             })
             .collect();
+        // One line, so that the box leaves the header (the armed state) in
+        // sight on an 80×24 terminal.
         lines.push(Line::styled(
-            "History: n runs at a gain, NS of them Not Settled within the record.",
+            "Every way out disarms to 0 V. History: n runs at a gain, NS not settled.",
             style::dim(theme),
         ));
-        lines.push(Line::styled("Every way out disarms and drives the actuators to 0 V.", style::dim(theme)));
         let w = lines.iter().map(|l| l.width()).max().unwrap_or(40) as u16 + 2;
         let r = centered(area, w, lines.len() as u16 + 2);
         text::check(
