@@ -15,11 +15,11 @@ use std::hint::black_box;
 use avc_tui::bench::chain::SignalChain;
 use avc_tui::bench::sim::SimBench;
 use avc_tui::bench::Bench;
-use avc_tui::control::{ControlLoop, Controller, Observer, SimClock};
+use avc_tui::control::{ControlLoop, Controller, LawStatus, Observer, SimClock};
 use avc_tui::excitation::Sine;
 use avc_tui::model::{CalibrationReport, ModalModel, Mode};
 use avc_tui::profile::{Chain, RpiChain};
-use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
 
 const TICKS: u64 = 1_000_000;
 
@@ -75,26 +75,43 @@ fn control_tick(c: &mut Criterion) {
     let observer =
         Observer::new(&model, &Default::default(), &SignalChain::new(&chain).expect("chain"), 0.0, 1000.0)
             .expect("observer");
-    for (name, law) in
-        [("sim_rpi_1mode_kp120_decay_p", None), ("sim_rpi_1mode_kp120_decay_observer", Some(observer))]
-    {
+    // A fresh loop for every iteration (built outside the timing): the
+    // observer's estimate starts from rest with the plant and warms up, as in
+    // a settling run; the same decay restarted on a converged estimate
+    // would read as a model error and fall back to P.
+    let decaying = |law: Option<&Observer>| {
         let mut controller = Controller::new(120.0, 350.0).expect("valid gain");
-        controller.set_observer(law.map(Box::new)).expect("disarmed");
-        let bench = SimBench::new(&model, &chain, 1000.0).expect("valid bench");
+        controller.set_observer(law.cloned().map(Box::new)).expect("disarmed");
+        let mut bench = SimBench::new(&model, &chain, 1000.0).expect("valid bench");
+        bench.set_modal_state(0, 1e-3 / 8.0, 0.0).expect("state");
         let mut lp = ControlLoop::new(bench, SimClock::new(), controller, 1000.0).expect("valid loop");
         lp.set_record_truth(false);
         lp.controller_mut().arm();
+        lp
+    };
+    for (name, law) in
+        [("sim_rpi_1mode_kp120_decay_p", None), ("sim_rpi_1mode_kp120_decay_observer", Some(&observer))]
+    {
         group.bench_function(name, |b| {
-            b.iter(|| {
-                lp.bench_mut().set_modal_state(0, 1e-3 / 8.0, 0.0).expect("state");
-                let mut acc = 0.0;
-                for _ in 0..TICKS {
-                    let frame = lp.tick().expect("sim bench does not fail");
-                    acc += frame.actuator_v[0];
-                }
-                assert!(!lp.controller().law_status().fell_back(), "the observer fell back: P was measured");
-                black_box(acc)
-            })
+            b.iter_batched_ref(
+                || decaying(law),
+                |lp| {
+                    let mut acc = 0.0;
+                    for _ in 0..TICKS {
+                        let frame = lp.tick().expect("sim bench does not fail");
+                        acc += frame.actuator_v[0];
+                    }
+                    let status = lp.controller().law_status();
+                    assert!(!status.fell_back(), "the observer fell back: P was measured");
+                    assert_eq!(
+                        matches!(status, LawStatus::Observer { .. }),
+                        law.is_some(),
+                        "{name}: the law"
+                    );
+                    black_box(acc)
+                },
+                BatchSize::LargeInput,
+            )
         });
     }
     group.finish();
