@@ -522,6 +522,38 @@ mod tests {
         assert!(worst_per_second.windows(2).all(|w| w[1] <= w[0]), "{worst_per_second:?}");
     }
 
+    /// Armed from rest on a large oscillation (the estimate starts at rest,
+    /// so every innovation is large): for the warm-up's two periods of the
+    /// first mode the law is P on the reading to the bit, with no authority
+    /// and no innovation counted, so nothing falls back; after it the
+    /// innovations count.
+    #[test]
+    fn the_warm_up_is_p_on_the_reading_and_counts_no_innovation() {
+        let m = model();
+        let ideal = SignalChain::new(&profile::Chain::Ideal(profile::IdealChain { noise: None })).unwrap();
+        let mut o = Observer::new(&m, &ObserverModel::default(), &ideal, 0.0, 1500.0).unwrap();
+        // 2 periods of 3.59 Hz at 1500 Hz: 835.65 ticks, rounded up; the
+        // 836th update is the first out of it, so 835 commands (0.557 s) are P.
+        assert_eq!(o.warm_up_ticks, 836);
+        let d = state_space::zoh(&ContinuousPlant::from_model(&m), 1.0 / 1500.0);
+        let phi = Matrix3::from_fn(|r, c| d.phi[(r, c)]);
+        let mut x = Vector3::new(0.01, 0.0, 0.0);
+        let clamp = super::super::controller::clamp_output;
+        for k in 1..836 {
+            x = phi * x;
+            let c = o.command(&SensorReading { volts: [x[2], -x[2]] }, 120.0, 350.0, true);
+            assert!(o.warming_up(), "tick {k}");
+            assert_eq!(c.volts, [clamp(120.0 * x[2], 350.0), clamp(-120.0 * x[2], 350.0)], "tick {k}");
+            assert_eq!(o.nis_avg, 0.0, "tick {k}: an innovation was counted");
+            assert_eq!(o.authority(), 0.0);
+            assert!(o.fell_back_at.is_none());
+        }
+        x = phi * x;
+        o.command(&SensorReading { volts: [x[2], -x[2]] }, 120.0, 350.0, true);
+        assert!(!o.warming_up());
+        assert!(o.nis_avg > 0.0, "after the warm-up the innovations count");
+    }
+
     /// Inside the dead zone the estimate is held inside `±d`.
     #[test]
     fn the_dead_zone_bounds_the_estimate() {
