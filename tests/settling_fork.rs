@@ -187,6 +187,7 @@ fn spec(kp: f64, excite_s: f64, phase: f64) -> SettlingSpec {
             excite_s,
             stop_phase_rad: phase,
         },
+        end_when_settled: false,
     }
 }
 
@@ -306,5 +307,80 @@ fn the_identification_gets_the_sharing_and_the_same_outcomes() {
         assert_eq!(run.trace, alone.trace, "{case:?}");
         assert_eq!((run.ticks, run.simulated_s), (alone.ticks, alone.simulated_s));
         assert!(run.shared_ticks > 0 && alone.shared_ticks == 0, "{case:?} forked");
+    }
+}
+
+#[test]
+fn a_run_without_control_that_has_settled_for_good_ends_early_with_the_same_result() {
+    // The figures fit's settling cases (`Case::end_when_settled`): bench_shaker's
+    // 40 s excitation and 40 s record, 8 stop phases, at Kp 0 and 1040.
+    use avc_tui::headless::cases::run_all;
+    use avc_tui::profile::ControlLaw;
+    let mut p = load_profile("bench_shaker").expect("shipped profile");
+    settling_mut(&mut p).kp = vec![0.0, 1040.0];
+    p.experiments.retain(|e| e.kind == ExperimentKind::Settling);
+    let model = build_model(&p).expect("model");
+    let base_dir = resolve_profile_path("bench_shaker").expect("path").parent().expect("dir").to_path_buf();
+    let whole = avc_tui::headless::plan_cases(&p);
+    assert_eq!(whole.len(), 16);
+    let early: Vec<_> = whole
+        .iter()
+        .map(|c| avc_tui::headless::cases::Case { end_when_settled: true, ..c.clone() })
+        .collect();
+    let runs = |cases| -> Vec<_> {
+        run_all(&p, &model, &base_dir, cases, 2).into_iter().map(|r| r.expect("runs")).collect()
+    };
+    let (a, b) = (runs(&whole), runs(&early));
+    let record_ticks = 40 * 1500;
+    for ((case, a), b) in whole.iter().zip(&a).zip(&b) {
+        assert_eq!(a.outcome, b.outcome, "Kp {}: the same result", case.kp);
+        let avc_tui::headless::cases::CaseOutcome::Settling(s) = &a.outcome else {
+            panic!("a settling outcome")
+        };
+        let settled = s.settling_time_s.expect("settles within the record");
+        if case.kp == 0.0 {
+            // It settles in about 22.7 s and its energy bound is inside the
+            // band within about a period of the last peak outside: about
+            // 23 s of the 40 s record run.
+            let saved = a.ticks - b.ticks;
+            assert!(saved > 15 * 1500 && saved < record_ticks, "Kp 0: {} ticks fewer", saved);
+            assert!(b.simulated_s > s.stop_time_s + settled, "ends after the last entry");
+            assert!(s.free_decay_damping_ratio.is_some());
+        } else {
+            assert_eq!(a.ticks, b.ticks, "Kp {}: with control the record runs whole", case.kp);
+        }
+    }
+    // A record too short for the 2 s margin after a 22.7 s settle: the
+    // whole record says "not settled" on some phases, and so does the early end.
+    let mut short = p.clone();
+    settling_mut(&mut short).record_s = Some(24.0);
+    settling_mut(&mut short).kp = vec![0.0];
+    let whole = avc_tui::headless::plan_cases(&short);
+    let early: Vec<_> = whole
+        .iter()
+        .map(|c| avc_tui::headless::cases::Case { end_when_settled: true, ..c.clone() })
+        .collect();
+    let (a, b) =
+        (run_all(&short, &model, &base_dir, &whole, 2), run_all(&short, &model, &base_dir, &early, 2));
+    let mut unsettled = 0;
+    for (a, b) in a.iter().zip(&b) {
+        let (a, b) = (a.as_ref().expect("runs"), b.as_ref().expect("runs"));
+        assert_eq!(a.outcome, b.outcome, "a short record: the same result");
+        if let avc_tui::headless::cases::CaseOutcome::Settling(s) = &a.outcome {
+            unsettled += usize::from(s.settling_time_s.is_none());
+        }
+    }
+    assert!(unsettled > 0, "some phases need more than 22 s: the margin decides");
+    // The observer law at Kp 0 runs its record whole (its fall-back could
+    // still come later).
+    p.controller.law = ControlLaw::Observer;
+    let model = build_model(&p).expect("model");
+    let one: Vec<_> = early.iter().filter(|c| c.kp == 0.0).take(2).cloned().collect();
+    let unshared: Vec<_> = whole.iter().filter(|c| c.kp == 0.0).take(2).cloned().collect();
+    let obs_early = run_all(&p, &model, &base_dir, &one, 2);
+    let obs_whole = run_all(&p, &model, &base_dir, &unshared, 2);
+    for (x, y) in obs_early.iter().zip(&obs_whole) {
+        let (x, y) = (x.as_ref().expect("runs"), y.as_ref().expect("runs"));
+        assert_eq!((&x.outcome, x.ticks), (&y.outcome, y.ticks), "the observer law: no early end");
     }
 }

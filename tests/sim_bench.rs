@@ -406,3 +406,52 @@ fn a_non_finite_outgoing_state_refuses_the_switch() {
     assert!(err.to_string().contains("non-finite"), "{err}");
     assert!(bench.state().iter().all(|x| x.is_finite()), "{:?}", bench.state());
 }
+
+#[test]
+fn the_energy_bound_at_rest_is_the_closed_form_and_holds_at_every_later_sample() {
+    // Two modes, at rest on a still base: the bound is Σ |φₙ| √(Pₙ² + Ṗₙ²/ωₙ²)
+    // (raised by 10⁻⁶ of itself), it never grows, and |tip − base| never
+    // exceeds it at any later sample.
+    let m = model(vec![mode(3.59, 0.006), mode(22.5, 0.01)]);
+    let mut bench = SimBench::new(&m, &ideal(), RATE).unwrap();
+    let (p1, v1, p2, v2) = (1.0e-4, -2.0e-3, -3.0e-6, 5.0e-4);
+    bench.set_modal_state(0, p1, v1).unwrap();
+    bench.set_modal_state(1, p2, v2).unwrap();
+    let (w1, w2) = (TAU * 3.59, TAU * 22.5);
+    // By hand: mode 1 √(1e-8 + (2e-3/22.5566)²) = 1.33647e-4, mode 2
+    // √(9e-12 + (5e-4/141.372)²) = 4.63776e-6; both times φ = 8.
+    let by_hand = 8.0 * ((p1 * p1 + (v1 / w1).powi(2)).sqrt() + (p2 * p2 + (v2 / w2).powi(2)).sqrt());
+    assert!((by_hand / (8.0 * (1.33647e-4 + 4.63776e-6)) - 1.0).abs() < 1e-5, "{by_hand}");
+    let first = bench.relative_tip_bound_at_rest_m().expect("at rest, no voltage: a bound");
+    assert!((first / (by_hand * (1.0 + 1e-6)) - 1.0).abs() < 1e-12, "{first} vs {by_hand}");
+    let mut last = first;
+    let mut closest = f64::INFINITY;
+    for _ in 0..20_000 {
+        bench.read().unwrap();
+        let t = bench.truth().unwrap();
+        let bound = bench.relative_tip_bound_at_rest_m().unwrap();
+        assert!(bound <= last, "the bound grew: {bound} after {last}");
+        let rel = (t.tip_m - t.base_m).abs();
+        assert!(rel <= first && rel <= bound, "|tip − base| {rel} above the bound {bound}");
+        closest = closest.min(bound - rel);
+        last = bound;
+    }
+    // It is tight: at a peak the tip comes within a few % of it.
+    assert!(closest < 0.05 * last, "{closest} vs {last}");
+    // After 20 s mode 2 is gone (e^(−0.01·141.37·20) ≈ 10⁻¹²) and mode 1's
+    // energy norm has decayed as its envelope, e^(−ζωt) = e^(−0.006·22.557·20) = 0.0667.
+    let envelope = 8.0 * 1.33647e-4 * (-0.006 * w1 * 20.0_f64).exp();
+    // (The norm wobbles about the envelope by about ζ within each period.)
+    assert!((last / envelope - 1.0).abs() < 0.01, "{last} vs the envelope {envelope}");
+    // No bound while a voltage is pending or applied, or while the base moves.
+    bench.write(ActuatorCommand { volts: [1.0, 0.0] }).unwrap();
+    assert_eq!(bench.relative_tip_bound_at_rest_m(), None, "a voltage pending");
+    bench.read().unwrap();
+    assert_eq!(bench.relative_tip_bound_at_rest_m(), None, "a voltage applied");
+    bench.make_safe().unwrap();
+    assert!(bench.relative_tip_bound_at_rest_m().is_some());
+    bench.set_base_motion(Some(Box::new(Sine::new(3.59, 1e-4).unwrap()))).unwrap();
+    assert_eq!(bench.relative_tip_bound_at_rest_m(), None, "the base moving");
+    bench.set_base_motion(None).unwrap();
+    assert!(bench.relative_tip_bound_at_rest_m().is_some(), "the base stopped again");
+}

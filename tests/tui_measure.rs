@@ -27,6 +27,7 @@ fn headless_settling(h: &Harness, kp: f64, index: usize) -> SettlingResult {
         kind: CaseKind::Settling { phase_index: index, phase_rad: Some(phase) },
         reference_only: false,
         csv_rate_hz: None,
+        end_when_settled: false,
     };
     match run_one(&h.profile, &model, &h.base_dir, &case).expect("headless case").outcome {
         CaseOutcome::Settling(r) => r,
@@ -135,8 +136,14 @@ fn percentage_decrease_from_the_tui_matches_headless() {
     let model = build_model(&h.profile).expect("model");
     let experiment = h.profile.experiments.iter().position(|e| e.name == "decrease").expect("decrease");
     let headless = |kp: f64| {
-        let case =
-            Case { experiment, kp, kind: CaseKind::Sustained, reference_only: false, csv_rate_hz: None };
+        let case = Case {
+            experiment,
+            kp,
+            kind: CaseKind::Sustained,
+            reference_only: false,
+            csv_rate_hz: None,
+            end_when_settled: false,
+        };
         match run_one(&h.profile, &model, &h.base_dir, &case).expect("case").outcome {
             CaseOutcome::Sustained(r) => r,
             other => panic!("{other:?}"),

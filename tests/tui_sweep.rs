@@ -35,7 +35,14 @@ fn short_sweep() -> Profile {
 fn headless_sweep(h: &Harness, kp: f64) -> SweepResult {
     let model = build_model(&h.profile).expect("model");
     let experiment = h.profile.experiments.iter().position(|e| e.name == "frf").expect("frf");
-    let case = Case { experiment, kp, kind: CaseKind::Sweep, reference_only: false, csv_rate_hz: None };
+    let case = Case {
+        experiment,
+        kp,
+        kind: CaseKind::Sweep,
+        reference_only: false,
+        csv_rate_hz: None,
+        end_when_settled: false,
+    };
     match run_one(&h.profile, &model, &h.base_dir, &case).expect("headless case").outcome {
         CaseOutcome::Sweep(r) => r,
         other => panic!("not a sweep outcome: {other:?}"),

@@ -154,6 +154,16 @@ pub trait Bench: Send {
     fn truth(&self) -> Option<PlantTruth> {
         None
     }
+    /// A bound on `|tip − base|` at the current and every later sample,
+    /// valid for as long as the base stays at rest and no voltage is
+    /// applied, m: what the plant's stored energy allows. `None` where the
+    /// bench cannot know it (hardware), or while the base moves or a voltage
+    /// is applied or pending. A simulated bench only; a settling run without
+    /// control uses it to end once it has settled for good
+    /// ([`crate::experiment::settling::SettlingSpec::end_when_settled`]).
+    fn relative_tip_bound_at_rest_m(&self) -> Option<f64> {
+        None
+    }
     /// A name for logs and the UI.
     fn describe(&self) -> String;
 }

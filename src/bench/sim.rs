@@ -62,6 +62,8 @@ pub struct SimBench {
     plant: Plant,
     /// Γₙ per mode, for the velocity-jump impulses.
     participation: Vec<f64>,
+    /// Per mode: ωₙ (rad/s) and the tip's shape φₙ(L), for the energy bound.
+    omega_and_tip: Vec<(f64, f64)>,
     period_s: f64,
     /// Index of the current sample instant: the plant is at `t = tick · T`.
     tick: u64,
@@ -132,6 +134,7 @@ impl SimBench {
         Ok(Self {
             plant,
             participation: model.modes.iter().map(|m| m.participation).collect(),
+            omega_and_tip: model.modes.iter().map(|m| (m.omega(), m.tip_shape)).collect(),
             period_s,
             tick: 0,
             chain,
@@ -292,6 +295,7 @@ impl SimBench {
         Ok(Self {
             plant: self.plant.clone(),
             participation: self.participation.clone(),
+            omega_and_tip: self.omega_and_tip.clone(),
             period_s: self.period_s,
             tick: self.tick,
             chain: self.chain.clone(),
@@ -587,6 +591,27 @@ impl Bench for SimBench {
             sensor_v: self.plant.sensor_v(),
             applied_v: self.last_applied,
         })
+    }
+
+    /// Free decay: each mode obeys `P̈ + 2ζωṖ + ω²P = 0` on its own (modal
+    /// damping; the sensor state does not act back on the modes), so
+    /// `Eₙ = Pₙ² + Ṗₙ²/ωₙ²` never grows (`dEₙ/dt = −4ζₙṖₙ²/ωₙ ≤ 0`) and
+    /// `|Pₙ| ≤ √Eₙ` at every later instant. The plant is the exact
+    /// zero-order-hold discretisation, so its samples lie on that
+    /// trajectory; the bound is `Σ |φₙ(L)| √Eₙ`, raised by 10⁻⁶ of itself
+    /// for the round-off of a long run (a damped mode loses ~ζωT of its
+    /// energy norm a step, far above the ~10⁻¹⁶ Φ's rounding can add).
+    fn relative_tip_bound_at_rest_m(&self) -> Option<f64> {
+        if self.motion.is_some() || self.applied != [0.0; 2] || self.pending != [0.0; 2] {
+            return None;
+        }
+        let x = self.plant.state();
+        let mut bound = 0.0;
+        for (n, &(omega, tip)) in self.omega_and_tip.iter().enumerate() {
+            let (p, p_dot) = (x[2 * n], x[2 * n + 1] / omega);
+            bound += tip.abs() * (p * p + p_dot * p_dot).sqrt();
+        }
+        (bound.is_finite()).then_some(bound * (1.0 + 1e-6))
     }
 
     fn describe(&self) -> String {

@@ -150,6 +150,12 @@ impl LoopContext<'_> {
         self.bench.truth()
     }
 
+    /// What the bench's energy allows `|tip − base|` from now on, at rest
+    /// and with no voltage ([`Bench::relative_tip_bound_at_rest_m`]).
+    pub fn relative_tip_bound_at_rest_m(&self) -> Option<f64> {
+        self.bench.relative_tip_bound_at_rest_m()
+    }
+
     pub fn bench_description(&self) -> String {
         self.bench.describe()
     }

@@ -41,6 +41,16 @@ pub struct SettlingSpec {
     pub min_inside_s: f64,
     pub limit_v: f64,
     pub start: SettlingStart,
+    /// End the record early once the run can no longer change its result:
+    /// without control (Kp 0, every command 0 V) on the true relative tip,
+    /// after the signal has settled with its margin, as soon as the bench's
+    /// energy bound ([`crate::bench::Bench::relative_tip_bound_at_rest_m`])
+    /// is inside the band. The result is the one the whole record gives
+    /// (the signal can never leave the band again, and every peak the free
+    /// decay fit counts is past); the run's ticks and any trace are shorter.
+    /// The figures fit asks for it (its hundreds of Kp 0 evaluations);
+    /// headless plans and the terminal UI run their records whole.
+    pub end_when_settled: bool,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -152,6 +162,33 @@ impl Settling {
         self.stage = Some(Stage::Recording { stop_at_s, detector, decay });
         Ok(())
     }
+}
+
+/// Whether the rest of a record can no longer change its result
+/// ([`SettlingSpec::end_when_settled`]), at `frame` of the recording: the
+/// actuators have had 0 V since the arming and keep it (Kp 0), the signal
+/// is inside the band early enough for the whole record to end with it
+/// inside for the margin, and the plant's energy keeps it inside. The
+/// result is then what the whole record gives: the same last entry, inside
+/// at the end for at least the margin, the same peaks (each closed when the
+/// signal fell inside), the same actuator use (0 V throughout).
+fn settled_for_good(
+    spec: &SettlingSpec,
+    actuators: &ActuatorUse,
+    detector: &SettlingDetector,
+    frame: &Frame,
+    ctx: &LoopContext<'_>,
+) -> bool {
+    spec.end_when_settled
+        && spec.kp == 0.0
+        && frame.kp == 0.0
+        && spec.signal == Signal::RelativeTip
+        && actuators.peak_v == 0.0
+        && frame.actuator_v == [0.0; 2]
+        // The whole record would end inside for its margin (a tick of slack
+        // for the rounding of the end's time).
+        && detector.settling_time().is_some_and(|t| t + spec.min_inside_s + ctx.period_s() <= spec.record_s)
+        && ctx.relative_tip_bound_at_rest_m().is_some_and(|bound| bound < spec.band)
 }
 
 /// Ticks kept in hand below the last tick the cases are proven to share
@@ -413,7 +450,8 @@ impl Procedure for Settling {
                         fit.push(peak);
                     }
                 }
-                if frame.time_s < *stop_at_s + self.spec.record_s {
+                let ended_early = frame.time_s < *stop_at_s + self.spec.record_s;
+                if ended_early && !settled_for_good(&self.spec, &self.actuators, detector, frame, ctx) {
                     return ProcedureStatus::Running;
                 }
                 let result = SettlingResult {
@@ -423,7 +461,12 @@ impl Procedure for Settling {
                         SettlingStart::Transient { .. } => None,
                     },
                     stop_time_s: *stop_at_s,
-                    settling_time_s: detector.settling_time_with_margin(self.spec.min_inside_s),
+                    // Ended early, the margin is the whole record's: proven, not yet seen.
+                    settling_time_s: if ended_early {
+                        detector.settling_time()
+                    } else {
+                        detector.settling_time_with_margin(self.spec.min_inside_s)
+                    },
                     amplitude_at_stop: self.before_stop.half_peak_to_peak(),
                     free_decay_damping_ratio: decay
                         .as_ref()
@@ -454,6 +497,7 @@ mod tests {
             min_inside_s: 0.25,
             limit_v: 350.0,
             start: SettlingStart::StopSine { frequency_hz, amplitude_m, excite_s, stop_phase_rad: phase },
+            end_when_settled: false,
         }
     }
 

@@ -159,6 +159,11 @@ pub struct Case {
     pub reference_only: bool,
     /// Write this case's time series, at this rate (Hz).
     pub csv_rate_hz: Option<f64>,
+    /// A settling case without control ends its record once it has settled
+    /// for good (same result, fewer ticks, a shorter trace:
+    /// [`SettlingSpec::end_when_settled`]). Only the figures fit asks for it
+    /// (`identify::figures`); a plan reports its cases' ticks and traces whole.
+    pub end_when_settled: bool,
 }
 
 impl Case {
@@ -204,6 +209,7 @@ pub fn plan_cases(profile: &Profile) -> Vec<Case> {
             kind,
             reference_only,
             csv_rate_hz: if first { csv_rate } else { None },
+            end_when_settled: false,
         };
         match e.kind {
             ExperimentKind::Settling => {
@@ -399,6 +405,8 @@ fn settling_spec(
                 min_inside_s: (0.25 * record_s).min(2.0),
                 limit_v,
                 start,
+                // The P law only: the observer's fall-back could still come later.
+                end_when_settled: case.end_when_settled && profile.controller.law.is_p(),
             })
         }
         _ => Err("not a settling case".into()),

@@ -617,13 +617,23 @@ fn run_needs(
                             kind: CaseKind::Settling { phase_index: p, phase_rad },
                             reference_only: false,
                             csv_rate_hz: None,
+                            // Only the settling time is used: the Kp 0 runs end
+                            // once their energy keeps them inside the band.
+                            end_when_settled: true,
                         },
                     ));
                 }
             }
             Need::Sustained { experiment, kp } => cases.push((
                 i,
-                Case { experiment, kp, kind: CaseKind::Sustained, reference_only: false, csv_rate_hz: None },
+                Case {
+                    experiment,
+                    kp,
+                    kind: CaseKind::Sustained,
+                    reference_only: false,
+                    csv_rate_hz: None,
+                    end_when_settled: false,
+                },
             )),
         }
     }

@@ -88,6 +88,10 @@ impl<B: Bench> Bench for LoggedBench<B> {
         self.inner.truth()
     }
 
+    fn relative_tip_bound_at_rest_m(&self) -> Option<f64> {
+        self.inner.relative_tip_bound_at_rest_m()
+    }
+
     fn describe(&self) -> String {
         self.inner.describe()
     }

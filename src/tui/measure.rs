@@ -196,6 +196,7 @@ impl Request {
                 kind: CaseKind::Settling { phase_index, phase_rad },
                 reference_only: false,
                 csv_rate_hz: None,
+                end_when_settled: false,
             }),
             Request::Sustained { experiment, kp } => Some(Case {
                 experiment,
@@ -203,10 +204,16 @@ impl Request {
                 kind: CaseKind::Sustained,
                 reference_only: false,
                 csv_rate_hz: None,
+                end_when_settled: false,
             }),
-            Request::Sweep { experiment, kp, .. } => {
-                Some(Case { experiment, kp, kind: CaseKind::Sweep, reference_only: false, csv_rate_hz: None })
-            }
+            Request::Sweep { experiment, kp, .. } => Some(Case {
+                experiment,
+                kp,
+                kind: CaseKind::Sweep,
+                reference_only: false,
+                csv_rate_hz: None,
+                end_when_settled: false,
+            }),
             Request::StoppedNow { .. } => None,
         }
     }
