@@ -27,6 +27,8 @@
 //!   Identified: `ω_c = 2π·corner_hz`, `s₁ = volts_per_tip_metre·φ₁(L)` and
 //!   `sₙ = s₁ κₙ/κ₁`.
 
+use std::sync::Mutex;
+
 use crate::profile::{Calibration, Patch, PatchRole, Profile, SensorCircuit};
 
 use super::fe::{active_span, BeamLayout, FeError, FeModes};
@@ -87,7 +89,7 @@ pub fn build_model_with_shapes(profile: &Profile) -> Result<(ModalModel, FeModes
     }
 
     let layout = BeamLayout::from_link(link, &profile.patches);
-    let uncalibrated = FeModes::solve(&layout, profile.model.elements, n_modes)?;
+    let uncalibrated = solve_fe(&layout, profile.model.elements, n_modes)?;
     let uncalibrated_hz = uncalibrated.frequency_hz(0)?;
     let stiffness_scale = match profile.calibration.as_ref().and_then(|c| c.first_mode_hz) {
         Some(f) if f.is_finite() && f > 0.0 => (f / uncalibrated_hz).powi(2),
@@ -131,6 +133,26 @@ pub fn build_model_with_shapes(profile: &Profile) -> Result<(ModalModel, FeModes
         calibration: CalibrationReport { uncalibrated_first_mode_hz: uncalibrated_hz, stiffness_scale },
     };
     Ok((model, fe))
+}
+
+/// [`FeModes::solve`], remembering the last solve: the figures fit builds
+/// the model once per trial, hundreds of times, with only the damping, the
+/// sensor circuit or the excitation changed, and the FE eigenproblem is most
+/// of a build (about 6 % of a bench_shaker fit). The key is the layout's
+/// `Debug` text (every number in its shortest exact form, so two layouts
+/// share it only when they are the same bit for bit, −0 and 0 apart), the
+/// mesh and the mode count; a hit is the clone of what the same solve gave.
+fn solve_fe(layout: &BeamLayout, elements: usize, modes: usize) -> Result<FeModes, FeError> {
+    static LAST: Mutex<Option<(String, FeModes)>> = Mutex::new(None);
+    let key = format!("{layout:?} {elements} {modes}");
+    if let Some((_, fe)) = LAST.lock().ok().as_deref().and_then(|l| l.as_ref()).filter(|(k, _)| *k == key) {
+        return Ok(fe.clone());
+    }
+    let fe = FeModes::solve(layout, elements, modes)?;
+    if let Ok(mut last) = LAST.lock() {
+        *last = Some((key, fe.clone()));
+    }
+    Ok(fe)
 }
 
 fn role_name(role: PatchRole) -> &'static str {
@@ -255,6 +277,32 @@ mod tests {
             c.damping = None;
         }
         p
+    }
+
+    #[test]
+    fn the_remembered_fe_solve_is_the_solve_of_the_same_layout_only() {
+        // Alternate two layouts (the tip mass doubled in the second) with
+        // another damping in between: each build is what a fresh solve of
+        // its own layout gives, whatever came before.
+        let a = shaker();
+        let mut b = shaker();
+        b.link.tip_mass_kg *= 2.0;
+        let mut a_damped = shaker();
+        a_damped.link.damping_ratios = vec![0.02, 0.01, 0.01];
+        let fresh = |p: &Profile| {
+            let layout = BeamLayout::from_link(&p.link, &p.patches);
+            FeModes::solve(&layout, p.model.elements, p.model.modes).expect("solves")
+        };
+        let (fe_a, fe_b) = (fresh(&a), fresh(&b));
+        assert!(fe_a != fe_b);
+        for p in [&a, &b, &a, &a_damped, &b, &b] {
+            let (model, fe) = build_model_with_shapes(p).expect("builds");
+            let want = if p.link.tip_mass_kg == a.link.tip_mass_kg { &fe_a } else { &fe_b };
+            let stiffness = model.calibration.stiffness_scale;
+            assert_eq!(fe, want.clone().with_stiffness_scale(stiffness).expect("scales"));
+            assert_eq!(model.calibration.uncalibrated_first_mode_hz, want.frequency_hz(0).expect("mode 1"));
+            assert_eq!(model.modes[0].damping_ratio, p.link.damping_ratios[0]);
+        }
     }
 
     #[test]
