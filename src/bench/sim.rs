@@ -599,8 +599,9 @@ impl Bench for SimBench {
     /// `|Pₙ| ≤ √Eₙ` at every later instant. The plant is the exact
     /// zero-order-hold discretisation, so its samples lie on that
     /// trajectory; the bound is `Σ |φₙ(L)| √Eₙ`, raised by 10⁻⁶ of itself
-    /// for the round-off of a long run (a damped mode loses ~ζωT of its
-    /// energy norm a step, far above the ~10⁻¹⁶ Φ's rounding can add).
+    /// for round-off (Φ keeps the modes apart exactly, its rounding adds
+    /// ~10⁻¹³ of the norm a step at most, and even an undamped mode would
+    /// take some 10⁷ steps to use the margin up).
     fn relative_tip_bound_at_rest_m(&self) -> Option<f64> {
         if self.motion.is_some() || self.applied != [0.0; 2] || self.pending != [0.0; 2] {
             return None;

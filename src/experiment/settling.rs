@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{unobservable, ActuatorUse, Signal};
 use crate::bench::BaseMotion;
-use crate::control::{Frame, LoopContext, Procedure, ProcedureStatus};
+use crate::control::{Frame, LawStatus, LoopContext, Procedure, ProcedureStatus};
 use crate::excitation::sine::{Sine, DEFAULT_STOP_RAMP_S};
 use crate::measure::{AmplitudeMeter, DecayFit, PeakTracker, SettlingDetector};
 
@@ -41,11 +41,12 @@ pub struct SettlingSpec {
     pub min_inside_s: f64,
     pub limit_v: f64,
     pub start: SettlingStart,
-    /// End the record early once the run can no longer change its result:
-    /// without control (Kp 0, every command 0 V) on the true relative tip,
-    /// after the signal has settled with its margin, as soon as the bench's
-    /// energy bound ([`crate::bench::Bench::relative_tip_bound_at_rest_m`])
-    /// is inside the band. The result is the one the whole record gives
+    /// End the record early once the rest of it can no longer change the
+    /// result: without control (Kp 0, every command 0 V) on the true
+    /// relative tip, once the signal is inside the band early enough for the
+    /// whole record to end with it inside for `min_inside_s`, and the
+    /// bench's energy bound ([`crate::bench::Bench::relative_tip_bound_at_rest_m`])
+    /// is inside the band too. The result is the one the whole record gives
     /// (the signal can never leave the band again, and every peak the free
     /// decay fit counts is past); the run's ticks and any trace are shorter.
     /// The figures fit asks for it (its hundreds of Kp 0 evaluations);
@@ -182,6 +183,9 @@ fn settled_for_good(
     spec.end_when_settled
         && spec.kp == 0.0
         && frame.kp == 0.0
+        // The P law (the headless case sets the flag only for a P profile):
+        // an observer's fall-back could still come later.
+        && frame.law == LawStatus::P
         && spec.signal == Signal::RelativeTip
         && actuators.peak_v == 0.0
         && frame.actuator_v == [0.0; 2]
@@ -450,6 +454,7 @@ impl Procedure for Settling {
                         fit.push(peak);
                     }
                 }
+                // Before the record's end, only a run settled for good ends (early).
                 let ended_early = frame.time_s < *stop_at_s + self.spec.record_s;
                 if ended_early && !settled_for_good(&self.spec, &self.actuators, detector, frame, ctx) {
                     return ProcedureStatus::Running;
