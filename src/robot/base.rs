@@ -1396,7 +1396,12 @@ mod tests {
         }
         let mut on_knot = 0;
         for t in times {
-            let k = m.interval_of(t).expect("in range");
+            let Some(k) = m.interval_of(t) else {
+                // On a 32-bit target (armv7 Raspberry Pi OS) an interval
+                // past usize::MAX has no index: 2⁴⁰ samples, 35 years in.
+                assert!(t / dt >= usize::MAX as f64, "t {t:e}: no interval");
+                continue;
+            };
             assert!(k as f64 * dt <= t && t < (k + 1) as f64 * dt, "t {t:e}: interval {k}");
             // Away from a sample time it is the floor of `t / dt`.
             let x = t / dt;
